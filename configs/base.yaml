@@ -1,0 +1,134 @@
+# Every constant of the method, with where it comes from. "paper" = Braun et al. 3DV 2024
+# (main text or supplementary, "supp."); "SPEC d.N" = decision N of the project's SPEC (the
+# paper is silent or ambiguous; docs/decisions.md gives the reason). Scale profiles
+# (configs/profiles/) may change only the keys marked scale in src/fullbody_grasp/config/schema.py.
+profile: smoke
+
+run:
+  seed: 0                 # same seed + same CPU run = same numbers
+  device: cpu             # scale: cpu | cuda | cuda:N
+
+data:
+  source: auto            # auto: GRAB when grab_root is set, else the synthetic stand-in (SPEC d.7)
+  grab_root: null         # folder with GRAB's grab/ and tools/ (README "Real data")
+  smplx_model_dir: null   # folder with smplx/SMPLX_NEUTRAL.npz (README "Real data")
+  framerate: 120          # GRAB capture rate, Hz (GRAB paper)
+  goal_test_objects: [mug, camera, binoculars, apple, toothpaste]   # GOAL object test split (paper Sec. 5.1)
+  imos_test_subject: s10  # IMoS subject test split (paper Sec. 5.1)
+  synthetic:
+    n_subjects: 3         # scale; the last synthetic subject is named s10 (plays IMoS's test subject)
+    sequences_per_object: 1
+    train_objects: [cylinder, cube, torusknot, wineglass, flashlight, stapler]  # stand-ins, not GRAB's
+    test_objects: [apple, binoculars, camera, mug, toothpaste]                  # stand-ins for GOAL's
+    max_objects_per_subject: 0   # 0 = all objects for every subject
+    seq_seconds: 6.0
+
+preprocess:
+  target_dt: 0.0666666666666667   # root + wrist targets every 1/15 s from first contact (supp. Preprocessing)
+  max_clip_seconds: 4.0           # clips capped at 4 s (supp. Preprocessing)
+  reference_window_seconds: 1.0   # window after first contact for the reference frame (supp.; length not given: chosen)
+  n_reference_neighbours: 2       # "several references near it" (supp.; count not given: chosen)
+  reference_neighbour_stride: 4   # frames at 120 Hz between neighbouring references (chosen)
+  window_seconds: 4.0             # sliding windows (supp. Preprocessing; = the 4 s cap)
+  window_stride_seconds: 0.5      # chosen
+  contact_threshold_m: 0.005      # 5 mm contact (supp. Metric details)
+  refine_iterations: 50           # scale; contact refinement replacing ContactOpt (SPEC d.5)
+  refine_lr: 0.01                 # SPEC d.5
+  refine_pose_weight: 1.0         # SPEC d.5: stay close to the captured pose
+  refine_contact_weight: 10.0     # SPEC d.5: pull target contacts within 5 mm
+  refine_penetration_weight: 10.0 # SPEC d.5: push penetrating vertices out
+
+humanoid:
+  density: 1000.0          # kg/m^3, hull volume x density (supp. Simulation environment)
+  limit_margin_rad: 0.1    # margin on the data's pose range (paper: limits from data; margin chosen)
+  kp_body: 500.0           # PD gains not given (SPEC d.3): ProtoMotions-like (NOTES.md)
+  kd_body: 50.0
+  kp_hand: 20.0
+  kd_hand: 2.0
+  action_scale_body: 1.0   # k_s, theta_hat = theta_ref + k_s a (paper Sec. 4.1; value not given)
+  action_scale_hand: 0.5
+
+sim:
+  sim_hz: 120              # supp. Simulation environment
+  policy_hz: 30            # paper Sec. 5.1 (4 physics steps per policy step)
+  njmax: 400               # scale; constraint rows per world (NOTES.md)
+  nconmax: 100             # scale; contacts per world (NOTES.md)
+  table_height: 0.75       # m, used when the data gives no table pose
+  object_density: 500.0    # kg/m^3, "constant density" (supp.; value not given: chosen)
+
+# Priors (paper Sec. 4.1 and 5.1; ASE defaults where the paper is silent, SPEC d.3)
+hand_prior: &prior
+  num_envs: 8192           # scale; Sec. 5.1
+  max_iterations: 40000    # scale; Sec. 5.1 ("40k epochs")
+  steps_per_env: 32        # Sec. 5.1
+  learning_rate: 2.0e-5    # Sec. 5.1 (fixed; rsl-rl's adaptive schedule is off)
+  gamma: 0.99              # Sec. 5.1
+  lam: 0.95                # ASE default
+  actor_hidden: [1024, 1024, 512, 512]   # Sec. 4.1
+  disc_hidden: [1024, 1024, 512]         # Sec. 4.1, shared by discriminator and encoder
+  latent_dim: 64           # ASE default (SPEC d.3)
+  latent_steps_min: 1      # ASE: resampled every randint(1, 150) steps
+  latent_steps_max: 150
+  disc_reward_weight: 0.5  # ASE default (SPEC d.3)
+  enc_reward_weight: 0.5   # ASE default (SPEC d.3)
+  gradient_penalty: 5.0    # ASE default
+  logit_reg: 0.01          # ASE default
+  disc_weight_decay: 1.0e-4  # ASE default
+  disc_coef: 5.0           # ASE default
+  enc_coef: 5.0            # ASE default
+  diversity_bonus: 0.01    # ASE default
+  action_std: 0.0550       # exp(-2.9), constant (paper "constant variance"; value ASE's)
+  num_mini_batches: 16     # scale; 8192*32/16 = 16384 samples per minibatch (ASE)
+  num_learning_epochs: 6   # ASE default
+  save_interval: 500       # scale
+body_prior: *prior
+fullbody_prior: *prior     # the no-decoupling ablation (Tab. 3, row 1)
+
+body_prior_reward:         # supp. "Body prior" reward
+  beta_b: 0.2
+  beta_h: 0.005
+  alpha_b: 2.0
+  alpha_h: 3.0
+  v_wrist_ref: 0.8         # r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC d.1)
+  r_reg_cap: 10.0
+
+hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
+  num_envs: 2048           # scale; Sec. 5.1
+  max_iterations: 190000   # scale; Sec. 5.1 ("190k epochs")
+  stage1_fraction: 0.5     # two-stage split (not given: chosen)
+  steps_per_env: 32        # Sec. 5.1
+  learning_rate: 2.0e-5    # Sec. 5.1
+  gamma: 0.99              # Sec. 5.1
+  actor_hidden: [1024, 512, 256]   # "3-layer MLP" (sizes not given: ASE's high-level policy)
+  reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
+  target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
+  object_pos_noise_m: 0.05 # scale; not given: chosen
+  object_yaw_noise_rad: 0.5  # scale; not given: chosen
+  save_interval: 500       # scale
+  reward:                  # supp. reward function
+    w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
+    w_style: 0.1           # w_S (ASE 0.1)
+    beta_x: 0.01           # m
+    beta_theta: 0.1        # rad
+    beta_c: 15.0           # x object mass
+    beta_b: 0.01           # trajectory reward
+    beta_h: 0.01
+    alpha_b: 1.25
+    alpha_h: 3.0
+    alpha_s: 0.008
+
+eval:                      # supp. Metric details
+  success_hold_seconds: 0.5
+  foot_skate_m_per_frame: 0.01
+  contact_m: 0.005
+  ttr_radius_m: 0.12
+  ttr_seconds: 0.2
+  voxel_pitch_m: 0.005     # IV voxel pitch (GraspTTA lineage, NOTES.md)
+  smoothing_sigma_frames: 2.0   # Gaussian smoothing (sigma not given: chosen)
+  max_test_clips: 0        # scale; 0 = all
+
+variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
+  name: full
+  decoupling: true
+  two_stage: true
+  target_guidance: true

@@ -1,0 +1,58 @@
+# GENERATED from src/fullbody_grasp/pipeline/registry.py by `fbg dvc-gen`; do not edit.
+# tests/test_pipeline.py fails when this file is stale.
+stages:
+  prepare_body_model:
+    cmd: python stages/prepare_body_model.py --profile smoke
+    deps:
+    - stages/prepare_body_model.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/bodymodel
+    params:
+    - configs/base.yaml:
+      - data
+      - run
+    outs:
+    - results/smoke/body_model:
+        cache: false
+    plots:
+    - reports/smoke/figures/body_model.png:
+        cache: false
+  prepare_dataset:
+    cmd: python stages/prepare_dataset.py --profile smoke
+    deps:
+    - stages/prepare_dataset.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/data
+    - results/smoke/body_model
+    params:
+    - configs/base.yaml:
+      - data
+      - run
+    outs:
+    - results/smoke/dataset:
+        cache: false
+  preprocess:
+    cmd: python stages/preprocess.py --profile smoke
+    deps:
+    - stages/preprocess.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/data
+    - results/smoke/body_model
+    - results/smoke/dataset
+    params:
+    - configs/base.yaml:
+      - data
+      - preprocess
+      - run
+    outs:
+    - results/smoke/preprocessed:
+        cache: false
+    metrics:
+    - results/smoke/preprocessed_summary.json:
+        cache: false

@@ -1,0 +1,79 @@
+"""The one console entry point: ``fbg``.
+
+    fbg stages                 list the registry's stages (and their concrete rules for a profile)
+    fbg run STAGE [args...]    run one stage command (same as python stages/STAGE.py ...)
+    fbg config [--profile P] [--variant V] [--set k=v]   print the resolved config (validates it)
+    fbg dvc-gen                regenerate dvc.yaml from the registry
+    fbg align                  after snakemake or dvc repro ran: make both see the same outputs
+"""
+from __future__ import annotations
+
+import argparse
+import runpy
+import sys
+
+import yaml
+
+
+def main(argv=None) -> int:
+    from .config import ConfigError, available, load_config, to_dict
+    from .config.loader import REPO_ROOT
+    from .pipeline import dvcgen
+    from .pipeline.registry import STAGES, concrete_stages
+
+    p = argparse.ArgumentParser(prog="fbg", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("stages", help="list stages")
+    s.add_argument("--profile", default="smoke")
+    r = sub.add_parser("run", help="run one stage command")
+    r.add_argument("stage")
+    r.add_argument("args", nargs=argparse.REMAINDER)
+    c = sub.add_parser("config", help="print the resolved config")
+    c.add_argument("--profile", default="smoke", help=f"one of {available('profiles')}")
+    c.add_argument("--variant", default="full", help=f"one of {available('ablations')}")
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    g = sub.add_parser("dvc-gen", help="regenerate dvc.yaml from the registry")
+    g.add_argument("--check", action="store_true", help="exit 1 if dvc.yaml is stale, write nothing")
+    a = sub.add_parser("align", help="align Snakemake's and DVC's view (after either tool ran)")
+    a.add_argument("--profile", default="smoke")
+    args = p.parse_args(argv)
+
+    if args.cmd == "stages":
+        for st in STAGES:
+            print(f"{st.name:28s} {st.doc}")
+        print(f"\nconcrete rules for profile '{args.profile}':")
+        for cs in concrete_stages(args.profile):
+            print(f"  {cs.rule:40s} gpu={cs.resources.gpu} mem_mb={cs.resources.mem_mb} runtime={cs.resources.runtime_min}min")
+        return 0
+    if args.cmd == "run":
+        script = REPO_ROOT / "stages" / f"{args.stage}.py"
+        if not script.exists():
+            print(f"unknown stage '{args.stage}'; `fbg stages` lists them", file=sys.stderr)
+            return 2
+        sys.argv = [str(script)] + args.args
+        runpy.run_path(str(script), run_name="__main__")
+        return 0
+    if args.cmd == "config":
+        try:
+            cfg = load_config(args.profile, args.variant, args.overrides)
+        except ConfigError as e:
+            print(f"config error: {e}", file=sys.stderr)
+            return 2
+        print(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+        return 0
+    if args.cmd == "dvc-gen":
+        path = REPO_ROOT / "dvc.yaml"
+        if args.check:
+            stale = not path.exists() or path.read_text() != dvcgen.dvc_text()
+            print("dvc.yaml is stale: run `fbg dvc-gen`" if stale else "dvc.yaml is current")
+            return 1 if stale else 0
+        print(f"wrote {dvcgen.write_dvc_yaml(path)}")
+        return 0
+    if args.cmd == "align":
+        dvcgen.align(args.profile)
+        return 0
+    return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

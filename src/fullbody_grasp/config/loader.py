@@ -1,0 +1,144 @@
+"""Load base + scale profile + ablation variant into the typed ``Config``.
+
+Merging is strict: an unknown key, a value of the wrong type, a profile that touches a
+non-scale key, or a variant that touches anything but ``variant`` fails *before any work*, with
+the file, the dotted key and the fix in the message.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import typing
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import yaml
+
+from .schema import Config
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+CONFIG_DIR = REPO_ROOT / "configs"
+
+
+class ConfigError(ValueError):
+    """A configuration file is wrong; the message names the file, the key and the fix."""
+
+
+def _type_ok(value: Any, tp: Any) -> bool:
+    origin = typing.get_origin(tp)
+    if tp is Any:
+        return True
+    if origin is Union:
+        return any(_type_ok(value, a) for a in typing.get_args(tp))
+    if tp is type(None):
+        return value is None
+    if tp is bool:
+        return isinstance(value, bool)
+    if tp is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if tp is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if tp is str:
+        return isinstance(value, str)
+    if tp is list or origin is list:
+        return isinstance(value, list)
+    if tp is dict or origin is dict:
+        return isinstance(value, dict)
+    return isinstance(value, tp)
+
+
+def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None:
+    """Merge ``data`` into dataclass ``obj`` in place. ``allowed``: 'all', 'scale' or 'variant'."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: '{prefix or '<top>'}' must be a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(type(obj))
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f" Did you mean '{prefix}{close[0]}'?" if close else ""
+            raise ConfigError(
+                f"{source}: unknown config key '{dotted}'.{hint} "
+                f"Valid keys here: {', '.join(sorted(fields))}. Fix or remove it.")
+        f = fields[key]
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current):
+            if allowed == "variant" and not dotted.startswith("variant"):
+                raise ConfigError(f"{source}: an ablation variant may only set 'variant.*', not '{dotted}'.")
+            _merge(current, value, source, dotted + ".", allowed)
+            continue
+        if allowed == "scale" and not f.metadata.get("scale", False):
+            raise ConfigError(
+                f"{source}: '{dotted}' is a constant of the method, not a scale setting; profiles "
+                f"change only scale keys. Put it in configs/base.yaml if it really must change.")
+        if allowed == "variant" and not dotted.startswith("variant."):
+            raise ConfigError(f"{source}: an ablation variant may only set 'variant.*', not '{dotted}'.")
+        tp = hints[key]
+        if not _type_ok(value, tp):
+            raise ConfigError(
+                f"{source}: '{dotted}' = {value!r} has type {type(value).__name__}, expected {tp}. "
+                f"Fix the value in {source}.")
+        if tp is float and isinstance(value, int):
+            value = float(value)
+        setattr(obj, key, value)
+
+
+def _read_yaml(path: Path) -> dict:
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file not found. Available: "
+                          f"{', '.join(sorted(p.stem for p in path.parent.glob('*.yaml'))) or 'none'}")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML ({e}). Fix the syntax.") from e
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    return data
+
+
+def _parse_override(text: str) -> tuple[list[str], Any]:
+    if "=" not in text:
+        raise ConfigError(f"override '{text}': expected key.path=value")
+    key, raw = text.split("=", 1)
+    return key.strip().split("."), yaml.safe_load(raw)
+
+
+def available(kind: str) -> list[str]:
+    return sorted(p.stem for p in (CONFIG_DIR / kind).glob("*.yaml"))
+
+
+def load_config(profile: str = "smoke", variant: Optional[str] = "full",
+                overrides: Optional[list[str]] = None, config_dir: Optional[Path] = None) -> Config:
+    """base.yaml <- profiles/<profile>.yaml <- ablations/<variant>.yaml <- key=value overrides."""
+    cdir = Path(config_dir) if config_dir else CONFIG_DIR
+    cfg = Config()
+    base = cdir / "base.yaml"
+    _merge(cfg, _read_yaml(base), str(base), "", "all")
+    prof = cdir / "profiles" / f"{profile}.yaml"
+    _merge(cfg, _read_yaml(prof), str(prof), "", "scale")
+    cfg.profile = profile
+    if variant is not None:
+        var = cdir / "ablations" / f"{variant}.yaml"
+        _merge(cfg, _read_yaml(var), str(var), "", "variant")
+        cfg.variant.name = variant
+    for text in overrides or []:
+        keys, value = _parse_override(text)
+        nested: dict = {}
+        cur = nested
+        for k in keys[:-1]:
+            cur = cur.setdefault(k, {})
+        cur[keys[-1]] = value
+        _merge(cfg, nested, f"command-line override '{text}'", "", "all")
+    return cfg
+
+
+def to_dict(cfg: Any) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+def dump_config(cfg: Config, path: Path) -> None:
+    """Write the resolved config (stored next to every stage output)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))

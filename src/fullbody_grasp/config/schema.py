@@ -1,0 +1,199 @@
+"""Typed configuration: one dataclass per concern.
+
+Every value has its default in ``configs/base.yaml`` (with the paper equation/table it comes
+from); the dataclass defaults below only fix the *type*. Fields marked ``scale()`` are the only
+ones a scale profile (``configs/profiles/*.yaml``) may change; ablation variants
+(``configs/ablations/*.yaml``) may change only the ``variant`` section.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+
+def scale(default: Any, help: str = "") -> Any:
+    """A field a scale profile may override (sizes, counts, iterations, devices)."""
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: type(default)(default), metadata={"scale": True, "help": help})
+    return field(default=default, metadata={"scale": True, "help": help})
+
+
+def const(default: Any, help: str = "") -> Any:
+    """A constant of the method: fixed across profiles."""
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: type(default)(default), metadata={"scale": False, "help": help})
+    return field(default=default, metadata={"scale": False, "help": help})
+
+
+@dataclass
+class RunConfig:
+    seed: int = const(0, "global seed; same seed + same CPU run = same numbers")
+    device: str = scale("cpu", "'cpu', 'cuda' or 'cuda:N'; stages check that it exists")
+
+
+@dataclass
+class SyntheticDataConfig:
+    n_subjects: int = scale(3, "synthetic subjects s1..sN; the last one plays GRAB's s10 (IMoS test subject)")
+    sequences_per_object: int = scale(1, "sequences per (subject, object) pair")
+    train_objects: list = const(["cylinder", "cube", "torusknot", "wineglass", "flashlight", "stapler"],
+                                "procedural stand-ins for GRAB training objects")
+    test_objects: list = const(["apple", "binoculars", "camera", "mug", "toothpaste"],
+                               "GOAL test objects (procedural stand-ins)")
+    max_objects_per_subject: int = scale(0, "0 = every object for every subject; else a seeded subset")
+    seq_seconds: float = const(6.0, "length of a generated sequence")
+
+
+@dataclass
+class DataConfig:
+    source: str = scale("auto", "'auto' (GRAB if grab_root is set, else synthetic), 'grab' or 'synthetic'")
+    grab_root: Optional[str] = scale(None, "folder holding GRAB's grab/, tools/ (see README)")
+    smplx_model_dir: Optional[str] = scale(None, "folder with smplx/SMPLX_NEUTRAL.npz (or the file itself)")
+    framerate: int = const(120, "GRAB capture rate (Hz)")
+    goal_test_objects: list = const(["mug", "camera", "binoculars", "apple", "toothpaste"],
+                                    "GOAL object test split (GOAL, Taheri et al. 2022)")
+    imos_test_subject: str = const("s10", "IMoS subject test split (IMoS, Ghosh et al. 2023)")
+    synthetic: SyntheticDataConfig = field(default_factory=SyntheticDataConfig)
+
+
+@dataclass
+class PreprocessConfig:
+    target_dt: float = const(1.0 / 15.0, "root+wrist targets every 1/15 s from first contact (supp. Preprocessing)")
+    max_clip_seconds: float = const(4.0, "clips capped at 4 s (supp. Preprocessing)")
+    reference_window_seconds: float = const(1.0, "window after first contact searched for the hand pose reference")
+    n_reference_neighbours: int = const(2, "extra references either side of the best frame")
+    reference_neighbour_stride: int = const(4, "frames between neighbouring references (at 120 Hz)")
+    window_seconds: float = const(4.0, "sliding-window length for training clips")
+    window_stride_seconds: float = const(0.5, "sliding-window stride")
+    contact_threshold_m: float = const(0.005, "contact distance (5 mm, supp. Metric details)")
+    refine_iterations: int = scale(50, "contact/penetration refinement steps (SPEC decision 5)")
+    refine_lr: float = const(0.01, "refinement step size")
+    refine_pose_weight: float = const(1.0, "stay close to the captured pose")
+    refine_contact_weight: float = const(10.0, "pull target-contact vertices to the surface")
+    refine_penetration_weight: float = const(10.0, "push penetrating vertices out")
+
+
+@dataclass
+class HumanoidConfig:
+    density: float = const(1000.0, "kg/m^3, body density for hull-volume masses (supp. Simulation environment)")
+    limit_margin_rad: float = const(0.1, "margin added either side of the data's pose range")
+    kp_body: float = const(500.0, "PD stiffness, body (not in the paper: ProtoMotions-like, NOTES.md)")
+    kd_body: float = const(50.0, "PD damping, body")
+    kp_hand: float = const(20.0, "PD stiffness, fingers")
+    kd_hand: float = const(2.0, "PD damping, fingers")
+    action_scale_body: float = const(1.0, "k_s for the body (theta_hat = theta_ref + k_s a)")
+    action_scale_hand: float = const(0.5, "k_s for the hand")
+
+
+@dataclass
+class SimConfig:
+    sim_hz: int = const(120, "physics rate (supp. Simulation environment)")
+    policy_hz: int = const(30, "policy rate (Sec. 5.1)")
+    njmax: int = scale(400, "constraint buffer per world (NOTES.md)")
+    nconmax: int = scale(100, "contact buffer per world (NOTES.md)")
+    table_height: float = const(0.75, "table top height when the data gives none (m)")
+    object_density: float = const(500.0, "constant object density (kg/m^3, supp.)")
+
+
+@dataclass
+class PriorConfig:
+    num_envs: int = scale(8192, "parallel worlds (Sec. 5.1: 8192 for the priors)")
+    max_iterations: int = scale(40000, "PPO epochs (Sec. 5.1: 40k)")
+    steps_per_env: int = const(32, "rollout horizon per update (Sec. 5.1)")
+    learning_rate: float = const(2e-5, "Adam (Sec. 5.1)")
+    gamma: float = const(0.99, "discount (Sec. 5.1)")
+    lam: float = const(0.95, "GAE lambda (ASE default)")
+    actor_hidden: list = const([1024, 1024, 512, 512], "Sec. 4.1")
+    disc_hidden: list = const([1024, 1024, 512], "discriminator/encoder trunk (Sec. 4.1)")
+    latent_dim: int = const(64, "ASE default (SPEC decision 3)")
+    latent_steps_min: int = const(1, "latent resampled every randint(1,150) steps (ASE)")
+    latent_steps_max: int = const(150, "")
+    disc_reward_weight: float = const(0.5, "ASE default (SPEC decision 3)")
+    enc_reward_weight: float = const(0.5, "ASE default (SPEC decision 3)")
+    gradient_penalty: float = const(5.0, "ASE default")
+    logit_reg: float = const(0.01, "ASE default")
+    disc_weight_decay: float = const(1e-4, "ASE default")
+    disc_coef: float = const(5.0, "ASE default")
+    enc_coef: float = const(5.0, "ASE default")
+    diversity_bonus: float = const(0.01, "ASE default")
+    action_std: float = const(0.0550, "exp(-2.9), fixed (ASE)")
+    num_mini_batches: int = scale(16, "PPO minibatches (paper scale: 8192*32/16 = 16384 samples each, ASE)")
+    num_learning_epochs: int = const(6, "ASE default")
+    save_interval: int = scale(500, "checkpoint every N iterations")
+
+
+@dataclass
+class BodyPriorRewardConfig:
+    beta_b: float = const(0.2, "supp. body-prior trajectory reward")
+    beta_h: float = const(0.005, "supp.")
+    alpha_b: float = const(2.0, "supp.")
+    alpha_h: float = const(3.0, "supp.")
+    v_wrist_ref: float = const(0.8, "r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC decision 1)")
+    r_reg_cap: float = const(10.0, "")
+
+
+@dataclass
+class HOIRewardConfig:
+    w_task: float = const(0.9, "w_T (ASE high-level default, SPEC decision 3)")
+    w_style: float = const(0.1, "w_S")
+    beta_x: float = const(0.01, "m, static grasp position (supp.)")
+    beta_theta: float = const(0.1, "rad, static grasp rotation (supp.)")
+    beta_c: float = const(15.0, "contact force scale x object mass (supp.)")
+    beta_b: float = const(0.01, "HOI trajectory reward (supp.)")
+    beta_h: float = const(0.01, "")
+    alpha_b: float = const(1.25, "")
+    alpha_h: float = const(3.0, "")
+    alpha_s: float = const(0.008, "")
+
+
+@dataclass
+class HOIConfig:
+    num_envs: int = scale(2048, "Sec. 5.1: 2048")
+    max_iterations: int = scale(190000, "Sec. 5.1: 190k epochs")
+    stage1_fraction: float = const(0.5, "share of the iterations spent in stage 1 (object fixed)")
+    steps_per_env: int = const(32, "Sec. 5.1")
+    learning_rate: float = const(2e-5, "Sec. 5.1")
+    gamma: float = const(0.99, "Sec. 5.1")
+    actor_hidden: list = const([1024, 512, 256], "3-layer MLP (Sec. 4.2); sizes not given: ASE's high-level policy")
+    reference_noise_m: float = const(0.03, "uniform +-30 mm on hand pose references (supp.)")
+    target_noise_m: float = const(0.002, "uniform +-2 mm on trajectory targets (supp.)")
+    object_pos_noise_m: float = scale(0.05, "object position noise (not given: chosen)")
+    object_yaw_noise_rad: float = scale(0.5, "object yaw noise (not given: chosen)")
+    save_interval: int = scale(500, "")
+    reward: HOIRewardConfig = field(default_factory=HOIRewardConfig)
+
+
+@dataclass
+class EvalConfig:
+    success_hold_seconds: float = const(0.5, "object not dropped within 0.5 s (supp. Metric details)")
+    foot_skate_m_per_frame: float = const(0.01, "1 cm per frame, horizontal")
+    contact_m: float = const(0.005, "5 mm")
+    ttr_radius_m: float = const(0.12, "12 cm")
+    ttr_seconds: float = const(0.2, "within 0.2 s")
+    voxel_pitch_m: float = const(0.005, "IV voxel pitch (GraspTTA lineage)")
+    smoothing_sigma_frames: float = const(2.0, "Gaussian smoothing of the output (not given: chosen)")
+    max_test_clips: int = scale(0, "0 = all")
+
+
+@dataclass
+class VariantConfig:
+    name: str = "full"
+    decoupling: bool = True
+    two_stage: bool = True
+    target_guidance: bool = True
+
+
+@dataclass
+class Config:
+    profile: str = scale("smoke", "name of the scale profile")
+    run: RunConfig = field(default_factory=RunConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    humanoid: HumanoidConfig = field(default_factory=HumanoidConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    hand_prior: PriorConfig = field(default_factory=PriorConfig)
+    body_prior: PriorConfig = field(default_factory=PriorConfig)
+    fullbody_prior: PriorConfig = field(default_factory=PriorConfig)
+    body_prior_reward: BodyPriorRewardConfig = field(default_factory=BodyPriorRewardConfig)
+    hoi: HOIConfig = field(default_factory=HOIConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    variant: VariantConfig = field(default_factory=VariantConfig)

@@ -1,0 +1,132 @@
+"""The stage registry: the one source of truth for the DAG.
+
+The Snakefile builds its rules from ``concrete_stages(profile)``; ``dvc.yaml`` is generated from
+``concrete_stages(DVC_PROFILE)`` by ``fbg dvc-gen``. A stage is declared once, with path templates
+that may use ``{p}`` (profile), ``{v}`` (ablation variant) and ``{s}`` (test split); a stage with
+variants/splits expands into one concrete stage per combination.
+
+To add a stage: write ``stages/<name>.py`` (a thin command: read config, call the library, write
+outputs), append a ``Stage`` to ``STAGES`` below, run ``fbg dvc-gen`` and commit ``dvc.yaml``.
+``tests/test_pipeline.py`` fails while ``dvc.yaml`` is stale.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Optional
+
+# the profile whose stages dvc.yaml records (the default job; see README "DVC")
+DVC_PROFILE = "smoke"
+VARIANTS = ["none", "decoupling", "no_tguid", "full"]
+TEST_SPLITS = ["goal_test", "s10_test"]
+COMMON_DEPS = ["configs/base.yaml", "configs/profiles/{p}.yaml", "src/fullbody_grasp/config"]
+
+
+@dataclass(frozen=True)
+class Resources:
+    gpu: int = 0            # scheduling token only: the stage itself picks and checks the device
+    mem_mb: int = 4000
+    runtime_min: int = 30   # on the paper profile's hardware; smoke runs take seconds to minutes
+    threads: int = 1
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    doc: str
+    deps: list                      # input paths (templates), incl. code
+    outs: list                      # output paths (templates); a trailing '/' marks a directory
+    config_keys: list               # config sections read (recorded as DVC params of base.yaml)
+    metrics: list = field(default_factory=list)   # JSON metric files (also outs)
+    plots: list = field(default_factory=list)     # image/CSV plot files (also outs)
+    variants: bool = False          # one concrete stage per ablation variant
+    splits: bool = False            # one concrete stage per test split
+    resources: Resources = field(default_factory=Resources)
+    extra_args: str = ""
+
+
+@dataclass(frozen=True)
+class ConcreteStage:
+    rule: str                       # unique name: name[__variant][__split]
+    stage: str
+    cmd: str
+    deps: tuple
+    outs: tuple
+    metrics: tuple
+    plots: tuple
+    config_keys: tuple
+    resources: Resources
+    variant: Optional[str]
+    split: Optional[str]
+
+
+def _script(name: str) -> str:
+    return f"stages/{name}.py"
+
+
+STAGES: list[Stage] = [
+    Stage(
+        name="prepare_body_model",
+        doc="SMPL-X model: validate the user's SMPLX_NEUTRAL.npz, or write the synthetic stand-in; render it",
+        deps=["src/fullbody_grasp/bodymodel"],
+        outs=["results/{p}/body_model/"],
+        plots=["reports/{p}/figures/body_model.png"],
+        config_keys=["data", "run"],
+    ),
+    Stage(
+        name="prepare_dataset",
+        doc="GRAB sequences: index the user's GRAB tree, or generate GRAB-format synthetic sequences",
+        deps=["src/fullbody_grasp/data", "results/{p}/body_model/"],
+        outs=["results/{p}/dataset/"],
+        config_keys=["data", "run"],
+    ),
+    Stage(
+        name="preprocess",
+        doc="neutral-model motions, ground/object alignment, hand references, refinement, targets, windows",
+        deps=["src/fullbody_grasp/data", "results/{p}/body_model/", "results/{p}/dataset/"],
+        outs=["results/{p}/preprocessed/"],
+        metrics=["results/{p}/preprocessed_summary.json"],
+        config_keys=["data", "preprocess", "run"],
+    ),
+]
+
+
+def _fmt(t: str, p: str, v: Optional[str], s: Optional[str]) -> str:
+    return t.replace("{p}", p).replace("{v}", v or "").replace("{s}", s or "")
+
+
+def concrete_stages(profile: str, stages: Optional[list] = None) -> list[ConcreteStage]:
+    out = []
+    for st in stages if stages is not None else STAGES:
+        vs = VARIANTS if st.variants else [None]
+        ss = TEST_SPLITS if st.splits else [None]
+        for v, s in itertools.product(vs, ss):
+            rule = st.name + (f"__{v}" if v else "") + (f"__{s}" if s else "")
+            args = f"--profile {profile}" + (f" --variant {v}" if v else "") + (f" --split {s}" if s else "")
+            if st.extra_args:
+                args += " " + st.extra_args
+            deps = [_script(st.name)] + [_fmt(d, profile, v, s) for d in COMMON_DEPS + st.deps]
+            if v:
+                deps.append(_fmt("configs/ablations/{v}.yaml", profile, v, s))
+            out.append(ConcreteStage(
+                rule=rule, stage=st.name, cmd=f"python {_script(st.name)} {args}",
+                deps=tuple(dict.fromkeys(deps)),
+                outs=tuple(_fmt(o, profile, v, s) for o in st.outs),
+                metrics=tuple(_fmt(o, profile, v, s) for o in st.metrics),
+                plots=tuple(_fmt(o, profile, v, s) for o in st.plots),
+                config_keys=tuple(st.config_keys), resources=st.resources, variant=v, split=s))
+    return out
+
+
+def stage_by_name(name: str) -> Stage:
+    for st in STAGES:
+        if st.name == name:
+            return st
+    raise KeyError(f"unknown stage '{name}'; known: {', '.join(s.name for s in STAGES)}")
+
+
+def all_outputs(profile: str) -> list[str]:
+    paths = []
+    for cs in concrete_stages(profile):
+        paths += list(cs.outs) + list(cs.metrics) + list(cs.plots)
+    return paths
