@@ -126,6 +126,17 @@ eval:                      # supp. Metric details
   voxel_pitch_m: 0.005     # IV voxel pitch (GraspTTA lineage, NOTES.md)
   smoothing_sigma_frames: 2.0   # Gaussian smoothing (sigma not given: chosen)
   max_test_clips: 0        # scale; 0 = all
+  fs_reference_fps: 30.0   # FS "1 cm per frame" at GOAL's 30 fps (supp. cites GOAL); rescaled for other rates
+  ground_z_m: 0.0          # GRAB convention: z-up, floor at z = 0
+  success_support_tol_m: 0.01   # object resting on table/ground when its lowest point is within 1 cm (chosen)
+  interpenetration_frames: 5    # last 5 (approaching) / 5 evenly spaced (manipulation) frames (supp.)
+  winding_threshold: 0.5   # inside test = generalised winding number > 0.5 (robust on the open hand mesh)
+  ttr_mode: sequential     # Sec. 5.2: a target not reached in time fails, the next one is sampled; 'timed': window after each target's time
+  hand_joint_ids: [21, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54]  # right wrist + fingers (MANO-like region by LBS argmax)
+  baselines_dir: data/baselines  # scale; GOAL/IMoS outputs, format in docs/baselines.md; absent = "not provided"
+  baseline_phases: {goal: approaching, imos: manipulation}   # Sec. 5.3: GOAL until grasp, IMoS after grasp
+  baseline_splits: {goal: goal_test, imos: s10_test}         # Tab. 1: GOAL object split, IMoS subject s10
+  paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
 
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   name: full

@@ -172,6 +172,17 @@ class EvalConfig:
     voxel_pitch_m: float = const(0.005, "IV voxel pitch (GraspTTA lineage)")
     smoothing_sigma_frames: float = const(2.0, "Gaussian smoothing of the output (not given: chosen)")
     max_test_clips: int = scale(0, "0 = all")
+    fs_reference_fps: float = const(30.0, "frame rate at which '1 cm per frame' holds (GOAL's 30 fps)")
+    ground_z_m: float = const(0.0, "floor height (GRAB: z-up, floor at 0)")
+    success_support_tol_m: float = const(0.01, "object counts as resting on table/ground within this gap (chosen)")
+    interpenetration_frames: int = const(5, "IV/ID frames per phase (supp. Metric details)")
+    winding_threshold: float = const(0.5, "generalised winding number above which a point is inside")
+    ttr_mode: str = const("sequential", "'sequential' (next target after reach or timeout, Sec. 5.2) or 'timed'")
+    hand_joint_ids: list = const([21] + list(range(40, 55)), "SMPL-X joints whose LBS region is the right hand")
+    baselines_dir: str = scale("data/baselines", "folder of GOAL/IMoS outputs (docs/baselines.md)")
+    baseline_phases: dict = const({"goal": "approaching", "imos": "manipulation"}, "phase each baseline covers")
+    baseline_splits: dict = const({"goal": "goal_test", "imos": "s10_test"}, "test split each baseline uses")
+    paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
 
 
 @dataclass
