@@ -134,8 +134,7 @@ eval:                      # supp. Metric details
   ttr_mode: sequential     # Sec. 5.2: a target not reached in time fails, the next one is sampled; 'timed': window after each target's time
   hand_joint_ids: [21, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54]  # right wrist + fingers (MANO-like region by LBS argmax)
   baselines_dir: data/baselines  # scale; GOAL/IMoS outputs, format in docs/baselines.md; absent = "not provided"
-  baseline_phases: {goal: approaching, imos: manipulation}   # Sec. 5.3: GOAL until grasp, IMoS after grasp
-  baseline_splits: {goal: goal_test, imos: s10_test}         # Tab. 1: GOAL object split, IMoS subject s10
+  baselines: [[goal, approaching, goal_test], [imos, manipulation, s10_test]]  # [name, phase, split]: Sec. 5.3 / Tab. 1 (GOAL until grasp on the object split, IMoS after grasp on s10)
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
 
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml

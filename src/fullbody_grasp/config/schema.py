@@ -180,8 +180,8 @@ class EvalConfig:
     ttr_mode: str = const("sequential", "'sequential' (next target after reach or timeout, Sec. 5.2) or 'timed'")
     hand_joint_ids: list = const([21] + list(range(40, 55)), "SMPL-X joints whose LBS region is the right hand")
     baselines_dir: str = scale("data/baselines", "folder of GOAL/IMoS outputs (docs/baselines.md)")
-    baseline_phases: dict = const({"goal": "approaching", "imos": "manipulation"}, "phase each baseline covers")
-    baseline_splits: dict = const({"goal": "goal_test", "imos": "s10_test"}, "test split each baseline uses")
+    baselines: list = const([["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]],
+                            "[name, phase it covers, test split] per kinematic baseline (Sec. 5.3)")
     paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
 
 
