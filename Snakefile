@@ -18,7 +18,15 @@ def _io(paths):
 
 
 def _inputs(paths):
-    return [p.rstrip("/") for p in paths]
+    # a code folder counts through its files (a folder's mtime does not change when a file is edited)
+    out = []
+    for p in paths:
+        p = p.rstrip("/")
+        if p.startswith("src/") and Path(p).is_dir():
+            out += sorted(str(f) for f in Path(p).rglob("*.py"))
+        else:
+            out.append(p)
+    return out
 
 
 rule all:
