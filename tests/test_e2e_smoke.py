@@ -1,0 +1,57 @@
+"""End to end: the smoke DAG on a fresh copy of the repository.
+
+`snakemake all` completes; then `fbg align`; then `dvc status` is clean and `dvc repro` has
+nothing to do; and a second `snakemake all` has nothing to do either. Runs in a temporary copy
+(tracked files only) so it never touches the working tree's results/.
+"""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fullbody_grasp.config.loader import REPO_ROOT
+from fullbody_grasp.pipeline.registry import all_outputs
+
+pytestmark = pytest.mark.slow
+BIN = Path(sys.executable).parent
+
+
+def _run(cmd, cwd, timeout=1800):
+    env = dict(os.environ, PATH=f"{BIN}:{os.environ.get('PATH', '')}", GIT_PYTHON_REFRESH="quiet",
+               FBG_NO_PROGRESS="1")
+    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    assert r.returncode == 0, f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}"
+    return r.stdout + r.stderr
+
+
+@pytest.fixture(scope="module")
+def fresh_copy(tmp_path_factory):
+    dst = tmp_path_factory.mktemp("repo")
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO_ROOT,
+                           capture_output=True, text=True, check=True).stdout.split()
+    for f in files:
+        src = REPO_ROOT / f
+        if src.is_file():
+            (dst / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst / f)
+    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
+                ["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", "copy"]):
+        subprocess.run(cmd, cwd=dst, check=True, capture_output=True)
+    return dst
+
+
+def test_smoke_dag_end_to_end(fresh_copy):
+    d = fresh_copy
+    _run([str(BIN / "snakemake"), "all", "--cores", "2"], d)
+    for out in all_outputs("smoke"):
+        assert (d / out.rstrip("/")).exists(), f"snakemake all did not produce {out}"
+    _run([str(BIN / "fbg"), "align"], d)
+    status = _run([str(BIN / "dvc"), "status"], d)
+    assert "up to date" in status.lower() or "changed" not in status.lower(), status
+    repro = _run([str(BIN / "dvc"), "repro"], d)
+    assert "didn't change" in repro or "up to date" in repro.lower(), repro
+    again = _run([str(BIN / "snakemake"), "all", "--cores", "2", "-n"], d)
+    assert "Nothing to be done" in again, again
