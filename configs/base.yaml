@@ -116,6 +116,20 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     alpha_b: 1.25
     alpha_h: 3.0
     alpha_s: 0.008
+    r_x_w_all: 0.5         # r_x = 0.5 exp(-1.25 dx_1:J) + exp(-1.5 dx_1:1) (supp. Position Reward)
+    r_x_alpha_all: 1.25    # supp. Position Reward
+    r_x_alpha_wrist: 1.5   # supp. Position Reward
+    r_theta_alpha: 2.5     # r_theta = exp(-2.5 dq_h) (supp. Orientation Reward)
+    c_mask_alpha: 1.6      # r_c,mask = 1 - exp(-1.6 c_mask) (supp. Contact reward)
+    force_alpha: 0.25      # r_c,force = exp(0.25 eta_force) I (supp.; per joint, mean over target contacts: chosen)
+    contact_force_threshold: 0.0  # N; c_h = 1 when the net contact force > 0 (supp.)
+    reach_radius: 0.12     # m; wrist within this of a target -> next target (TTR radius, supp. Metric details; chosen)
+    hand_fd_order: 2       # r_reg: supp. prints t_ddot_h (2nd difference) while calling it jerk; 2 = as printed
+    eta_far: 0.5           # m; phase state 1/2 boundary (supp. Motion-Phase)
+    eta_near: 0.2          # m; phase state 2/3 boundary (supp.)
+    eta_rise: 0.03         # m; object raised > 3 cm (supp.)
+    eta_states: 6          # six states -> 0.0 .. 1.0 (supp.)
+    style_eps: 1.0e-4      # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
 
 eval:                      # supp. Metric details
   success_hold_seconds: 0.5

@@ -143,6 +143,20 @@ class HOIRewardConfig:
     alpha_b: float = const(1.25, "")
     alpha_h: float = const(3.0, "")
     alpha_s: float = const(0.008, "")
+    r_x_w_all: float = const(0.5, "r_x = 0.5 exp(-1.25 dx_all) + exp(-1.5 dx_wrist) (supp.)")
+    r_x_alpha_all: float = const(1.25, "supp.")
+    r_x_alpha_wrist: float = const(1.5, "supp.")
+    r_theta_alpha: float = const(2.5, "r_theta = exp(-2.5 dq) (supp.)")
+    c_mask_alpha: float = const(1.6, "r_c,mask = 1 - exp(-1.6 c_mask) (supp.)")
+    force_alpha: float = const(0.25, "r_c,force = exp(0.25 eta_force) (supp.)")
+    contact_force_threshold: float = const(0.0, "N; contact when force > this (supp.: > 0)")
+    reach_radius: float = const(0.12, "m; target reached -> next target (TTR radius, supp. metrics; chosen)")
+    hand_fd_order: int = const(2, "r_reg finite-difference order of t_h (supp. prints t_ddot_h)")
+    eta_far: float = const(0.5, "m; phase states (supp. Motion-Phase)")
+    eta_near: float = const(0.2, "m")
+    eta_rise: float = const(0.03, "m")
+    eta_states: int = const(6, "six states -> 0.0, 0.2, ..., 1.0")
+    style_eps: float = const(1e-4, "-log(max(1 - D, eps)) (ASE)")
 
 
 @dataclass

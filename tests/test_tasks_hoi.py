@@ -1,0 +1,145 @@
+import math
+
+import torch
+
+from fullbody_grasp.tasks import hoi as H
+from fullbody_grasp.tasks.rotations import quat_from_axis_angle
+
+torch.set_num_threads(1)
+
+
+def test_r_x_hand_computed():
+    x = torch.zeros(2, 3, 3)
+    x_bar = torch.zeros(2, 3, 3)
+    x_bar[1, 0, 0] = 0.004  # wrist 4 mm off in world 1
+    x_bar[1, 2, 1] = 0.5    # a finger far away (clamped to beta)
+    r = H.r_x(x_bar, x, beta_x=0.01, w_all=0.5, alpha_all=1.25, alpha_wrist=1.5)
+    # world 0: Delta_all = -0.03, Delta_wrist = -0.01
+    r0 = 0.5 * math.exp(1.25 * 0.03) + math.exp(1.5 * 0.01)
+    # world 1: wrist -0.006, joint1 -0.01, joint2 0 -> Delta_all = -0.016
+    r1 = 0.5 * math.exp(1.25 * 0.016) + math.exp(1.5 * 0.006)
+    assert torch.allclose(r, torch.tensor([r0, r1]), atol=1e-6)
+
+
+def test_r_theta_hand_computed():
+    ident = torch.tensor([0.0, 0.0, 0.0, 1.0]).expand(1, 2, 4)
+    q = torch.stack([quat_from_axis_angle(torch.tensor([1.0, 0.0, 0.0]), torch.tensor(0.08)),
+                     torch.tensor([0.0, 0.0, 0.0, 1.0])]).unsqueeze(0)
+    # mean angle 0.04 -> Delta = -0.06 -> exp(2.5 * 0.06)
+    r = H.r_theta(ident, q, beta_theta=0.1, alpha=2.5)
+    assert abs(r.item() - math.exp(0.15)) < 1e-4
+    far = quat_from_axis_angle(torch.tensor([1.0, 0.0, 0.0]), torch.tensor(1.0)).expand(1, 2, 4)
+    assert abs(H.r_theta(ident, far, 0.1, 2.5).item() - 1.0) < 1e-6
+
+
+def test_contact_mask_hand_computed_and_no_targets():
+    c_bar = torch.tensor([[1.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    c = torch.tensor([[1.0, 0.0, 1.0, 0.0], [1.0, 1.0, 1.0, 1.0]])
+    c_prev = torch.tensor([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]])
+    cm = H.c_mask(c_bar, c, c_prev)
+    assert torch.allclose(cm, torch.tensor([0.5 + 1.0, 0.0]))  # no target contacts -> 0
+    r = H.r_c_mask(c_bar, c, c_prev, alpha=1.6)
+    assert torch.allclose(r, torch.tensor([1 - math.exp(-1.6 * 1.5), 0.0]))
+    assert torch.equal(H.g_c(c_bar, c)[0], torch.tensor([1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+
+
+def test_contact_force_hand_computed():
+    c_bar = torch.tensor([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+    f = torch.tensor([[2.0, 0.0, 9.0], [5.0, 5.0, 5.0]])
+    c = H.contacts(f, threshold=0.0)
+    m = torch.tensor([0.2, 0.2])  # beta_c m = 3 N cap
+    r = H.r_c_force(f, c_bar, c, m, beta_c=15.0, alpha=0.25)
+    # world 0: joint 0 achieved with 2 N -> exp(0.5); joint 1 not touching; joint 2 not a target
+    assert torch.allclose(r, torch.tensor([math.exp(0.5) / 2.0, 0.0]), atol=1e-6)
+    f_big = torch.tensor([[50.0, 50.0, 0.0]])
+    r = H.r_c_force(f_big, c_bar[:1], H.contacts(f_big, 0.0), m[:1], 15.0, 0.25)
+    assert abs(r.item() - math.exp(0.25 * 3.0)) < 1e-5  # capped at beta_c m_o
+
+
+def test_no_table_contact():
+    fh = torch.tensor([3.0, 3.0, 0.0, 0.0])
+    ftab = torch.tensor([0.0, 1.0, 0.0, 1.0])
+    assert torch.equal(H.r_c_tab(fh, ftab, 0.0), torch.tensor([1.0, 0.0, 0.0, 0.0]))
+
+
+def test_r_c_sum():
+    c_bar = torch.tensor([[1.0, 0.0]])
+    f = torch.tensor([[1.0, 0.0]])
+    c = H.contacts(f, 0.0)
+    r = H.r_c(c_bar, c, c, f, torch.tensor([1.0]), torch.tensor([0.0]), alpha_mask=1.6, beta_c=15.0,
+              alpha_force=0.25, force_threshold=0.0)
+    assert abs(r.item() - ((1 - math.exp(-3.2)) + math.exp(0.25) + 1.0)) < 1e-5
+
+
+def test_targets_reached_and_next_sampled():
+    traj = torch.tensor([[[0.0, 0.0, 1.0], [0.0, 0.5, 1.0], [0.0, 1.0, 1.0]]]).expand(2, 3, 3)
+    idx = torch.tensor([0, 2])
+    tgt = H.current_targets(traj, idx)
+    wrist = torch.tensor([[0.0, 0.05, 1.0], [0.0, 1.0, 1.0]])
+    new = H.advance_targets(idx, tgt, wrist, n_targets=3, reach_radius=0.12)
+    assert torch.equal(new, torch.tensor([1, 3]))  # world 0 -> next target; world 1 finished
+    assert torch.equal(H.current_targets(traj, new), traj[0, [1, 2]])
+    # next target is 0.45 m away: not reached; the finished world stays finished (no double counting)
+    assert torch.equal(H.advance_targets(new, H.current_targets(traj, new), wrist, 3, 0.12), torch.tensor([1, 3]))
+    # r_xi counts successes: on target at both, beta 0.01
+    z = torch.zeros(1, 3)
+    r = H.r_xi(z, z, z, z, torch.tensor([4.0]), beta_b=0.01, beta_h=0.01, alpha_b=1.25, alpha_h=3.0, alpha_s=0.008)
+    assert abs(r.item() - (math.exp(0.0125) + math.exp(0.03) + 0.032)) < 1e-6
+
+
+def test_r_reg_hand_computed():
+    dt = 0.5
+    hist = torch.tensor([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [3.0, 0.0, 0.0]]])  # accel (3-2*1+0)/0.25 = 4
+    v = torch.tensor([[0.0, 0.3, 0.4]])
+    r = H.r_reg(v, hist, dt, order=2)
+    assert abs(r.item() - (math.exp(-0.5) + math.exp(-4.0))) < 1e-6
+    assert abs(H.finite_difference(hist, dt, 1)[0, 0].item() - 4.0) < 1e-6
+
+
+def test_eta_six_states():
+    d = torch.tensor([0.8, 0.3, 0.1, 0.05, 0.05, 0.05])
+    contact = torch.tensor([0, 0, 0, 1, 1, 1])
+    table = torch.tensor([1, 1, 1, 1, 0, 0])
+    rise = torch.tensor([0.0, 0.0, 0.0, 0.0, 0.01, 0.05])
+    e = H.eta(d, contact, table, rise, far=0.5, near=0.2, rise=0.03, n_states=6)
+    assert torch.allclose(e, torch.tensor([0.0, 0.2, 0.4, 0.6, 0.8, 1.0]))
+
+
+def test_style_and_total():
+    logits = torch.tensor([0.0, 100.0])
+    s = H.style_reward(logits, eps=1e-4)
+    assert torch.allclose(s, torch.tensor([math.log(2.0), -math.log(1e-4)]))
+    rs = H.r_S(logits, torch.zeros(2), 1e-4)
+    assert torch.allclose(rs, s + math.log(2.0))
+    assert torch.allclose(H.r_HO(torch.ones(2), rs, 0.9, 0.1), 0.9 + 0.1 * rs)
+    assert torch.allclose(H.r_T(*(torch.ones(1),) * 5), torch.tensor([5.0]))
+
+
+def test_goal_features():
+    q = quat_from_axis_angle(torch.tensor([[[0.0, 0.0, 1.0]]]), torch.tensor([[0.5]]))
+    assert torch.allclose(H.g_theta(q, q), torch.tensor([[[1.0, 0, 0, 0, 1.0, 0]]]), atol=1e-6)
+    a, b = torch.ones(2, 3), torch.zeros(2, 3)
+    assert torch.equal(H.g_xi(a, b, b, a), torch.cat([a, -a], -1))
+    assert torch.equal(H.g_x(a, b), a)
+
+
+def test_task_reward_terms_sum_with_config():
+    from fullbody_grasp.config import load_config
+    from fullbody_grasp.tasks.hoi_reward import HOIRewardInputs, task_reward_terms
+
+    cfg = load_config("smoke").hoi.reward
+    n, j = 2, 4
+    g = torch.Generator().manual_seed(0)
+    q = torch.nn.functional.normalize(torch.randn(n, j, 4, generator=g), dim=-1)
+    inp = HOIRewardInputs(
+        x_bar=torch.zeros(n, j, 3), x=torch.rand(n, j, 3, generator=g) * 0.02, q_bar=q, q=q,
+        c_bar=torch.tensor([[1.0, 1.0, 0, 0], [0, 0, 0, 0]]), f_h=torch.tensor([[1.0, 0, 0, 0], [0, 0, 0, 0]]),
+        c_prev=torch.zeros(n, j), m_o=torch.tensor([0.2, 0.2]), f_tab=torch.zeros(n),
+        t_b_target=torch.zeros(n, 3), t_b=torch.zeros(n, 3), t_h_target=torch.zeros(n, 3), t_h=torch.zeros(n, 3),
+        n_success=torch.tensor([0.0, 2.0]), v_o=torch.zeros(n, 3), t_h_history=torch.zeros(n, 3, 3))
+    t = task_reward_terms(inp, cfg, dt=1 / 30)
+    assert torch.allclose(t["r_T"], t["r_x"] + t["r_theta"] + t["r_c"] + t["r_xi"] + t["r_reg"])
+    assert torch.allclose(t["r_theta"], torch.full((n,), math.exp(2.5 * 0.1)), atol=1e-4)  # identical rotations
+    assert t["r_c_tab"].tolist() == [1.0, 0.0]   # world 1: no hand force
+    assert torch.allclose(t["r_reg"], torch.full((n,), 2.0))
+    assert abs(t["r_xi"][1] - t["r_xi"][0] - 2 * 0.008) < 1e-6
