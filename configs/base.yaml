@@ -55,6 +55,28 @@ sim:
   nconmax: 100             # scale; contacts per world (NOTES.md)
   table_height: 0.75       # m, used when the data gives no table pose
   object_density: 500.0    # kg/m^3, "constant density" (supp.; value not given: chosen)
+  hand_root_body: right_wrist   # MJCF body whose subtree is the right hand (sensing, hand DoF; SMPL-X joint 21)
+  table_size: [1.0, 0.8, 0.05]  # m, box extents when the data gives no table mesh (chosen)
+  humanoid_table_collision: false   # supp. "Simulation environment": humanoid-table collisions disabled
+  hand_prior_self_collision: true   # supp.: finger self-collisions on for the hand prior, off for HOI
+  friction: 1.0            # Coulomb mu of table/object (not given: chosen, MuJoCo default)
+  armature: 0.0            # minimum armature per actuated DoF (chosen; MJCF may set its own)
+  solver_iterations: 20    # MuJoCo Newton solver iterations (chosen: converges well before 20 here)
+  ls_iterations: 10        # MuJoCo line-search iterations (chosen)
+  cone: pyramidal          # MuJoCo friction cone (Newton default)
+  integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)
+  enable_multiccd: true    # up to 4 contacts per convex pair (NOTES.md: a single hull rests flat)
+  max_joint_speed: 1000.0  # NaN guard: worlds with |qd| above this are reset (chosen)
+
+objects:                   # supp.: decimated meshes, convex decomposition, mass = volume x density
+  target_faces: 2000       # scale; quadric decimation target (paper: "decimate", count not given: chosen)
+  coacd_threshold: 0.1     # scale; CoACD concavity threshold (CoACD default 0.05; chosen for speed)
+  coacd_max_convex_hull: 16        # scale; hulls per object cap (chosen)
+  coacd_preprocess_resolution: 30  # scale; CoACD manifold preprocessing (CoACD default 50)
+  coacd_resolution: 1000   # scale; CoACD sampling resolution (CoACD default 2000)
+  coacd_mcts_iterations: 60        # scale; CoACD MCTS iterations (CoACD default 150)
+  max_hull_vertices: 64    # vertices kept per hull (chosen)
+  seed: 0                  # CoACD seed
 
 # Priors (paper Sec. 4.1 and 5.1; ASE defaults where the paper is silent, SPEC d.3)
 hand_prior: &prior

@@ -92,6 +92,30 @@ class SimConfig:
     nconmax: int = scale(100, "contact buffer per world (NOTES.md)")
     table_height: float = const(0.75, "table top height when the data gives none (m)")
     object_density: float = const(500.0, "constant object density (kg/m^3, supp.)")
+    hand_root_body: str = const("right_wrist", "MJCF body whose subtree is the right hand (contact sensing, hand DoF)")
+    table_size: list = const([1.0, 0.8, 0.05], "table box full extents (m) when the data has no table mesh")
+    humanoid_table_collision: bool = const(False, "paper supp.: humanoid-table collisions disabled")
+    hand_prior_self_collision: bool = const(True, "paper supp.: finger self-collision on for the hand prior")
+    friction: float = const(1.0, "Coulomb friction of table and object shapes (not given: chosen)")
+    armature: float = const(0.0, "minimum joint armature (kg m^2) added to every actuated DoF")
+    solver_iterations: int = const(20, "MuJoCo Newton-solver iterations (chosen)")
+    ls_iterations: int = const(10, "MuJoCo line-search iterations (chosen)")
+    cone: str = const("pyramidal", "MuJoCo friction cone")
+    integrator: str = const("implicitfast", "MuJoCo integrator (implicit PD damping, NOTES.md)")
+    enable_multiccd: bool = const(True, "up to 4 contacts per convex pair: a single hull rests flat (NOTES.md)")
+    max_joint_speed: float = const(1000.0, "NaN guard: a world faster than this (rad/s or m/s) is reset")
+
+
+@dataclass
+class ObjectsConfig:
+    target_faces: int = scale(2000, "quadric decimation target (faces) of the visual/mass mesh")
+    coacd_threshold: float = scale(0.1, "CoACD concavity threshold (smaller = more hulls, slower)")
+    coacd_max_convex_hull: int = scale(16, "CoACD cap on hulls per object (-1 = none)")
+    coacd_preprocess_resolution: int = scale(30, "CoACD manifold preprocessing resolution")
+    coacd_resolution: int = scale(1000, "CoACD sampling resolution")
+    coacd_mcts_iterations: int = scale(60, "CoACD MCTS iterations")
+    max_hull_vertices: int = const(64, "vertices kept per hull (MuJoCo convex mesh limit is generous)")
+    seed: int = const(0, "CoACD seed (same seed -> same hulls)")
 
 
 @dataclass
@@ -215,6 +239,7 @@ class Config:
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
     humanoid: HumanoidConfig = field(default_factory=HumanoidConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    objects: ObjectsConfig = field(default_factory=ObjectsConfig)
     hand_prior: PriorConfig = field(default_factory=PriorConfig)
     body_prior: PriorConfig = field(default_factory=PriorConfig)
     fullbody_prior: PriorConfig = field(default_factory=PriorConfig)
