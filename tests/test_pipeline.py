@@ -27,10 +27,20 @@ def test_staleness_is_detected_when_a_stage_is_added():
     assert "new_stage" in text and "new_stage" not in (REPO_ROOT / "dvc.yaml").read_text()
 
 
-def test_every_stage_has_a_script_with_help():
-    for st in STAGES:
-        script = REPO_ROOT / "stages" / f"{st.name}.py"
-        assert script.is_file(), f"registry names {st.name} but {script} is missing"
+@pytest.mark.parametrize("name", [st.name for st in STAGES])
+def test_every_stage_has_a_script_with_help(name):
+    script = REPO_ROOT / "stages" / f"{name}.py"
+    assert script.is_file(), f"registry names {name} but {script} is missing"
+    r = subprocess.run([sys.executable, str(script), "--help"], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "--profile" in r.stdout, r.stderr[-2000:]
+
+
+def test_stage_rejects_config_typo_before_work(tmp_path):
+    """A typo fails with the key named, exit code 2, and nothing written."""
+    name = STAGES[0].name
+    r = subprocess.run([sys.executable, f"stages/{name}.py", "--profile", "smoke", "--set", "hand_prior.lr_typo=1"],
+                       cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "hand_prior.lr_typo" in r.stderr
 
 
 def test_rule_names_unique_and_outputs_under_profile():
