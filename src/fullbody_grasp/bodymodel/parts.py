@@ -3,7 +3,7 @@
 A part is a closed, genus-0 surface swept along a polyline of key points with an elliptical
 cross-section (half-widths ``a`` along the projected reference axis, ``b`` across it) that varies
 linearly between keys, closed by elliptical caps of length ``cap`` at both ends (ring radii shrink
-as sqrt(1 - (u/cap)^2), a half ellipsoid) and one pole vertex per end. Each interval between
+as sqrt(1 - (u/cap)^2), a half ellipsoid; rings equally spaced in angle there) and one pole vertex per end. Each interval between
 consecutive keys is a *bone* owned by one SMPL-X joint (the joint whose rotation moves it, as in
 SMPL: the upper arm belongs to the shoulder); skinning weights ramp linearly from one owner to the
 next over ``blend`` x local radius either side of a key, which is what makes LBS bend an elbow
@@ -84,7 +84,12 @@ def build_part(part: Part, n_joints: int) -> PartMesh:
     keys = np.asarray(part.keys, float)
     s_keys = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(keys, axis=0), axis=1))])
     length = s_keys[-1]
-    u = np.linspace(-part.cap0, length + part.cap1, part.rings + 2)[1:-1]  # ring parameters
+    # rings equally spaced along the profile: quarter arcs (pi/2 cap) over the caps, so they round off
+    c0, c1 = 0.5 * np.pi * part.cap0, 0.5 * np.pi * part.cap1
+    q = np.linspace(0.0, c0 + length + c1, part.rings + 2)[1:-1]
+    u = np.where(q < c0, -part.cap0 * np.cos(q / max(part.cap0, 1e-12)),
+                 np.where(q > c0 + length, length + part.cap1 * np.sin((q - c0 - length) / max(part.cap1, 1e-12)),
+                          q - c0))
     s = np.clip(u, 0.0, length)
     tang = _unit(_interp(s_keys, _key_tangents(keys), s))
     t_end = np.where(u < 0, u, np.where(u > length, u - length, 0.0))

@@ -13,6 +13,7 @@ from .skeleton import (JOINT_INDEX as JI, NUM_BETAS, NUM_DYNAMIC_LANDMARKS, NUM_
 POSE_BULGE_M = 0.01          # outward bulge at 90 deg flexion x 1/(1-cos 90) (pose correctives)
 HAND_MEAN_CURL_RAD = 0.15    # relaxed curl of every finger joint in the hand mean
 THUMB_PCA_WEIGHT = 0.7       # the thumb's share in the grasp component
+THUMB_OPPOSITION_TARGET = (0.10, -0.05, 0.0)  # wrist frame (left hand): curled fingertips
 BUMP_CUTOFF_SIGMA = 3.0      # random shape bumps are cut to zero beyond 3 sigma
 _HAND_ORDER = ["index", "middle", "pinky", "ring", "thumb"]
 
@@ -82,15 +83,18 @@ def pose_dirs(weights: np.ndarray, radial: np.ndarray) -> np.ndarray:
 
 def flexion_axes(side: str) -> np.ndarray:
     """(15, 3) flexion axis of every hand joint (SMPL-X order): d x n, finger direction d and the
-    palm normal n = -y of the T-pose, so a positive angle curls the finger towards the palm."""
+    palm normal n = -y of the T-pose, so a positive angle curls the finger towards the palm; for
+    the thumb n points from its base to where the curled fingertips meet it (opposition)."""
     from .skeleton import HAND
-    n = np.array([0.0, -1.0, 0.0])
+    mirror = np.array([-1.0, 1.0, 1.0]) if side == "right" else np.ones(3)
     axes = []
     for f in _HAND_ORDER:
-        d = np.asarray(HAND[f][1], float)
+        d = np.asarray(HAND[f][1], float) * mirror
         d = d / np.linalg.norm(d)
-        if side == "right":
-            d = d * np.array([-1.0, 1.0, 1.0])
+        n = np.array([0.0, -1.0, 0.0])
+        if f == "thumb":
+            n = (np.asarray(THUMB_OPPOSITION_TARGET) - np.asarray(HAND[f][0])) * mirror
+            n = n / np.linalg.norm(n)
         a = np.cross(d, n)
         axes += [a / np.linalg.norm(a)] * 3
     return np.stack(axes)
