@@ -1,0 +1,1 @@
+"""Reports: the paper's tables as LaTeX (``tables``, ``latex``) and figures (``figures``)."""

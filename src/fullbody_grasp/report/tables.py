@@ -1,0 +1,240 @@
+"""The paper's tables regenerated from our metrics files (layout: ``eval.results``).
+
+| file | paper | rows <- metrics file (phase) |
+|---|---|---|
+| tab_evaluation.tex | Tab. 1 | GT, GOAL, Ours on goal_test (approaching); GT, IMoS, Ours on s10_test and Ours on goal_test (manipulation) |
+| tab_ablation.tex | Tab. 3 | variants none / decoupling / no_tguid / full on goal_test (manipulation): success, TTR |
+| tab_no_smoothing.tex | Tab. 4 (supp.) | full, unsmoothed vs smoothed, the three blocks of Tab. 1 |
+| tab_trajectory_per_object.tex | Tab. 5 (supp.) | full on goal_test, per object: success, TTR |
+| tab_related.txt / .tex | Tab. 2 | the paper's method comparison (a literature table: printed, not computed) |
+
+Each also exists as ``*_vs_paper.tex`` with the paper's printed numbers (``configs/paper_reported.yaml``)
+in columns labelled "paper" beside ours. Bold follows the paper: best of ours per block for
+Success/TTR (higher) and GD/FS/IV/ID (lower); CR is never bold (the paper bolds none: it does not
+rank grasps); Tab. 5 has no bold (the paper has none).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import yaml
+
+from ..eval import results
+from .latex import Column, Row, Section, document, escape, fmt, render
+
+VARIANTS = ["none", "decoupling", "no_tguid", "full"]          # Tab. 3 rows, in order
+SPLITS = ["goal_test", "s10_test"]
+OURS = "full"
+ABLATION_SPLIT = "goal_test"     # Tab. 3's full row (0.79 / 0.85) is Tab. 1's GOAL-test manipulation row
+PER_OBJECT_SPLIT = "goal_test"   # Tab. 5: "our method on the GOAL test set"
+TABLES = ["tab_evaluation", "tab_ablation", "tab_no_smoothing", "tab_trajectory_per_object"]
+
+
+@dataclass
+class MetricsSet:
+    """Every metrics document a table may use (None where the file is absent)."""
+    profile: str
+    eval_root: Path
+    ours: dict = field(default_factory=dict)           # (variant, split) -> doc
+    ground_truth: dict = field(default_factory=dict)   # split -> doc
+    baselines: dict = field(default_factory=dict)      # (name, split) -> doc
+
+    def found(self) -> list[dict]:
+        return [d for d in [*self.ours.values(), *self.ground_truth.values(), *self.baselines.values()] if d]
+
+
+def load_metrics_set(eval_root: Path, profile: str, baselines: list) -> MetricsSet:
+    """Read results/<profile>/eval/** (``baselines``: [[name, phase, split], ...] = cfg.eval.baselines)."""
+    ms = MetricsSet(profile=profile, eval_root=Path(eval_root))
+    for v in VARIANTS:
+        for s in SPLITS:
+            ms.ours[(v, s)] = results.load(results.ours_path(eval_root, v, s))
+    for s in SPLITS:
+        ms.ground_truth[s] = results.load(results.ground_truth_path(eval_root, s))
+    for name, _phase, split in baselines:
+        ms.baselines[(name, split)] = results.load(results.baseline_path(eval_root, name, split))
+    return ms
+
+
+def load_paper_reported(path: Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: the paper's numbers are missing; restore configs/paper_reported.yaml "
+                                f"from git or set eval.paper_reported")
+    data = yaml.safe_load(path.read_text())
+    for key in ("tab_evaluation", "tab_ablation", "tab_no_smoothing", "tab_trajectory_per_object", "tab_related"):
+        if key not in (data or {}):
+            raise ValueError(f"{path}: missing table '{key}'")
+    return data
+
+
+def _values(doc: Optional[dict], phase: str, group: str = "phases") -> Optional[dict]:
+    """Metric values of one phase; None = not provided; {} = provided but phase not scored."""
+    if doc is None or not doc.get("provided", False):
+        return None
+    return dict((doc.get(group) or {}).get(phase) or {})
+
+
+def _sources(docs: list) -> str:
+    found = sorted({str(d.get("data_source")) for d in docs if d and d.get("provided")})
+    return ", ".join(found) if found else "none (no metrics files found)"
+
+
+def _caption(title: str, ms: MetricsSet, docs: list, paper_table: str, with_paper: bool, note: str = "") -> str:
+    text = (f"\\textbf{{{title}}} Profile: {escape(ms.profile)}; data: {escape(_sources(docs))}; "
+            f"metrics: results/{escape(ms.profile)}/eval. ")
+    text += "--: not applicable or not computed; not provided: no outputs for that method. "
+    if with_paper:
+        text += f"Columns ``paper'': the numbers printed in Braun et al., 3DV 2024, {paper_table} (GRAB data). "
+    return text + note
+
+
+def _gd_cell(values: dict, decimals: int) -> Optional[str]:
+    gd = fmt(values.get("gd"), decimals)
+    if gd is None:
+        return None
+    sim = fmt(values.get("gd_sim"), decimals)
+    return f"{gd}/{sim}*" if sim is not None else gd
+
+
+EVAL_COLUMNS = [
+    Column("success", r"Success ($\uparrow$)", 2, "higher"),
+    Column("gd", r"GD [mm] ($\downarrow$)", 1, "lower", _gd_cell),
+    Column("fs", r"FS [\%] ($\downarrow$)", 1, "lower"),
+    Column("iv", r"IV [cm$^3$] ($\downarrow$)", 2, "lower"),
+    Column("id", r"ID [mm] ($\downarrow$)", 1, "lower"),
+    Column("ttr", r"TTR ($\uparrow$)", 2, "higher"),
+    Column("cr", "CR", 3, None),
+]
+NOSMOOTH_COLUMNS = [c for c in EVAL_COLUMNS if c.key in ("gd", "fs", "iv", "id", "cr")]
+NOSMOOTH_COLUMNS = [Column("gd", c.header, c.decimals, c.better) if c.key == "gd" else c for c in NOSMOOTH_COLUMNS]
+SUCCESS_TTR = [Column("success", r"Success $\uparrow$", 2, "higher"), Column("ttr", r"TTR $\uparrow$", 2, "higher")]
+
+
+def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
+    """Tab. 1: phases x methods x Success/GD/FS/IV/ID/TTR/CR."""
+    P = paper["tab_evaluation"]
+    gt_g, gt_s = ms.ground_truth.get("goal_test"), ms.ground_truth.get("s10_test")
+    goal, imos = ms.baselines.get(("goal", "goal_test")), ms.baselines.get(("imos", "s10_test"))
+    our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
+
+    def label(name: str, doc: Optional[dict]) -> str:
+        """Beside the paper's columns the row stays, so its label says when ours is missing."""
+        provided = doc is not None and doc.get("provided", False)
+        return name if provided or not with_paper else f"{name} [not provided]"
+    approaching = Section("Approaching", [[
+        Row([label("Ground-truth", gt_g)], _values(gt_g, "approaching"), P["approaching"]["ground_truth"]),
+        Row([label("GOAL", goal)], _values(goal, "approaching"), P["approaching"]["goal"]),
+        Row([label("Ours", our_g)], _values(our_g, "approaching"), P["approaching"]["ours"])]])
+    manipulation = Section("Manipulation", [[
+        Row([label("Ground-truth (S10 test set)", gt_s)], _values(gt_s, "manipulation"), P["manipulation_s10"]["ground_truth"]),
+        Row([label("IMoS (S10 test set)", imos)], _values(imos, "manipulation"), P["manipulation_s10"]["imos"]),
+        Row([label("Ours (S10 test set)", our_s)], _values(our_s, "manipulation"), P["manipulation_s10"]["ours"])], [
+        Row([label("Ours (GOAL test set)", our_g)], _values(our_g, "manipulation"), P["manipulation_goal"]["ours"])]])
+    note = ("Ours: variant full. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
+            "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
+    cap = _caption("Evaluation (Tab. 1).", ms, [gt_g, gt_s, goal, imos, our_g, our_s], "Tab. 1", with_paper, note)
+    return render(EVAL_COLUMNS, ["Method"], [approaching, manipulation], cap,
+                  "tab:motion_synthesis" + ("_vs_paper" if with_paper else ""), with_paper, star=True)
+
+
+_CHECK, _CROSS = r"$\checkmark$", r"$\times$"
+
+
+def tab_ablation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
+    """Tab. 3: the four variants' success and TTR (GOAL test set, manipulation)."""
+    rows, docs = [], []
+    for v, p in zip(VARIANTS, paper["tab_ablation"]):
+        doc = ms.ours.get((v, ABLATION_SPLIT))
+        docs.append(doc)
+        flags = [p["decoupling"], p["two_stage"], p["target_guidance"]]
+        rows.append(Row([_CHECK if f else _CROSS for f in flags], _values(doc, "manipulation"), p))
+    note = (f"Rows: variants {escape(', '.join(VARIANTS))} (configs/ablations/), {escape(ABLATION_SPLIT)} split, "
+            "manipulation phase.")
+    cap = _caption("Ablations (Tab. 3).", ms, docs, "Tab. 3", with_paper, note)
+    return render(SUCCESS_TTR, [r"\textit{decoupling}", r"\textit{two-stage}", r"\textit{t-guid.}"],
+                  [Section(None, [rows])], cap, "tab:ablation" + ("_vs_paper" if with_paper else ""), with_paper,
+                  lead_align="c")
+
+
+def tab_no_smoothing(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
+    """Tab. 4 (supp.): our method with and without Gaussian smoothing."""
+    P = paper["tab_no_smoothing"]
+    our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
+
+    def pair(name, doc, phase, key):
+        return [Row([f"Ours w/o smoothing{name}"], _values(doc, phase, "phases_unsmoothed"), P[key]["ours_without_smoothing"]),
+                Row([f"Ours{name}"], _values(doc, phase), P[key]["ours"])]
+    sections = [Section("Approaching", [pair("", our_g, "approaching", "approaching")]),
+                Section("Manipulation", [pair(" (S10 test set)", our_s, "manipulation", "manipulation_s10"),
+                                         pair(" (GOAL test set)", our_g, "manipulation", "manipulation_goal")])]
+    note = "Success and TTR are measured in the simulator and do not depend on the smoothing."
+    cap = _caption("Evaluation without smoothing (Tab. 4, supp.).", ms, [our_g, our_s], "supp. Tab. 4", with_paper, note)
+    return render(NOSMOOTH_COLUMNS, ["Method"], sections, cap,
+                  "tab:no_smoothing" + ("_vs_paper" if with_paper else ""), with_paper, star=True)
+
+
+def tab_trajectory_per_object(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
+    """Tab. 5 (supp.): success and TTR per GOAL test object."""
+    P = paper["tab_trajectory_per_object"]
+    doc = ms.ours.get((OURS, PER_OBJECT_SPLIT))
+    ours = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else None
+    objects = sorted(set(P) | set(ours or {}))
+    rows = [[Row([escape(o)], None if ours is None else dict(ours.get(o) or {}), P.get(o))] for o in objects]
+    cols = [Column(c.key, c.header, c.decimals, None) for c in SUCCESS_TTR]   # the paper bolds nothing here
+    cap = _caption("Success and trajectory targets reached per object (Tab. 5, supp.).", ms, [doc],
+                   "supp. Tab. 5", with_paper, f"Ours: variant full, {escape(PER_OBJECT_SPLIT)} split.")
+    return render(cols, ["Object"], [Section(None, rows)], cap,
+                  "tab:trajectory_per_object" + ("_vs_paper" if with_paper else ""), with_paper)
+
+
+_RELATED_COLS = ["Full Body", "Physics", "Whole Interaction", "Dexterous Grasping"]
+
+
+def tab_related_text(paper: dict) -> str:
+    """Tab. 2 as plain text: the paper's method comparison (a literature table, not computed)."""
+    rows = paper["tab_related"]
+    w = max(len(m) for m in rows) + 2
+    out = ["Tab. 2 (method comparison), as printed in Braun et al., 3DV 2024 (not computed by this project)", "",
+           "Method".ljust(w) + " | " + " | ".join(_RELATED_COLS)]
+    out.append("-" * len(out[-1]))
+    for m, flags in rows.items():
+        cells = " | ".join(("yes" if f else "no").center(len(c)) for c, f in zip(_RELATED_COLS, flags))
+        out.append((m.ljust(w) + " | " + cells).rstrip())
+    return "\n".join(out) + "\n"
+
+
+def tab_related_tex(paper: dict) -> str:
+    lines = ["% generated by fullbody_grasp.report.tables; needs booktabs, amssymb", r"\begin{table}[t]", r"\centering",
+             r"\begin{tabular}{@{}lcccc@{}}", r"\toprule", "Method & " + " & ".join(_RELATED_COLS) + r" \\ \midrule"]
+    for m, flags in paper["tab_related"].items():
+        lines.append(escape(m) + " & " + " & ".join(_CHECK if f else _CROSS for f in flags) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}",
+              r"\caption{\textbf{Method comparison (Tab. 2).} As printed in the paper; not computed.}",
+              r"\label{tab:related_work}", r"\end{table}", ""]
+    return "\n".join(lines)
+
+
+BUILDERS = {"tab_evaluation": tab_evaluation, "tab_ablation": tab_ablation,
+            "tab_no_smoothing": tab_no_smoothing, "tab_trajectory_per_object": tab_trajectory_per_object}
+
+
+def write_tables(ms: MetricsSet, paper: dict, out_dir: Path) -> list[Path]:
+    """Write every table (ours and vs-paper), Tab. 2, and ``tables.tex`` that inputs them all."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in TABLES:
+        for suffix, wp in (("", False), ("_vs_paper", True)):
+            p = out_dir / f"{name}{suffix}.tex"
+            p.write_text(BUILDERS[name](ms, paper, with_paper=wp))
+            written.append(p)
+    (out_dir / "tab_related.txt").write_text(tab_related_text(paper))
+    (out_dir / "tab_related.tex").write_text(tab_related_tex(paper))
+    written += [out_dir / "tab_related.txt", out_dir / "tab_related.tex"]
+    inputs = [p.stem for p in written if p.suffix == ".tex"]
+    (out_dir / "tables.tex").write_text(document(inputs))
+    written.append(out_dir / "tables.tex")
+    return written
