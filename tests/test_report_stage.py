@@ -30,7 +30,7 @@ def test_help():
 
 def test_missing_inputs_fail_with_the_list(tmp_path, monkeypatch):
     mod = _stage(tmp_path, monkeypatch)
-    with pytest.raises(FileNotFoundError, match=r"12 metrics file\(s\) missing.*evaluate_baselines \(imos, s10_test\)"):
+    with pytest.raises(FileNotFoundError, match=r"(?s)12 metrics file\(s\) missing.*evaluate_baselines \(imos, s10_test\)"):
         mod.main(["--profile", "smoke"])
     assert not (tmp_path / "paper_tables" / "smoke").exists()        # nothing partial written
 
