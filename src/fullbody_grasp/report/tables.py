@@ -113,30 +113,39 @@ NOSMOOTH_COLUMNS = [Column("gd", c.header, c.decimals, c.better) if c.key == "gd
 SUCCESS_TTR = [Column("success", r"Success $\uparrow$", 2, "higher"), Column("ttr", r"TTR $\uparrow$", 2, "higher")]
 
 
-def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
-    """Tab. 1: phases x methods x Success/GD/FS/IV/ID/TTR/CR."""
+def evaluation_rows(ms: MetricsSet, paper: dict) -> list:
+    """Tab. 1's rows: [(section, group, label, our doc, our values | None, paper values)]."""
     P = paper["tab_evaluation"]
     gt_g, gt_s = ms.ground_truth.get("goal_test"), ms.ground_truth.get("s10_test")
     goal, imos = ms.baselines.get(("goal", "goal_test")), ms.baselines.get(("imos", "s10_test"))
     our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
+    spec = [("Approaching", 0, "Ground-truth", gt_g, "approaching", P["approaching"]["ground_truth"]),
+            ("Approaching", 0, "GOAL", goal, "approaching", P["approaching"]["goal"]),
+            ("Approaching", 0, "Ours", our_g, "approaching", P["approaching"]["ours"]),
+            ("Manipulation", 0, "Ground-truth (S10 test set)", gt_s, "manipulation", P["manipulation_s10"]["ground_truth"]),
+            ("Manipulation", 0, "IMoS (S10 test set)", imos, "manipulation", P["manipulation_s10"]["imos"]),
+            ("Manipulation", 0, "Ours (S10 test set)", our_s, "manipulation", P["manipulation_s10"]["ours"]),
+            ("Manipulation", 1, "Ours (GOAL test set)", our_g, "manipulation", P["manipulation_goal"]["ours"])]
+    return [(sec, g, name, doc, _values(doc, phase), pv) for sec, g, name, doc, phase, pv in spec]
 
-    def label(name: str, doc: Optional[dict]) -> str:
-        """Beside the paper's columns the row stays, so its label says when ours is missing."""
+
+def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
+    """Tab. 1: phases x methods x Success/GD/FS/IV/ID/TTR/CR."""
+    sections: dict = {}
+    docs = []
+    for sec, g, name, doc, values, pv in evaluation_rows(ms, paper):
+        docs.append(doc)
         provided = doc is not None and doc.get("provided", False)
-        return name if provided or not with_paper else f"{name} [not provided]"
-    approaching = Section("Approaching", [[
-        Row([label("Ground-truth", gt_g)], _values(gt_g, "approaching"), P["approaching"]["ground_truth"]),
-        Row([label("GOAL", goal)], _values(goal, "approaching"), P["approaching"]["goal"]),
-        Row([label("Ours", our_g)], _values(our_g, "approaching"), P["approaching"]["ours"])]])
-    manipulation = Section("Manipulation", [[
-        Row([label("Ground-truth (S10 test set)", gt_s)], _values(gt_s, "manipulation"), P["manipulation_s10"]["ground_truth"]),
-        Row([label("IMoS (S10 test set)", imos)], _values(imos, "manipulation"), P["manipulation_s10"]["imos"]),
-        Row([label("Ours (S10 test set)", our_s)], _values(our_s, "manipulation"), P["manipulation_s10"]["ours"])], [
-        Row([label("Ours (GOAL test set)", our_g)], _values(our_g, "manipulation"), P["manipulation_goal"]["ours"])]])
+        # beside the paper's columns the row stays, so its label says when ours is missing
+        label = name if provided or not with_paper else f"{name} [not provided]"
+        groups = sections.setdefault(sec, [])
+        while len(groups) <= g:
+            groups.append([])
+        groups[g].append(Row([label], values, pv))
     note = ("Ours: variant full. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
             "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
-    cap = _caption("Evaluation (Tab. 1).", ms, [gt_g, gt_s, goal, imos, our_g, our_s], "Tab. 1", with_paper, note)
-    return render(EVAL_COLUMNS, ["Method"], [approaching, manipulation], cap,
+    cap = _caption("Evaluation (Tab. 1).", ms, docs, "Tab. 1", with_paper, note)
+    return render(EVAL_COLUMNS, ["Method"], [Section(t, gs) for t, gs in sections.items()], cap,
                   "tab:motion_synthesis" + ("_vs_paper" if with_paper else ""), with_paper, star=True)
 
 
