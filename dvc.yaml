@@ -56,3 +56,19 @@ stages:
     metrics:
     - results/smoke/preprocessed_summary.json:
         cache: false
+  prepare_objects:
+    cmd: python stages/prepare_objects.py --profile smoke
+    deps:
+    - stages/prepare_objects.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/objects
+    - results/smoke/dataset
+    params:
+    - configs/base.yaml:
+      - objects
+      - sim
+    outs:
+    - results/smoke/objects:
+        cache: false

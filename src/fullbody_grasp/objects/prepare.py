@@ -161,5 +161,6 @@ def table_box(src: Path) -> dict:
     """The table as a box: the axis-aligned extents of the data's table mesh (paper: "a floating box")."""
     m = load_mesh(src)
     b = m.bounds
-    return {"source_mesh": str(src), "extents": (b[1] - b[0]).tolist(), "center": ((b[0] + b[1]) / 2).tolist(),
-            "top_z_local": float(b[1][2])}
+    c = (b[0] + b[1]) / 2
+    return {"source_mesh": str(src), "extents": (b[1] - b[0]).tolist(), "center": c.tolist(),
+            "top_center_local": [float(c[0]), float(c[1]), float(b[1][2])]}

@@ -88,6 +88,13 @@ STAGES: list[Stage] = [
         metrics=["results/{p}/preprocessed_summary.json"],
         config_keys=["data", "preprocess", "run"],
     ),
+    Stage(
+        name="prepare_objects",
+        doc="object meshes for simulation: decimation, mass = volume x density, CoACD convex hulls, table box",
+        deps=["src/fullbody_grasp/objects", "results/{p}/dataset/"],
+        outs=["results/{p}/objects/"],
+        config_keys=["objects", "sim"],
+    ),
 ]
 
 
