@@ -72,3 +72,19 @@ stages:
     outs:
     - results/smoke/objects:
         cache: false
+  build_humanoid:
+    cmd: python stages/build_humanoid.py --profile smoke
+    deps:
+    - stages/build_humanoid.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/humanoid
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    params:
+    - configs/base.yaml:
+      - humanoid
+    outs:
+    - results/smoke/humanoid:
+        cache: false

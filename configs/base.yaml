@@ -47,6 +47,61 @@ humanoid:
   kd_hand: 2.0
   action_scale_body: 1.0   # k_s, theta_hat = theta_ref + k_s a (paper Sec. 4.1; value not given)
   action_scale_hand: 0.5
+  # bodies (paper supp. "Simulation environment"): no jaw, eyes or left-hand fingers (their vertices
+  # join the head / left wrist). The paper's 57 body + 48 finger DoF: 48 = right wrist + 15 right
+  # finger joints (16 x 3); 57 = 19 of the 20 remaining non-root body joints: we weld the left wrist
+  # (its hand has no fingers; the paper does not say which joint it left out: chosen, docs/decisions.md)
+  drop_joint_prefixes: [jaw, left_eye, right_eye, left_index, left_middle, left_pinky, left_ring, left_thumb]
+  welded_joints: [left_wrist]
+  collision_shapes:        # paper supp.: boxes, cylinders, capsules; hulls for ankles and feet (kinds chosen)
+    pelvis: box
+    spine: box             # spine1..3
+    neck: cylinder
+    head: box
+    collar: capsule
+    shoulder: capsule
+    elbow: capsule
+    wrist: box             # the palm
+    hip: capsule
+    knee: capsule
+    ankle: hull
+    foot: hull
+    index: capsule
+    middle: capsule
+    pinky: capsule
+    ring: capsule
+    thumb: capsule
+  # wide anatomical limits (deg; left side, hinges x, y, z; right side mirrored) used only when no
+  # preprocessed data is given (the paper takes limits from the data); chosen
+  default_limits_deg:
+    spine: [[-60, 60], [-60, 60], [-60, 60]]
+    neck: [[-60, 60], [-70, 70], [-50, 50]]
+    head: [[-60, 60], [-70, 70], [-50, 50]]
+    collar: [[-30, 30], [-30, 30], [-30, 30]]
+    shoulder: [[-90, 90], [-135, 60], [-100, 90]]   # z < 0 lowers the arm, y < 0 swings it forward
+    elbow: [[-90, 90], [-150, 10], [-20, 20]]       # y < 0 bends the elbow
+    wrist: [[-90, 90], [-45, 45], [-80, 80]]
+    hip: [[-130, 30], [-45, 45], [-30, 60]]         # x < 0 lifts the thigh forward
+    knee: [[-10, 150], [-20, 20], [-10, 10]]        # x > 0 bends the knee
+    ankle: [[-50, 50], [-30, 30], [-30, 30]]
+    foot: [[-45, 45], [-10, 10], [-10, 10]]
+    index1: [[-15, 15], [-25, 25], [-100, 20]]      # z < 0 flexes the left fingers (mirrored: z > 0 right)
+    middle1: [[-15, 15], [-25, 25], [-100, 20]]
+    pinky1: [[-15, 15], [-25, 25], [-100, 20]]
+    ring1: [[-15, 15], [-25, 25], [-100, 20]]
+    index: [[-15, 15], [-10, 10], [-110, 10]]       # joints 2 and 3
+    middle: [[-15, 15], [-10, 10], [-110, 10]]
+    pinky: [[-15, 15], [-10, 10], [-110, 10]]
+    ring: [[-15, 15], [-10, 10], [-110, 10]]
+    thumb: [[-90, 90], [-90, 90], [-90, 90]]
+  limit_stat: minmax       # the data's min/max hinge angles (+ margin); 'percentile' uses pose_stats' 1/99 %
+  pd_gain_mode: natural_frequency   # k_p, k_d not given (SPEC d.3): kp = I w^2, kd = 2 zeta I w (humanoid/gains.py)
+  pd_omega_body: 25.0      # rad/s; hips get ~900 N m/rad (ProtoMotions legs: 800, NOTES.md); chosen
+  pd_omega_hand: 25.0      # rad/s, fingers (chosen)
+  pd_zeta: 1.0             # critical damping (chosen)
+  armature_body: 0.01      # kg m^2, stabilises light distal joints at 120 Hz (chosen)
+  armature_hand: 0.001     # kg m^2, fingers: ~0.65 N m/rad per finger joint at w = 25 (chosen)
+  rest_contact_margin_m: 0.002   # body pairs touching at rest are excluded from self-collision (chosen)
 
 sim:
   sim_hz: 120              # supp. Simulation environment

@@ -82,6 +82,20 @@ class HumanoidConfig:
     kd_hand: float = const(2.0, "PD damping, fingers")
     action_scale_body: float = const(1.0, "k_s for the body (theta_hat = theta_ref + k_s a)")
     action_scale_hand: float = const(0.5, "k_s for the hand")
+    drop_joint_prefixes: list = const(["jaw", "left_eye", "right_eye", "left_index", "left_middle", "left_pinky",
+                                       "left_ring", "left_thumb"],
+                                      "SMPL-X joints without a body (paper supp.: no jaw/eyes, no left fingers)")
+    welded_joints: list = const(["left_wrist"], "bodies kept without DoF (paper: 57 body DoF = 19 joints)")
+    collision_shapes: dict = const({}, "collision primitive per body kind (paper supp.: hulls only for ankles/feet)")
+    default_limits_deg: dict = const({}, "anatomical limits (left side, x/y/z hinge) used without data")
+    limit_stat: str = const("minmax", "'minmax' or 'percentile' of the data's hinge angles")
+    pd_gain_mode: str = const("natural_frequency", "'natural_frequency' (kp = I w^2, kd = 2 zeta I w) or 'fixed'")
+    pd_omega_body: float = const(25.0, "natural frequency of body hinges (rad/s)")
+    pd_omega_hand: float = const(25.0, "natural frequency of finger hinges (rad/s)")
+    pd_zeta: float = const(1.0, "damping ratio (1 = critical)")
+    armature_body: float = const(0.01, "joint armature of body hinges (kg m^2)")
+    armature_hand: float = const(0.001, "joint armature of finger hinges (kg m^2)")
+    rest_contact_margin_m: float = const(0.002, "body pairs closer than this at rest never collide")
 
 
 @dataclass

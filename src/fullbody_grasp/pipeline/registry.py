@@ -95,6 +95,13 @@ STAGES: list[Stage] = [
         outs=["results/{p}/objects/"],
         config_keys=["objects", "sim"],
     ),
+    Stage(
+        name="build_humanoid",
+        doc="SMPL-X -> simulated humanoid: LBS-weight hull bodies, masses, primitives, data-driven limits, PD gains; MJCF + summary.json",
+        deps=["src/fullbody_grasp/humanoid", "results/{p}/body_model/", "results/{p}/preprocessed/"],
+        outs=["results/{p}/humanoid/"],
+        config_keys=["humanoid"],
+    ),
 ]
 
 

@@ -1,0 +1,1 @@
+"""The simulated SMPL-X humanoid (paper supp. "Simulation environment"); see ``build`` and ``mapping``."""

@@ -1,0 +1,142 @@
+"""Rigid bodies of the humanoid from an SMPL-X model (paper supp. "Simulation environment").
+
+Every vertex goes to the joint with the largest linear-blend-skinning weight; vertices of a
+dropped joint (jaw, eyes, left-hand fingers) go to its nearest kept ancestor (head, left wrist).
+Each kept joint's vertices give a convex hull; mass and inertia are the hull's at constant
+density (``trimesh`` integrates the closed hull exactly). Body frames sit at the rest joint
+positions with the axes of SMPL-X's canonical frame (y up, facing +z), so hinge angles are
+SMPL-X's local rotations written as intrinsic x-y-z Euler angles.
+
+Collision geometry approximates the hull by one primitive per body (the paper: boxes, cylinders
+and capsules, hulls only for ankles and feet):
+
+* capsule: axis = principal axis of the hull's vertices, length = their extent along it, radius
+  solving pi r^2 H - (2/3) pi r^3 = V (a capsule of total length H with the hull's volume V);
+* cylinder: same axis and length, radius sqrt(V / (pi H));
+* box: the hull's oriented bounding box scaled by (V / V_box)^(1/3) (same volume, same shape);
+* hull: the convex hull itself (a mesh geom; MuJoCo collides its convex hull).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+MIN_BODY_VERTICES = 4  # a hull needs a tetrahedron
+
+
+@dataclass
+class RigidBody:
+    name: str
+    smplx_joint: int
+    parent: int                    # index into the body list, -1 for the root
+    joint_pos: np.ndarray          # (3,) rest joint position, SMPL-X canonical frame
+    hull_vertices: np.ndarray      # (n, 3) in the body frame (origin at the joint)
+    hull_faces: np.ndarray         # (m, 3)
+    volume: float
+    mass: float
+    com: np.ndarray                # (3,) body frame
+    inertia: np.ndarray            # (3, 3) about the com, body-frame axes
+    shape: str                     # box | capsule | cylinder | hull
+    geom: dict = field(default_factory=dict)  # primitive parameters in the body frame
+
+
+def kept_joint_map(names: list, parents: np.ndarray, dropped: set) -> np.ndarray:
+    """(55,) the kept joint each SMPL-X joint's vertices belong to (itself or nearest kept ancestor)."""
+    out = np.arange(len(names))
+    for j in range(len(names)):
+        k = j
+        while names[k] in dropped:
+            k = int(parents[k])
+            if k < 0:
+                raise ValueError(f"joint '{names[j]}' has no kept ancestor; do not drop the root")
+        out[j] = k
+    return out
+
+
+def assign_vertices(weights: np.ndarray, kept_map: np.ndarray) -> np.ndarray:
+    """(V,) kept SMPL-X joint of every vertex: argmax LBS weight, remapped to kept joints."""
+    return kept_map[np.argmax(weights, axis=1)]
+
+
+def capsule_radius(volume: float, length: float) -> float:
+    """r with pi r^2 H - (2/3) pi r^3 = V, 0 < r <= H/2 (bisection; the left side increases in r)."""
+    lo, hi = 0.0, 0.5 * length
+    f = lambda r: np.pi * r * r * length - 2.0 / 3.0 * np.pi * r ** 3 - volume  # noqa: E731
+    if f(hi) <= 0:
+        return hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(mid) < 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _principal_axis(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
+    return c, vt[0]
+
+
+def fit_primitive(shape: str, hull) -> dict:
+    """Primitive parameters (body frame) approximating a ``trimesh`` convex hull."""
+    V = float(hull.volume)
+    pts = np.asarray(hull.vertices)
+    if shape in ("capsule", "cylinder"):
+        c, a = _principal_axis(pts)
+        t = (pts - c) @ a
+        H = float(t.max() - t.min())
+        mid = c + a * 0.5 * (t.max() + t.min())
+        if shape == "cylinder":
+            r = float(np.sqrt(V / (np.pi * H)))
+            half = 0.5 * H
+        else:
+            r = capsule_radius(V, H)
+            half = max(0.5 * H - r, 0.0)
+        return {"radius": r, "fromto": np.concatenate([mid - a * half, mid + a * half]).tolist()}
+    if shape == "box":
+        obb = hull.bounding_box_oriented
+        ext = np.asarray(obb.primitive.extents, float)
+        s = (V / float(np.prod(ext))) ** (1.0 / 3.0)
+        T = np.asarray(obb.primitive.transform, float)
+        return {"half_extents": (0.5 * s * ext).tolist(), "pos": T[:3, 3].tolist(), "rot": T[:3, :3].tolist()}
+    if shape == "hull":
+        return {}
+    raise ValueError(f"unknown collision shape '{shape}' (humanoid.collision_shapes): use box, capsule, cylinder or hull")
+
+
+def shape_of(name: str, table: dict) -> str:
+    """Collision shape of a body from ``humanoid.collision_shapes`` (keys without side and digit)."""
+    key = name.removeprefix("left_").removeprefix("right_").rstrip("0123456789")
+    if key not in table:
+        raise ValueError(f"humanoid.collision_shapes has no entry for '{key}' (body '{name}'); add one "
+                         f"(box, capsule, cylinder or hull) in configs/base.yaml")
+    return table[key]
+
+
+def build_bodies(v_template: np.ndarray, weights: np.ndarray, joints: np.ndarray, names: list,
+                 parents: np.ndarray, dropped: set, density: float, shapes: dict) -> list[RigidBody]:
+    """One ``RigidBody`` per kept joint, in SMPL-X joint order (parents before children)."""
+    import trimesh
+
+    kept = [j for j in range(len(names)) if names[j] not in dropped]
+    kmap = kept_joint_map(names, parents, dropped)
+    owner = assign_vertices(weights, kmap)
+    index = {j: i for i, j in enumerate(kept)}
+    bodies = []
+    for j in kept:
+        pts = v_template[owner == j] - joints[j]
+        if len(pts) < MIN_BODY_VERTICES:
+            raise ValueError(f"SMPL-X joint '{names[j]}' owns {len(pts)} vertices (largest LBS weight); a "
+                             f"body needs >= {MIN_BODY_VERTICES}. Is the model file's 'weights' array valid?")
+        hull = trimesh.convex.convex_hull(pts)
+        hull.density = density
+        shape = shape_of(names[j], shapes)
+        p = int(parents[j])
+        while p >= 0 and p not in index:
+            p = int(parents[p])
+        bodies.append(RigidBody(
+            name=names[j], smplx_joint=j, parent=index[p] if p >= 0 else -1, joint_pos=joints[j].copy(),
+            hull_vertices=np.asarray(hull.vertices), hull_faces=np.asarray(hull.faces), volume=float(hull.volume),
+            mass=float(hull.mass), com=np.asarray(hull.center_mass), inertia=np.asarray(hull.moment_inertia),
+            shape=shape, geom=fit_primitive(shape, hull)))
+    return bodies
