@@ -106,6 +106,14 @@ class Scene:
             self.obs_last = self.solver.observables(kinds, contacts=self.contacts)
             self.obs_mid = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
             self.overflow_acc = wp.zeros(W, dtype=wp.int32)
+        # MuJoCo Warp's overflow bits: buffer overflows (contacts/constraints dropped) vs solver
+        # accuracy limits (iteration caps reached); only the former are errors. The latter are
+        # counted, not printed (printing is a compile-time flag of the kernels).
+        import mujoco_warp as mjw
+
+        OT = mjw.OverflowType
+        self._accuracy_bits = int(OT.ITERATIONS | OT.LS_ITERATIONS | OT.CCD | OT.EPA_HORIZON)
+        self.solver.mjw_model.opt.warn_overflow = int(self.solver.mjw_model.opt.warn_overflow) & ~self._accuracy_bits
         if _ACC is None:
             _ACC = _accumulate_kernel()
 
@@ -208,14 +216,23 @@ class Scene:
 
     @property
     def overflow_count(self) -> int:
-        """Worlds whose contact/constraint buffers overflowed since construction (syncs)."""
-        return int((self.overflow_t != 0).sum().item())
+        """Worlds whose contact/constraint buffers overflowed since the last clear (syncs)."""
+        return int(((self.overflow_t & ~self._accuracy_bits) != 0).sum().item())
 
-    def check_overflow(self) -> int:
+    @property
+    def iteration_limit_count(self) -> int:
+        """Worlds where a solver/line-search/CCD iteration cap was reached (accuracy, not an error)."""
+        return int(((self.overflow_t & self._accuracy_bits) != 0).sum().item())
+
+    def check_overflow(self, clear: bool = False) -> int:
+        """Warn (and return the count) when any world dropped contacts or constraint rows."""
         n = self.overflow_count
         if n:
-            log.warning("contact/constraint buffers overflowed in %d of %d worlds (bits %s): raise "
-                        "sim.nconmax/sim.njmax", n, self.W, sorted(set(self.overflow_t[self.overflow_t != 0].tolist())))
+            bits = sorted(set((self.overflow_t[self.overflow_t != 0] & ~self._accuracy_bits).tolist()) - {0})
+            log.warning("contact/constraint buffers overflowed in %d of %d worlds (MuJoCo Warp OverflowType "
+                        "bits %s): raise sim.nconmax / sim.njmax", n, self.W, bits)
+        if clear:
+            self.overflow_t.zero_()
         return n
 
     # ------------------------------------------------------------------------------------------
