@@ -22,6 +22,61 @@ data:
     test_objects: [apple, binoculars, camera, mug, toothpaste]                  # stand-ins for GOAL's
     max_objects_per_subject: 0   # 0 = all objects for every subject
     seq_seconds: 6.0
+    # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
+    intents: [lift, pass, offhand, use]     # GRAB's motion intents
+    betas_std: 1.0                # subject betas ~ N(0, 1), the SMPL-X shape prior
+    object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
+    object_max_faces: 3000        # decimation target
+    table_size: [0.6, 1.0, 0.05]  # table box x, y, thickness (m)
+    object_yaw_range: 0.6         # rad
+    object_lateral_range: [-0.25, 0.05]   # object y (m)
+    object_inset_range: [0.10, 0.18]      # from the near table edge (m)
+    stand_distance_range: [0.22, 0.30]    # final pelvis to table edge (m)
+    stand_lateral_range: [0.12, 0.22]     # pelvis y - object y (right-hand grasp)
+    heading_range: 0.2            # final heading spread (rad)
+    walk_distance_range: [1.0, 2.0]       # start 1-2 m away (issue 3)
+    approach_angle_range: 0.6     # rad
+    walk_speed: 0.9               # m/s
+    turn_seconds: 0.5
+    hip_amplitude: 0.35           # rad
+    knee_amplitude: 0.6           # rad
+    arm_swing: 0.25               # rad
+    arm_down_angle: 1.3           # rad from the T-pose
+    elbow_rest: 0.25              # rad
+    bob_amplitude: 0.02           # m
+    pelvis_drop: 0.0              # m (the bob lowers the pelvis from its standing height)
+    reach_seconds: 1.0
+    close_seconds: 0.4
+    lift_seconds: 0.8
+    lift_height_range: [0.10, 0.25]       # m
+    move_key_seconds: 0.35
+    move_offsets: {lift: [0.0, 0.0, 0.05], pass: [0.25, 0.1, 0.05], offhand: [-0.05, 0.25, 0.1], use: [-0.15, 0.1, 0.3]}
+    move_jitter_m: 0.05
+    move_twist_range: 0.5         # rad
+    top_grasp_below_m: 0.065      # lower objects: top grasp
+    side_grasp_azimuth: 0.35      # rad
+    grasp_height_fraction: 0.1
+    palm_gap_m: 0.003
+    pregrasp_offset_m: 0.08
+    pregrasp_lift_m: 0.05
+    finger_flex: [1.0, 1.2, 0.9]  # rad, segments 1-3
+    thumb_flex: [0.5, 0.6, 0.6]   # rad
+    closure_steps: 24
+    closure_bisections: 4
+    touch_m: 0.002                # finger stops within 2 mm of the surface
+    contact_m: 0.005              # contact labels within 5 mm (supp. Metric details)
+    ik_iterations: 150
+    ik_lr: 0.05
+    ik_pos_scale: 0.002           # m
+    ik_rot_scale: 0.05
+    ik_mobility:                  # per joint, rest-frame axes x y z (IK preconditioning, chosen)
+      - [0.15, 0.02, 0.02]        # spine1: mostly forward flexion
+      - [0.15, 0.02, 0.02]        # spine2
+      - [0.15, 0.02, 0.02]        # spine3
+      - [0.1, 0.1, 0.1]           # right collar
+      - [1.0, 1.0, 1.0]           # right shoulder
+      - [0.2, 1.0, 0.2]           # right elbow: flexion about y
+      - [1.0, 1.0, 1.0]           # right wrist
 
 preprocess:
   target_dt: 0.0666666666666667   # root + wrist targets every 1/15 s from first contact (supp. Preprocessing)
@@ -33,10 +88,14 @@ preprocess:
   window_stride_seconds: 0.5      # chosen
   contact_threshold_m: 0.005      # 5 mm contact (supp. Metric details)
   refine_iterations: 50           # scale; contact refinement replacing ContactOpt (SPEC d.5)
-  refine_lr: 0.01                 # SPEC d.5
+  refine_lr: 0.03                 # SPEC d.5 (Adam step; tuned on a synthetic grasp: 20 steps halve the penetration)
   refine_pose_weight: 1.0         # SPEC d.5: stay close to the captured pose
   refine_contact_weight: 10.0     # SPEC d.5: pull target contacts within 5 mm
-  refine_penetration_weight: 10.0 # SPEC d.5: push penetrating vertices out
+  refine_penetration_weight: 30.0 # SPEC d.5: push penetrating vertices out (3x contact: chosen, see docs/data_format.md)
+  refine_surface_points: 2000     # scale; object surface samples for the signed distance (chosen)
+  align_joint: 54                 # SMPL-X right_thumb3: object+table shifted by the thumb-joint offset (supp.; which thumb joint: chosen, the distal one)
+  test_approach_seconds: 2.0      # a test clip starts 2 s before first contact (chosen; GRAB approaches take ~1-2 s)
+  pose_stats_percentiles: [1.0, 99.0]   # robust per-joint angle range for data-driven joint limits (chosen)
 
 humanoid:
   density: 1000.0          # kg/m^3, hull volume x density (supp. Simulation environment)
@@ -158,6 +217,22 @@ hand_prior: &prior
   num_mini_batches: 16     # scale; 8192*32/16 = 16384 samples per minibatch (ASE)
   num_learning_epochs: 6   # ASE default
   save_interval: 500       # scale
+  critic_hidden: [1024, 1024, 512, 512]  # ASE: critic as large as the actor (paper silent)
+  activation: relu         # Sec. 4.3, ReLU after every layer
+  obs_normalization: true  # ASE normalize_input
+  clip_param: 0.2          # ASE e_clip
+  value_loss_coef: 5.0     # ASE critic_coef
+  use_clipped_value_loss: false  # ASE clip_value
+  entropy_coef: 0.0        # ASE (rsl-rl default 0.01 is off)
+  max_grad_norm: 1.0       # ASE grad_norm (rsl-rl always clips)
+  task_reward_weight: 1.0  # supp. r_b = r_xi^b + r_reg^b - log(1-D) + beta log q: task terms unweighted
+  disc_reward_scale: 2.0   # ASE; x disc_reward_weight 0.5 = the paper's unit weight on -log(1-D)
+  enc_reward_scale: 1.0    # ASE
+  style_eps: 1.0e-4        # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
+  diversity_target: 1.0    # ASE amp_diversity_tar
+  demo_buffer_size: 200000 # scale; ASE
+  replay_buffer_size: 200000  # scale; ASE
+  disc_normalize_input: true  # ASE normalises AMP observations
 body_prior: *prior
 fullbody_prior: *prior     # the no-decoupling ablation (Tab. 3, row 1)
 
@@ -168,6 +243,16 @@ body_prior_reward:         # supp. "Body prior" reward
   alpha_h: 3.0
   v_wrist_ref: 0.8         # r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC d.1)
   r_reg_cap: 10.0
+
+prior_env:                 # skill-prior environments (tasks/envs)
+  episode_seconds: 10.0    # time-out; ASE max_episode_length 300 steps at 30 Hz (chosen: paper silent)
+  fall_height_m: 0.5       # fall = root below 0.5 m -> early termination (chosen; ASE uses ground contact of non-foot bodies)
+  target_lookahead_s: 0.0666666667   # body-prior targets: the reference root/wrist 1/15 s ahead (supp. Preprocessing target spacing)
+  park_position: [50.0, 0.0, 0.0]    # priors have no table/object: both parked here, object pinned (chosen)
+  root_body: pelvis        # SMPL-X root joint
+  hand_tip_bodies: [right_thumb3, right_index3, right_middle3, right_ring3, right_pinky3]   # supp. A.1 fingertip joints
+  body_key_bodies: [left_elbow, right_elbow, left_wrist, right_wrist, left_knee, right_knee, left_ankle, right_ankle, left_foot, right_foot]   # supp. A.1
+  min_segment_frames: 3    # a reference segment needs a previous and a next frame for (s, s') pairs
 
 hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   num_envs: 2048           # scale; Sec. 5.1
@@ -227,6 +312,7 @@ eval:                      # supp. Metric details
   baselines_dir: data/baselines  # scale; GOAL/IMoS outputs, format in docs/baselines.md; absent = "not provided"
   baselines: [[goal, approaching, goal_test], [imos, manipulation, s10_test]]  # [name, phase, split]: Sec. 5.3 / Tab. 1 (GOAL until grasp on the object split, IMoS after grasp on s10)
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
+  geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
 
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   name: full

@@ -41,6 +41,58 @@ class SyntheticDataConfig:
                                "GOAL test objects (procedural stand-ins)")
     max_objects_per_subject: int = scale(0, "0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const(6.0, "length of a generated sequence")
+    intents: list = const(["lift", "pass", "offhand", "use"], "GRAB motion intents drawn per sequence")
+    betas_std: float = const(1.0, "synthetic subject betas ~ N(0, std)")
+    object_pitch_m: float = const(0.002, "SDF grid pitch for the procedural object meshes")
+    object_max_faces: int = const(3000, "decimation target for the object meshes")
+    table_size: list = const([0.6, 1.0, 0.05], "table box x, y, thickness (m)")
+    object_yaw_range: float = const(0.6, "object yaw on the table ~ U(-r, r) rad")
+    object_lateral_range: list = const([-0.25, 0.05], "object y on the table (m)")
+    object_inset_range: list = const([0.10, 0.18], "object distance from the near table edge (m)")
+    stand_distance_range: list = const([0.22, 0.30], "final pelvis distance from the table edge (m)")
+    stand_lateral_range: list = const([0.12, 0.22], "final pelvis y minus object y (object on the right)")
+    heading_range: float = const(0.2, "final heading ~ U(-r, r) rad (0 = facing the table)")
+    walk_distance_range: list = const([1.0, 2.0], "walk start 1-2 m from the final standing point")
+    approach_angle_range: float = const(0.6, "start direction spread around straight behind (rad)")
+    walk_speed: float = const(0.9, "mean walking speed (m/s)")
+    turn_seconds: float = const(0.5, "heading blends into the final heading over the last t s")
+    hip_amplitude: float = const(0.35, "hip flexion amplitude (rad)")
+    knee_amplitude: float = const(0.6, "knee flexion amplitude on the swing half (rad)")
+    arm_swing: float = const(0.25, "shoulder swing amplitude (rad)")
+    arm_down_angle: float = const(1.3, "shoulder adduction from the T-pose to arms down (rad)")
+    elbow_rest: float = const(0.25, "elbow flexion while walking (rad)")
+    bob_amplitude: float = const(0.02, "pelvis bob amplitude (m)")
+    pelvis_drop: float = const(0.0, "pelvis below its T-pose height while walking (m)")
+    reach_seconds: float = const(1.0, "walk end to grasp")
+    close_seconds: float = const(0.4, "finger closure duration")
+    lift_seconds: float = const(0.8, "closure end to lifted")
+    lift_height_range: list = const([0.10, 0.25], "lift height (m)")
+    move_key_seconds: float = const(0.35, "IK keyframe spacing of the move phase")
+    move_offsets: dict = const({"lift": [0.0, 0.0, 0.05], "pass": [0.25, 0.1, 0.05],
+                                "offhand": [-0.05, 0.25, 0.1], "use": [-0.15, 0.1, 0.3]},
+                               "wrist displacement after the lift per intent, person frame (x fwd, y left)")
+    move_jitter_m: float = const(0.05, "uniform jitter on the move displacement (m)")
+    move_twist_range: float = const(0.5, "wrist twist about the finger axis during the move (rad)")
+    top_grasp_below_m: float = const(0.065, "objects lower than this get a top grasp, others a side grasp")
+    side_grasp_azimuth: float = const(0.35, "side grasp palm turned from sideways towards forward (rad)")
+    grasp_height_fraction: float = const(0.1, "side grasp height above the object centre, x half height")
+    palm_gap_m: float = const(0.003, "palm surface to object surface at the grasp (m)")
+    pregrasp_offset_m: float = const(0.08, "pre-grasp wrist back along the approach (m)")
+    pregrasp_lift_m: float = const(0.05, "pre-grasp wrist raised (m)")
+    finger_flex: list = const([1.0, 1.2, 0.9], "max flexion of finger segments 1-3 (rad)")
+    thumb_flex: list = const([0.5, 0.6, 0.6], "max flexion of thumb segments 1-3 (rad)")
+    closure_steps: int = const(24, "finger closure search steps (SMPL-X forward passes)")
+    closure_bisections: int = const(4, "bisection refinements of the closure")
+    touch_m: float = const(0.002, "a finger stops when a vertex is this close to the surface (m)")
+    contact_m: float = const(0.005, "contact label distance (5 mm, GRAB/supp. Metric details)")
+    ik_iterations: int = const(150, "Adam steps of the arm IK")
+    ik_lr: float = const(0.05, "Adam step of the arm IK")
+    ik_pos_scale: float = const(0.002, "IK position tolerance scale (m)")
+    ik_rot_scale: float = const(0.05, "IK rotation tolerance scale (Frobenius)")
+    ik_mobility: list = const([[0.15, 0.02, 0.02]] * 3 + [[0.1, 0.1, 0.1], [1.0, 1.0, 1.0], [0.2, 1.0, 0.2],
+                                                         [1.0, 1.0, 1.0]],
+                              "IK mobility per joint and rest axis (x, y, z): spine1-3 (flexion about x), "
+                              "right collar, shoulder, elbow (flexion about y), wrist")
 
 
 @dataclass
@@ -66,10 +118,14 @@ class PreprocessConfig:
     window_stride_seconds: float = const(0.5, "sliding-window stride")
     contact_threshold_m: float = const(0.005, "contact distance (5 mm, supp. Metric details)")
     refine_iterations: int = scale(50, "contact/penetration refinement steps (SPEC decision 5)")
-    refine_lr: float = const(0.01, "refinement step size")
+    refine_lr: float = const(0.03, "refinement (Adam) step size")
     refine_pose_weight: float = const(1.0, "stay close to the captured pose")
     refine_contact_weight: float = const(10.0, "pull target-contact vertices to the surface")
-    refine_penetration_weight: float = const(10.0, "push penetrating vertices out")
+    refine_penetration_weight: float = const(30.0, "push penetrating vertices out")
+    refine_surface_points: int = scale(2000, "object surface samples for the refinement's signed distance")
+    align_joint: int = const(54, "SMPL-X joint for the object/table offset: 54 = right_thumb3 (supp.: 'thumb joints')")
+    test_approach_seconds: float = const(2.0, "a test clip starts this long before the first contact (chosen)")
+    pose_stats_percentiles: list = const([1.0, 99.0], "robust joint-angle range written to pose_stats.npz")
 
 
 @dataclass
@@ -157,6 +213,38 @@ class PriorConfig:
     num_mini_batches: int = scale(16, "PPO minibatches (paper scale: 8192*32/16 = 16384 samples each, ASE)")
     num_learning_epochs: int = const(6, "ASE default")
     save_interval: int = scale(500, "checkpoint every N iterations")
+    critic_hidden: list = const([1024, 1024, 512, 512], "critic MLP (ASE: same as the actor)")
+    activation: str = const("relu", "ReLU after every layer (Sec. 4.3)")
+    obs_normalization: bool = const(True, "running mean/std of policy inputs (ASE normalize_input)")
+    clip_param: float = const(0.2, "PPO ratio clip (ASE e_clip)")
+    value_loss_coef: float = const(5.0, "ASE critic_coef")
+    use_clipped_value_loss: bool = const(False, "ASE clip_value False")
+    entropy_coef: float = const(0.0, "ASE: no entropy bonus (rsl-rl default 0.01)")
+    max_grad_norm: float = const(1.0, "rsl-rl always clips; ASE grad_norm 1.0")
+    task_reward_weight: float = const(1.0, "r_b = r_xi^b + r_reg^b + style + enc (supp.): task terms weight 1")
+    disc_reward_scale: float = const(2.0, "ASE disc_reward_scale: 0.5 x 2 = the paper's unit weight on -log(1-D)")
+    enc_reward_scale: float = const(1.0, "ASE enc_reward_scale")
+    style_eps: float = const(1e-4, "-log(max(1 - sigmoid(D), 1e-4)) (ASE)")
+    diversity_target: float = const(1.0, "ASE amp_diversity_tar")
+    demo_buffer_size: int = scale(200000, "demo (s, s') pairs kept (ASE 200k)")
+    replay_buffer_size: int = scale(200000, "policy (s, s') pairs replayed to the discriminator (ASE 200k)")
+    disc_normalize_input: bool = const(True, "running mean/std of discriminator inputs (ASE)")
+
+
+@dataclass
+class PriorEnvConfig:
+    """Skill-prior task environments (tasks/envs): episodes, terminations, targets, body subsets."""
+    episode_seconds: float = const(10.0, "episode time-out (ASE: 300 steps at 30 Hz)")
+    fall_height_m: float = const(0.5, "body/full-body prior: a fall ends the episode when the root is below this (chosen)")
+    target_lookahead_s: float = const(1.0 / 15.0, "body prior: targets = reference root/wrist this far ahead (supp. 1/15 s)")
+    park_position: list = const([50.0, 0.0, 0.0], "priors: where the unused table and (pinned) object are put (m)")
+    root_body: str = const("pelvis", "root body name (t_b, h_b)")
+    hand_tip_bodies: list = const(["right_thumb3", "right_index3", "right_middle3", "right_ring3", "right_pinky3"],
+                                  "x_h^D: fingertip joints (supp. A.1)")
+    body_key_bodies: list = const(["left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_knee",
+                                   "right_knee", "left_ankle", "right_ankle", "left_foot", "right_foot"],
+                                  "x_b^D key joints (supp. A.1)")
+    min_segment_frames: int = const(3, "reference segments shorter than this (policy-rate frames) are dropped")
 
 
 @dataclass
@@ -235,6 +323,7 @@ class EvalConfig:
     baselines: list = const([["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]],
                             "[name, phase it covers, test split] per kinematic baseline (Sec. 5.3)")
     paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
+    geometry_backend: str = scale("warp", "inside tests/distances: 'warp' (BVH, fast) or 'numpy' (reference)")
 
 
 @dataclass
@@ -258,6 +347,7 @@ class Config:
     body_prior: PriorConfig = field(default_factory=PriorConfig)
     fullbody_prior: PriorConfig = field(default_factory=PriorConfig)
     body_prior_reward: BodyPriorRewardConfig = field(default_factory=BodyPriorRewardConfig)
+    prior_env: PriorEnvConfig = field(default_factory=PriorEnvConfig)
     hoi: HOIConfig = field(default_factory=HOIConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)

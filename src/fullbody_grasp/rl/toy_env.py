@@ -1,0 +1,84 @@
+"""A tiny pure-torch VecEnv for ASE tests: a point on the plane imitating circular motions.
+
+State: position p in R^2 and the last velocity v. Action: the velocity command (m/s), clipped to
+[-max_speed, max_speed], integrated with step ``dt``. Reference motions: uniform circular motion
+on the unit circle, clockwise or counter-clockwise, at one of ``speeds`` (rad/s), so the
+demonstrations hold several distinct skills for the encoder to separate. Episodes start on the
+circle (reference-state initialisation), time out after ``episode_length`` steps and terminate
+when the point leaves the annulus ``fail_radius``.
+
+Discriminator features phi^D(s) = (p, v); the pair (phi^D(s), phi^D(s')) of every step goes in
+``extras["ase"]["disc_obs"]``, computed before the auto-reset. The task reward is zero.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+
+class CircleToyEnv(VecEnv):
+    def __init__(self, num_envs: int = 64, episode_length: int = 64, dt: float = 0.1,
+                 speeds: tuple = (0.5, 1.0), max_speed: float = 2.0, fail_radius: tuple = (0.3, 2.0),
+                 seed: int = 0, device: str = "cpu"):
+        self.num_envs, self.num_actions = num_envs, 2
+        self.max_episode_length = episode_length
+        self.dt, self.max_speed, self.fail_radius = dt, max_speed, fail_radius
+        self.speeds = torch.tensor(speeds, dtype=torch.float)
+        self.device = device
+        self.cfg = {"toy": "circle", "num_envs": num_envs, "episode_length": episode_length}
+        self.gen = torch.Generator(device=device).manual_seed(seed)
+        self.p = torch.zeros(num_envs, 2, device=device)
+        self.v = torch.zeros(num_envs, 2, device=device)
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.disc_obs_dim = 8
+        self.enc_cond_dim = 0
+        self._reset(torch.arange(num_envs, device=device))
+
+    # --- reference motion -------------------------------------------------------------------
+    def _reference_states(self, n: int):
+        """Random reference states (p, v) and their successors: p on the unit circle advancing by w dt
+        per step, v the step's displacement / dt (what the integrator of ``step`` produces)."""
+        theta = torch.rand(n, generator=self.gen, device=self.device) * 2 * math.pi
+        sign = torch.randint(0, 2, (n,), generator=self.gen, device=self.device).float() * 2 - 1
+        w = sign * self.speeds.to(self.device)[torch.randint(0, len(self.speeds), (n,), generator=self.gen,
+                                                             device=self.device)]
+        pts = [torch.stack([torch.cos(theta + k * w * self.dt), torch.sin(theta + k * w * self.dt)], -1)
+               for k in (-1, 0, 1)]
+        return (pts[1], (pts[1] - pts[0]) / self.dt), (pts[2], (pts[2] - pts[1]) / self.dt)
+
+    def sample_demo_pairs(self, n: int) -> torch.Tensor:
+        (p0, v0), (p1, v1) = self._reference_states(n)
+        return torch.cat([p0, v0, p1, v1], -1)
+
+    # --- VecEnv -------------------------------------------------------------------------------
+    def _reset(self, ids: torch.Tensor) -> None:
+        if len(ids) == 0:
+            return
+        (p, v), _ = self._reference_states(len(ids))
+        self.p[ids], self.v[ids] = p, v
+        self.episode_length_buf[ids] = 0
+
+    def get_observations(self) -> TensorDict:
+        return TensorDict({"policy": torch.cat([self.p, self.v], -1)}, batch_size=[self.num_envs], device=self.device)
+
+    def step(self, actions: torch.Tensor):
+        s = torch.cat([self.p, self.v], -1)
+        self.v = actions.clamp(-self.max_speed, self.max_speed)
+        self.p = self.p + self.dt * self.v
+        s_next = torch.cat([self.p, self.v], -1)
+        self.episode_length_buf += 1
+        r = self.p.norm(dim=-1)
+        failed = (r < self.fail_radius[0]) | (r > self.fail_radius[1])
+        time_out = self.episode_length_buf >= self.max_episode_length
+        dones = failed | time_out
+        extras = {
+            "time_outs": time_out & ~failed,
+            "ase": {"disc_obs": torch.cat([s, s_next], -1)},
+            "log": {"/toy/radius_error": (r - 1.0).abs().mean(),
+                    "/toy/speed": (self.v.norm(dim=-1)).mean()},
+        }
+        self._reset(dones.nonzero().squeeze(-1))
+        return self.get_observations(), torch.zeros(self.num_envs, device=self.device), dones.float(), extras

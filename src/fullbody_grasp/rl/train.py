@@ -1,0 +1,85 @@
+"""Build rsl-rl's train config from a ``PriorConfig`` and run ASE with checkpoints and resume.
+
+On disk, in ``log_dir``: ``model_<it>.pt`` (rsl-rl state dicts: actor, critic, optimiser,
+discriminator-encoder and its optimiser, ``iter``), ``config.yaml`` (the resolved project config,
+written before training), tensorboard event files (``Loss/style_reward``, ``Loss/encoder_reward``,
+``Loss/disc_acc_demo``, ``Loss/disc_acc_policy``, ``Loss/grad_penalty``,
+``Train/mean_episode_length``, ...).
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import asdict
+from pathlib import Path
+from typing import Optional
+
+import yaml
+
+from ..config.schema import PriorConfig
+from ..log import get_logger
+
+log = get_logger("rl.train")
+
+ASE_KEYS = ("latent_dim", "latent_steps_min", "latent_steps_max", "disc_hidden", "disc_reward_weight",
+            "enc_reward_weight", "task_reward_weight", "disc_reward_scale", "enc_reward_scale", "style_eps",
+            "gradient_penalty", "logit_reg", "disc_weight_decay", "disc_coef", "enc_coef", "diversity_bonus",
+            "diversity_target", "demo_buffer_size", "replay_buffer_size", "disc_normalize_input")
+
+
+def rsl_train_cfg(p: PriorConfig, obs_groups: Optional[dict] = None) -> dict:
+    """rsl-rl OnPolicyRunner config: fixed lr (no adaptive schedule), constant std, ASE extras."""
+    ase_cfg = {k: getattr(p, k) for k in ASE_KEYS}
+    ase_cfg["disc_learning_rate"] = p.learning_rate
+    dist = {"class_name": "GaussianDistribution", "init_std": p.action_std, "std_type": "scalar", "learn_std": False}
+    return {
+        "num_steps_per_env": p.steps_per_env,
+        "save_interval": p.save_interval,
+        "obs_groups": obs_groups or {"actor": ["policy"], "critic": ["policy"]},
+        "check_for_nan": True,
+        "actor": {"class_name": "MLPModel", "hidden_dims": list(p.actor_hidden), "activation": p.activation,
+                  "obs_normalization": p.obs_normalization, "distribution_cfg": dist},
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(p.critic_hidden), "activation": p.activation,
+                   "obs_normalization": p.obs_normalization},
+        "algorithm": {
+            "class_name": "fullbody_grasp.rl.ase:ASE",
+            "learning_rate": p.learning_rate, "schedule": "fixed", "gamma": p.gamma, "lam": p.lam,
+            "num_learning_epochs": p.num_learning_epochs, "num_mini_batches": p.num_mini_batches,
+            "clip_param": p.clip_param, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,
+            "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": p.use_clipped_value_loss,
+            "ase_cfg": ase_cfg,
+        },
+    }
+
+
+def latest_checkpoint(log_dir: Path) -> Optional[Path]:
+    """The model_<it>.pt with the largest iteration in ``log_dir`` (None if there is none)."""
+    found = [(int(m.group(1)), f) for f in Path(log_dir).glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", f.name))]
+    return max(found)[1] if found else None
+
+
+def train_ase(env, p: PriorConfig, log_dir: Path, device: str = "cpu", resolved_config: Optional[dict] = None,
+              iterations: Optional[int] = None, resume: bool = True, obs_groups: Optional[dict] = None):
+    """Train until ``iterations`` (default ``p.max_iterations``) in total, resuming from the last checkpoint.
+
+    Returns the runner. A resumed run starts at the checkpoint's iteration + 1, so killing a stage
+    and restarting it continues where its last checkpoint left off.
+    """
+    from .runner import ASERunner
+
+    log_dir = Path(log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    (log_dir / "config.yaml").write_text(yaml.safe_dump(resolved_config or {"prior": asdict(p)}, sort_keys=False))
+    runner = ASERunner(env, rsl_train_cfg(p, obs_groups), log_dir=str(log_dir), device=device)
+    total = p.max_iterations if iterations is None else iterations
+    start = 0
+    ckpt = latest_checkpoint(log_dir) if resume else None
+    if ckpt is not None:
+        runner.load(str(ckpt), map_location=device)
+        start = runner.current_learning_iteration + 1
+        log.info("resuming from %s (iteration %d)", ckpt, start)
+    if start >= total:
+        log.info("already trained to iteration %d of %d", start, total)
+        return runner
+    runner.current_learning_iteration = start
+    runner.learn(total - start)
+    return runner
