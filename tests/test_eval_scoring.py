@@ -1,4 +1,5 @@
 """Phase split, smoothing, the hand region and one whole sequence scored end to end."""
+import dataclasses
 import json
 
 import numpy as np
@@ -65,7 +66,8 @@ def test_hand_region_from_weights_is_open_and_capped():
         hand_mesh_from_weights(np.eye(55)[np.zeros(len(v), int)], f, [21])
 
 
-def test_score_sequence_constructed():
+@pytest.mark.parametrize("backend", ["numpy", pytest.param("warp", marks=pytest.mark.slow)])
+def test_score_sequence_constructed(backend):
     """A body whose 'hand' (sphere r = 2 cm, its 162 vertices) moves onto a 4 cm cube object:
     frames 0-9 approach from 1 m, frames 10-29 the sphere centre sits 1 cm inside the cube's
     +x face. The body's foot floats 5 mm and slides 2 cm/frame during manipulation only."""
@@ -87,7 +89,8 @@ def test_score_sequence_constructed():
                        object_transl=np.tile([0.0, 0.0, 1.0], (T, 1)),
                        success={"approaching": True, "manipulation": False},
                        wrist=centre, targets=np.array([[0.03, 0, 1.0], [5, 5, 5]]), target_frames=np.array([12, 14]))
-    s = score_sequence(seq, EV)
+    ev = dataclasses.replace(EV, geometry_backend=backend)
+    s = score_sequence(seq, ev)
     assert s["boundary"] == 10
     ap, ma = s["approaching"], s["manipulation"]
     assert ap["gd"] == pytest.approx(0.005) and ma["gd"] == pytest.approx(0.005)
@@ -125,3 +128,28 @@ def test_metrics_file_errors(tmp_path):
         results.load(p)
     nd = results.not_provided_doc("goal", "goal_test", "smoke", "no files")
     assert results.validate(nd, "x")["provided"] is False
+
+
+@pytest.mark.slow
+def test_warp_backend_agrees_with_numpy():
+    """The BVH path (warp, float32) and the numpy reference agree on inside flags away from the
+    surface and on distances to within float32 rounding."""
+    from fullbody_grasp.eval import geometry_warp
+    from fullbody_grasp.eval.geometry import boundary_loops, surface_distance, winding_number
+
+    m = trimesh.creation.icosphere(subdivisions=3, radius=0.05)
+    v, f = np.asarray(m.vertices), np.asarray(m.faces)
+    pts = np.random.default_rng(1).uniform(-0.07, 0.07, (3000, 3))
+    w = winding_number(pts, v, f)
+    ins = geometry_warp.inside(pts, v, f, 0.5)
+    clear = np.abs(w - 0.5) > 0.05
+    assert (ins[clear] == (w[clear] > 0.5)).all()
+    d_np = surface_distance(pts[:300], v, f, backend="numpy")
+    d_wp = surface_distance(pts[:300], v, f, backend="warp")
+    assert d_wp == pytest.approx(d_np, abs=1e-6)
+    # an open mesh (a cap removed): same inside answers where the winding number is clear of 0.5
+    keep = v[f][:, :, 2].min(axis=1) < 0.04
+    w2 = winding_number(pts, v, f[keep])
+    ins2 = geometry_warp.inside(pts, v, f[keep], 0.5)
+    clear2 = np.abs(w2 - 0.5) > 0.05
+    assert (ins2[clear2] == (w2[clear2] > 0.5)).all() and len(boundary_loops(f[keep])) == 1

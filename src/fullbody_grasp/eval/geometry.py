@@ -18,39 +18,60 @@ from collections import defaultdict
 
 import numpy as np
 
-_CHUNK = 2_000_000  # point x face pairs per vectorised block (memory bound ~ 200 MB)
+_CHUNK = 1_000_000  # point x face pairs per vectorised block (~15 float64 temporaries: ~120 MB)
 
 
 def winding_number(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Generalised winding number of each point (N,3) w.r.t. the triangle mesh (V,3), (F,3)."""
+    """Generalised winding number of each point (N,3) w.r.t. the triangle mesh (V,3), (F,3)
+    (numpy reference: every point against every triangle, in blocks)."""
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]  # (F,3,3)
     out = np.zeros(len(points))
     if len(points) == 0 or len(tri) == 0:
         return out
+    A, B, C = (tri[:, i, :].T.copy() for i in range(3))    # (3,F) each
     step = max(1, _CHUNK // len(tri))
     for s in range(0, len(points), step):
-        p = points[s:s + step, None, None, :]           # (n,1,1,3)
-        r = tri[None] - p                               # (n,F,3,3)
-        a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
-        la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
-        det = np.einsum("nfi,nfi->nf", a, np.cross(b, c))
-        den = (la * lb * lc + np.einsum("nfi,nfi->nf", a, b) * lc
-               + np.einsum("nfi,nfi->nf", b, c) * la + np.einsum("nfi,nfi->nf", c, a) * lb)
-        out[s:s + step] = (2.0 * np.arctan2(det, den)).sum(axis=1) / (4.0 * np.pi)
+        p = points[s:s + step]
+        ax, ay, az = (A[k][None] - p[:, k:k + 1] for k in range(3))
+        bx, by, bz = (B[k][None] - p[:, k:k + 1] for k in range(3))
+        cx, cy, cz = (C[k][None] - p[:, k:k + 1] for k in range(3))
+        la = np.sqrt(ax * ax + ay * ay + az * az)
+        lb = np.sqrt(bx * bx + by * by + bz * bz)
+        lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+        det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+        den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (bx * cx + by * cy + bz * cz) * la
+               + (cx * ax + cy * ay + cz * az) * lb)
+        out[s:s + step] = np.arctan2(det, den).sum(axis=1) / (2.0 * np.pi)
     return out
 
 
-def inside_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, threshold: float) -> np.ndarray:
+BACKENDS = ("numpy", "warp")
+
+
+def _check_backend(backend: str) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"eval.geometry_backend = '{backend}': expected one of {BACKENDS} (configs/base.yaml)")
+
+
+def inside_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, threshold: float,
+                backend: str = "numpy") -> np.ndarray:
     """Boolean (N,): point inside the mesh (winding number > threshold). Points outside the
-    mesh's bounding box are outside without computing their winding number."""
+    mesh's bounding box are outside without computing their winding number. ``backend``:
+    'numpy' (reference) or 'warp' (BVH-accelerated, ``geometry_warp``)."""
+    _check_backend(backend)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     vertices = np.asarray(vertices, dtype=np.float64)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     cand = np.all((points >= lo) & (points <= hi), axis=1)
     out = np.zeros(len(points), dtype=bool)
     if cand.any():
-        out[cand] = winding_number(points[cand], vertices, faces) > threshold
+        if backend == "warp":
+            from . import geometry_warp
+
+            out[cand] = geometry_warp.inside(points[cand], vertices, faces, threshold)
+        else:
+            out[cand] = winding_number(points[cand], vertices, faces) > threshold
     return out
 
 
@@ -95,7 +116,8 @@ def cap_holes(vertices: np.ndarray, faces: np.ndarray, loops: list[np.ndarray]) 
     return np.concatenate(new_v), np.concatenate(new_f)
 
 
-def voxel_centres_inside(vertices: np.ndarray, faces: np.ndarray, pitch: float, threshold: float) -> np.ndarray:
+def voxel_centres_inside(vertices: np.ndarray, faces: np.ndarray, pitch: float, threshold: float,
+                         backend: str = "numpy") -> np.ndarray:
     """Centres of the cubic voxels (edge ``pitch``) of a regular grid, aligned to the mesh's
     bounding-box corner, whose centre lies inside the mesh: (M,3). Their count x pitch^3 is
     the mesh volume to within the voxelisation error."""
@@ -104,17 +126,15 @@ def voxel_centres_inside(vertices: np.ndarray, faces: np.ndarray, pitch: float, 
     n = np.maximum(np.ceil((hi - lo) / pitch).astype(int), 1)
     axes = [lo[i] + pitch * (np.arange(n[i]) + 0.5) for i in range(3)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    return grid[inside_mesh(grid, vertices, faces, threshold)]
+    return grid[inside_mesh(grid, vertices, faces, threshold, backend)]
 
 
 def surface_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
-                     max_distance: float | None = None, mesh=None) -> np.ndarray:
-    """Unsigned distance (N,) from each point to the mesh surface (exact closest point on the
-    triangles, ``trimesh.proximity``). With ``max_distance``, points farther than that from the
-    mesh's bounding box get ``inf`` without a closest-point query. Pass a prebuilt
-    ``trimesh.Trimesh`` of the same mesh as ``mesh`` to reuse its search tree across calls."""
-    import trimesh
-
+                     max_distance: float | None = None, backend: str = "numpy") -> np.ndarray:
+    """Unsigned distance (N,) from each point to the mesh surface: the exact closest point on
+    the triangles ('numpy': ``trimesh.proximity``; 'warp': a BVH query). With ``max_distance``,
+    points farther than that from the mesh's bounding box get ``inf`` without a query."""
+    _check_backend(backend)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.full(len(points), np.inf)
     vertices = np.asarray(vertices, dtype=np.float64)
@@ -123,10 +143,15 @@ def surface_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
         lo, hi = vertices.min(axis=0) - max_distance, vertices.max(axis=0) + max_distance
         cand = np.all((points >= lo) & (points <= hi), axis=1)
     if cand.any():
-        if mesh is None:
+        if backend == "warp":
+            from . import geometry_warp
+
+            out[cand] = geometry_warp.distance(points[cand], vertices, faces)
+        else:
+            import trimesh
+
             mesh = trimesh.Trimesh(vertices, faces, process=False)
-        _, dist, _ = trimesh.proximity.closest_point(mesh, points[cand])
-        out[cand] = dist
+            out[cand] = trimesh.proximity.closest_point(mesh, points[cand])[1]
     return out
 
 

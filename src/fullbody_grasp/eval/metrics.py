@@ -64,34 +64,35 @@ def foot_skating(vertices: np.ndarray, threshold_m_per_frame: float, fps: float,
 
 # ---------------------------------------------------------------- interpenetration, IV and ID
 def interpenetration_volume(object_voxel_centres: np.ndarray, hand_vertices: np.ndarray,
-                            hand_faces: np.ndarray, pitch: float, threshold: float) -> float:
+                            hand_faces: np.ndarray, pitch: float, threshold: float, backend: str = "numpy") -> float:
     """IV of one frame, m^3 (GraspTTA lineage, NOTES "Metric references"): the object's voxel
     centres (pitch 5 mm, see ``geometry.voxel_centres_inside``) that lie inside the closed hand
     mesh, times pitch^3. Both in the same (object) frame."""
-    inside = inside_mesh(object_voxel_centres, hand_vertices, hand_faces, threshold)
+    inside = inside_mesh(object_voxel_centres, hand_vertices, hand_faces, threshold, backend)
     return float(inside.sum() * pitch ** 3)
 
 
 def interpenetration_depth(hand_vertices: np.ndarray, object_vertices: np.ndarray,
-                           object_faces: np.ndarray, threshold: float) -> float:
+                           object_faces: np.ndarray, threshold: float, backend: str = "numpy") -> float:
     """ID of one frame, m (supp. Metric details): the largest distance to the object surface
     among hand vertices inside the object (winding number > threshold); 0 if none is inside."""
-    inside = inside_mesh(hand_vertices, object_vertices, object_faces, threshold)
+    inside = inside_mesh(hand_vertices, object_vertices, object_faces, threshold, backend)
     if not inside.any():
         return 0.0
-    return float(surface_distance(np.asarray(hand_vertices)[inside], object_vertices, object_faces).max())
+    return float(surface_distance(np.asarray(hand_vertices)[inside], object_vertices, object_faces,
+                                  backend=backend).max())
 
 
 # ------------------------------------------------------------------------------ contact ratio, CR
 def contact_ratio(hand_vertices: np.ndarray, object_vertices: np.ndarray, object_faces: np.ndarray,
-                  contact_m: float) -> float:
+                  contact_m: float, backend: str = "numpy") -> float:
     """CR (Sec. 5.2, supp.): fraction of hand vertices within ``contact_m`` (5 mm, unsigned
     distance to the object surface) per frame, averaged over the frames. hand_vertices (T,H,3)
     in the object frame."""
     h = np.asarray(hand_vertices, dtype=np.float64)
     if h.ndim == 2:
         h = h[None]
-    per_frame = [(surface_distance(f, object_vertices, object_faces, max_distance=contact_m) <= contact_m).mean()
+    per_frame = [(surface_distance(f, object_vertices, object_faces, contact_m, backend) <= contact_m).mean()
                  for f in h]
     return float(np.mean(per_frame))
 

@@ -54,17 +54,17 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
             raise ValueError(f"sequence '{seq.name}': {key} has shape {np.shape(arr)}, expected {shape}")
     hand_world = seq.body_vertices[:, seq.hand.vertex_ids]
     hand_obj = to_object_frame(hand_world, seq.object_rot, seq.object_transl)
-    import trimesh
-
-    obj_mesh = trimesh.Trimesh(seq.object_vertices, seq.object_faces, process=False)
-    contact = np.array([(surface_distance(h, seq.object_vertices, seq.object_faces, ev.contact_m, obj_mesh)
-                         <= ev.contact_m).mean() for h in hand_obj])
+    be = ev.geometry_backend
+    # per-frame share of hand vertices within contact_m of the object (CR; contact flag for the split)
+    H = hand_obj.shape[1]
+    dist = surface_distance(hand_obj.reshape(-1, 3), seq.object_vertices, seq.object_faces, ev.contact_m, be)
+    contact = (dist.reshape(T, H) <= ev.contact_m).mean(axis=1)
     boundary = seq.boundary if seq.boundary is not None else first_contact_frame(contact > 0)
     ranges = phase_ranges(T, boundary)
     cache = voxel_cache if voxel_cache is not None else {}
     if seq.object_name not in cache:
         cache[seq.object_name] = voxel_centres_inside(seq.object_vertices, seq.object_faces,
-                                                      ev.voxel_pitch_m, ev.winding_threshold)
+                                                      ev.voxel_pitch_m, ev.winding_threshold, be)
     voxels = cache[seq.object_name]
     out = {"boundary": boundary}
     for phase in seq.phases:
@@ -77,9 +77,9 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
         ivs, ids = [], []
         for f in interpenetration_frames(phase, a, b, ev.interpenetration_frames):
             hv, hf = seq.hand.closed(hand_obj[f])
-            ivs.append(M.interpenetration_volume(voxels, hv, hf, ev.voxel_pitch_m, ev.winding_threshold))
+            ivs.append(M.interpenetration_volume(voxels, hv, hf, ev.voxel_pitch_m, ev.winding_threshold, be))
             ids.append(M.interpenetration_depth(hand_obj[f], seq.object_vertices, seq.object_faces,
-                                                ev.winding_threshold))
+                                                ev.winding_threshold, be))
         res = {"gd": M.ground_distance(M.lowest_z(body), ev.ground_z_m),
                "gd_sim": seq.gd_sim,
                "fs": M.foot_skating(body, ev.foot_skate_m_per_frame, seq.fps, ev.fs_reference_fps),
