@@ -84,6 +84,7 @@ preprocess:
   reference_window_seconds: 1.0   # window after first contact for the reference frame (supp.; length not given: chosen)
   n_reference_neighbours: 2       # "several references near it" (supp.; count not given: chosen)
   reference_neighbour_stride: 4   # frames at 120 Hz between neighbouring references (chosen)
+  reference_frame_step: 4         # the reference frame is searched every 4th frame from first contact: on the 30 Hz policy grid (chosen)
   window_seconds: 4.0             # sliding windows (supp. Preprocessing; = the 4 s cap)
   window_stride_seconds: 0.5      # chosen
   contact_threshold_m: 0.005      # 5 mm contact (supp. Metric details)

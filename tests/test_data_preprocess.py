@@ -70,6 +70,7 @@ def test_contact_counts_first_contact_reference():
     assert first_contact_frame(np.zeros(4)) is None
     assert reference_frame(c, 2, window_frames=1) == 3     # frames 2..3 searched
     assert reference_frame(c, 2, window_frames=10) == 4
+    assert reference_frame(c, 2, window_frames=10, step=3) == 2   # frames 2 and 5 only
     np.testing.assert_array_equal(neighbour_references(c, 3, n=2, stride=1), [2, 3, 4])  # 1 and 5: no contact
 
 

@@ -2,7 +2,7 @@
 run: {device: cpu}
 data:
   synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4}
-preprocess: {refine_iterations: 20}
+preprocess: {refine_iterations: 20, refine_surface_points: 1000}
 hand_prior: &prior {num_envs: 8, max_iterations: 4, num_mini_batches: 2, save_interval: 2}
 body_prior: *prior
 fullbody_prior: *prior

@@ -114,6 +114,7 @@ class PreprocessConfig:
     reference_window_seconds: float = const(1.0, "window after first contact searched for the hand pose reference")
     n_reference_neighbours: int = const(2, "extra references either side of the best frame")
     reference_neighbour_stride: int = const(4, "frames between neighbouring references (at 120 Hz)")
+    reference_frame_step: int = const(4, "reference frames searched on the 30 Hz policy grid (every 4th frame from f0)")
     window_seconds: float = const(4.0, "sliding-window length for training clips")
     window_stride_seconds: float = const(0.5, "sliding-window stride")
     contact_threshold_m: float = const(0.005, "contact distance (5 mm, supp. Metric details)")

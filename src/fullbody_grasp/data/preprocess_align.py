@@ -91,16 +91,16 @@ class SmplxPoser:
     """
 
     def __init__(self, model_file, v_template: Optional[np.ndarray] = None, chunk: int = 128):
-        import smplx
         import torch
+
+        from ..bodymodel.model import create_body_model
 
         self.model_file = Path(model_file)
         kw = {}
         if v_template is not None:
             kw["v_template"] = torch.as_tensor(np.asarray(v_template, np.float32))
-        self.model = smplx.create(str(self.model_file), model_type="smplx", use_pca=False,
-                                  flat_hand_mean=True, num_betas=10, num_expression_coeffs=10,
-                                  batch_size=1, **kw)
+        self.model = create_body_model(self.model_file, batch_size=1, use_pca=False, flat_hand_mean=True,
+                                       num_betas=10, num_expression_coeffs=10, **kw)
         self.model.requires_grad_(False)
         self.parents = self.model.parents.cpu().numpy().astype(np.int64)
         self.chunk = chunk

@@ -17,8 +17,8 @@ face normals; ``s_v = (v - p) . n_p`` with p the nearest sample (the usual point
 approximation, exact near a face; the nearest index is re-found at every step and treated as
 constant for the gradient). Adam, ``refine_iterations`` steps of size ``refine_lr``.
 
-Before/after metrics use the exact mesh (``trimesh`` closest points, sign from the closest
-face's normal): penetration depth (max over hand vertices inside), contact distance (mean over
+Before/after metrics use the mesh itself (``trimesh`` closest points near the surface, sign from
+the closest face's normal; see ``mesh_signed_distance``): penetration depth (max over hand vertices inside), contact distance (mean over
 target vertices), contact ratio (share of targets within tau).
 """
 from __future__ import annotations
@@ -103,18 +103,35 @@ def refine_hand_pose(hand_fn: Callable, pose0, points, normals, target_mask, w: 
     return pose.detach(), trace
 
 
+def mesh_signed_distance(verts: np.ndarray, vertices: np.ndarray, faces: np.ndarray, near_m: float = 0.02,
+                         n_samples: int = 20000):
+    """Distance from points (V, 3) to a mesh, signed by the closest face's normal (negative
+    inside): returns (s (V,), d (V,)). Exact (``trimesh`` closest point) for points within
+    ``near_m`` of the surface; farther points (irrelevant for contact, rare for penetration) get
+    the distance and normal sign of the nearest of ``n_samples`` surface samples (fixed seed)."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    mesh = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=False)
+    v = np.asarray(verts, np.float64)
+    pts, fid = trimesh.sample.sample_surface(mesh, n_samples, seed=0)
+    d, nn = cKDTree(pts).query(v)
+    s = np.where(((v - pts[nn]) * mesh.face_normals[fid[nn]]).sum(-1) < 0, -d, d)
+    near = np.flatnonzero(d < near_m)
+    if near.size:
+        closest, dn, tri = trimesh.proximity.closest_point(mesh, v[near])
+        sign = np.sign(((v[near] - closest) * mesh.face_normals[tri]).sum(-1))
+        d[near] = dn
+        s[near] = np.where(sign < 0, -dn, dn)
+    return s, d
+
+
 def surface_metrics(verts: np.ndarray, vertices: np.ndarray, faces: np.ndarray, target_ids: np.ndarray,
                     threshold_m: float) -> dict:
     """Exact-mesh metrics for one posed hand (V, 3) against the object mesh (world frame):
     penetration depth (m, max over inside vertices, 0 if none), contact distance (m, mean over
     targets; NaN without targets), contact ratio (share of targets within ``threshold_m``)."""
-    import trimesh
-
-    mesh = trimesh.Trimesh(np.asarray(vertices, np.float64), np.asarray(faces, np.int64), process=False)
-    v = np.asarray(verts, np.float64)
-    closest, dist, tri = trimesh.proximity.closest_point(mesh, v)
-    sign = np.sign(((v - closest) * mesh.face_normals[tri]).sum(-1))
-    s = np.where(sign < 0, -dist, dist)
+    s, dist = mesh_signed_distance(verts, vertices, faces)
     depth = float(max(0.0, -s.min())) if len(s) else 0.0
     t = np.asarray(target_ids, np.int64)
     cd = float(dist[t].mean()) if t.size else float("nan")

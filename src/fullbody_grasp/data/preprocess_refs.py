@@ -49,10 +49,12 @@ def first_contact_frame(counts: np.ndarray) -> Optional[int]:
     return int(nz[0]) if nz.size else None
 
 
-def reference_frame(counts: np.ndarray, first: int, window_frames: int) -> int:
-    """Frame in ``[first, first + window_frames]`` with the most contacts (earliest on ties)."""
+def reference_frame(counts: np.ndarray, first: int, window_frames: int, step: int = 1) -> int:
+    """Frame among ``first, first + step, ... <= first + window_frames`` with the most contacts
+    (earliest on ties). ``step`` keeps the reference on the policy's frame grid."""
     hi = min(len(counts), first + window_frames + 1)
-    return first + int(np.argmax(np.asarray(counts)[first:hi]))
+    cand = np.arange(first, hi, step)
+    return int(cand[np.argmax(np.asarray(counts)[cand])])
 
 
 def neighbour_references(counts: np.ndarray, ref: int, n: int, stride: int) -> np.ndarray:

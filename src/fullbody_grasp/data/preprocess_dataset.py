@@ -1,0 +1,128 @@
+"""Preprocess a whole dataset: every sequence, its split, the clips, the files and the summary.
+
+Bad input policy: a sequence file that cannot be read or has zero frames is an *error* naming the
+file (the dataset is broken and the user must fix it); a sequence in which the right hand never
+touches the object is *skipped*, logged and counted (``skipped_no_contact`` in the summary):
+GRAB holds left-handed and two-handed sequences that the right-hand setting of the paper (and of
+GOAL/SAGA) leaves out, so their absence is expected, not a failure.
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..log import get_logger, progress
+from .grab import read_sequence, resolve_model_file
+from .preprocess import NoContact, clip_windows, preprocess_sequence, targets
+from .preprocess_align import SmplxPoser
+from .preprocess_io import FORMAT_VERSION, SPLITS, pose_stats, write_split
+
+log = get_logger("data.preprocess")
+
+
+def _nan_mean(xs):
+    xs = [x for x in xs if x == x]
+    return float(np.mean(xs)) if xs else float("nan")
+
+
+def subject_model_file(model_file: Path, gender: str, subject_model: str) -> Path:
+    """The SMPL-X file a subject's template is posed with: the neutral file for the synthetic
+    data ('neutral'); GRAB's gendered file (``SMPLX_MALE/FEMALE.npz`` beside the neutral one, as
+    GRAB's own loaders use) for real data ('gendered'), falling back to the neutral file."""
+    if subject_model != "gendered":
+        return Path(model_file)
+    f = resolve_model_file(Path(model_file).parent, gender)
+    if f.name != f"SMPLX_{gender.upper()}.npz":
+        log.warning("no SMPLX_%s.npz beside %s: posing the %s subject templates with the neutral model",
+                    gender.upper(), model_file, gender)
+    return f
+
+
+def preprocess_dataset(entries: list, grab_root, model_file, cfg, out_dir: Path, data_source: str,
+                       subject_model: str = "neutral", excluded: int = 0) -> dict:
+    """``entries``: (npz path, list of splits). Writes ``{split}.npz``, ``index.json`` and
+    ``pose_stats.npz`` into ``out_dir``; returns the summary (metrics) dict. ``excluded``: how
+    many manifest sequences the dataset stage already left out (not right-handed), reported."""
+    pc = cfg.preprocess
+    t0 = time.time()
+    neutral = SmplxPoser(model_file)
+    subjects: dict = {}
+    results, skipped = [], []
+    by_split = {s: [] for s in SPLITS}
+    for path, splits in progress(entries, desc="preprocess"):
+        seq = read_sequence(path, grab_root, model_path=model_file)
+        if seq.subject not in subjects:
+            subjects[seq.subject] = SmplxPoser(subject_model_file(model_file, seq.gender, subject_model),
+                                               v_template=seq.vtemp)
+        try:
+            res = preprocess_sequence(seq, subjects[seq.subject], neutral, pc, seed=cfg.run.seed)
+        except NoContact as e:
+            log.warning("%s", e)
+            skipped.append(str(path))
+            continue
+        i = len(results)
+        results.append(res)
+        for s in splits:
+            if s not in by_split:
+                raise ValueError(f"{path}: unknown split '{s}' (known: {', '.join(SPLITS)}); fix the manifest")
+            by_split[s].append(i)
+    if not results:
+        raise ValueError(f"no usable sequence among {len(entries)} (all without right-hand contact); "
+                         f"check the dataset under {grab_root}")
+    index = {"format_version": FORMAT_VERSION, "data_source": data_source, "profile": cfg.profile,
+             "fps": results[0].fps, "policy_frame_step": cfg.sim.sim_hz // cfg.sim.policy_hz,
+             "target_dt": pc.target_dt, "max_clip_seconds": pc.max_clip_seconds, "splits": {}}
+    for split, ids in by_split.items():
+        seq_meta, clips, clip_meta = [], [], []
+        for local, i in enumerate(ids):
+            res = results[i]
+            seq_meta.append({"key": f"seq{local:04d}", "name": res.name, "subject": res.subject,
+                             "object": res.object_name, "intent": res.intent, "source_file": res.source_file,
+                             "n_frames": res.n_frames, "first_contact": res.first_contact,
+                             "ref_best": res.ref_best, "ref_frames": res.ref_frames.tolist()})
+            for s, e in clip_windows(res, split, pc):
+                tg = targets(res, s, e, pc)
+                clip_meta.append({"key": f"clip{len(clips):04d}", "sequence": local,
+                                  "name": f"{res.subject}/{res.name}@{s}", "start": s, "end": e,
+                                  "n_targets": int(len(tg["target_frames"]))})
+                clips.append((local, s, e, tg))
+        write_split(out_dir / f"{split}.npz", [results[i] for i in ids], clips)
+        index["splits"][split] = {"sequences": seq_meta, "clips": clip_meta}
+    (out_dir / "index.json").write_text(json.dumps(index, indent=1) + "\n")
+    train = [results[i] for i in by_split["train"]]
+    np.savez(out_dir / "pose_stats.npz", **pose_stats(train or results, pc.pose_stats_percentiles))
+    summary = _summary(results, index, skipped, data_source, cfg, time.time() - t0, bool(train))
+    summary["excluded_not_right_handed"] = int(excluded)
+    return summary
+
+
+def _summary(results, index, skipped, data_source, cfg, seconds, has_train) -> dict:
+    b = [r.refine_before for r in results]
+    a = [r.refine_after for r in results]
+    m = lambda rows, k: _nan_mean([r[k] for r in rows])  # noqa: E731
+    durations = [c["end"] - c["start"] for s in index["splits"].values() for c in s["clips"]]
+    return {
+        "data_source": data_source, "profile": cfg.profile,
+        "sequences": len(results) + len(skipped), "sequences_used": len(results),
+        "skipped_no_contact": len(skipped), "skipped_files": skipped,
+        "clips": {s: len(v["clips"]) for s, v in index["splits"].items()},
+        "sequences_per_split": {s: len(v["sequences"]) for s, v in index["splits"].items()},
+        "max_clip_seconds": float(max(durations) / index["fps"]) if durations else 0.0,
+        "feet_ground_error_mm": 1000 * float(max(r.feet_ground_error_m for r in results)),
+        "thumb_offset_mm_mean": 1000 * float(np.mean([np.linalg.norm(r.thumb_offset) for r in results])),
+        "refinement": {
+            "references": int(sum(len(r.ref_frames) for r in results)),
+            "penetration_depth_mm_before": 1000 * m(b, "penetration_depth_m"),
+            "penetration_depth_mm_after": 1000 * m(a, "penetration_depth_m"),
+            "contact_distance_mm_before": 1000 * m(b, "contact_distance_m"),
+            "contact_distance_mm_after": 1000 * m(a, "contact_distance_m"),
+            "contact_ratio_before": m(b, "contact_ratio"), "contact_ratio_after": m(a, "contact_ratio"),
+            "penetration_improvement_mm": 1000 * (m(b, "penetration_depth_m") - m(a, "penetration_depth_m")),
+            "contact_distance_improvement_mm": 1000 * (m(b, "contact_distance_m") - m(a, "contact_distance_m")),
+        },
+        "pose_stats_from": "train" if has_train else "all (no train sequences)",
+        "seconds": round(seconds, 2),
+    }
