@@ -50,7 +50,7 @@ data:
     lift_seconds: 0.8
     lift_height_range: [0.10, 0.25]       # m
     move_key_seconds: 0.35
-    move_offsets: {lift: [0.0, 0.0, 0.05], pass: [0.25, 0.1, 0.05], offhand: [-0.05, 0.25, 0.1], use: [-0.15, 0.1, 0.3]}
+    move_offsets: [[0.0, 0.0, 0.05], [0.25, 0.1, 0.05], [-0.05, 0.25, 0.1], [-0.15, 0.1, 0.3]]   # m, per intent above (lift: hold up, pass: forward, offhand: to the left, use: to the face)
     move_jitter_m: 0.05
     move_twist_range: 0.5         # rad
     top_grasp_below_m: 0.065      # lower objects: top grasp

@@ -68,9 +68,9 @@ class SyntheticDataConfig:
     lift_seconds: float = const(0.8, "closure end to lifted")
     lift_height_range: list = const([0.10, 0.25], "lift height (m)")
     move_key_seconds: float = const(0.35, "IK keyframe spacing of the move phase")
-    move_offsets: dict = const({"lift": [0.0, 0.0, 0.05], "pass": [0.25, 0.1, 0.05],
-                                "offhand": [-0.05, 0.25, 0.1], "use": [-0.15, 0.1, 0.3]},
-                               "wrist displacement after the lift per intent, person frame (x fwd, y left)")
+    move_offsets: list = const([[0.0, 0.0, 0.05], [0.25, 0.1, 0.05], [-0.05, 0.25, 0.1], [-0.15, 0.1, 0.3]],
+                               "wrist displacement after the lift, one per entry of intents, person frame "
+                               "(x fwd, y left, z up)")
     move_jitter_m: float = const(0.05, "uniform jitter on the move displacement (m)")
     move_twist_range: float = const(0.5, "wrist twist about the finger axis during the move (rad)")
     top_grasp_below_m: float = const(0.065, "objects lower than this get a top grasp, others a side grasp")
