@@ -66,3 +66,11 @@ def test_training_curves_from_csv(tmp_path):
         F.read_scalars(tmp_path / "empty")
     with pytest.raises(ValueError, match="no scalars to plot"):
         F.plot_training_curves(sc, tmp_path / "x.png", tags=["nope"])
+
+
+def test_write_eval_figures_with_nothing_computed(tmp_path):
+    ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines)
+    paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
+    paths = F.write_eval_figures(ms, paper, tmp_path / "fig")
+    assert [p.name for p in paths] == ["per_object.png", "metrics_vs_paper.png"]
+    assert all(_png_size(p)[0] > 0 for p in paths)

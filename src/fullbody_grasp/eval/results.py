@@ -1,4 +1,4 @@
-"""Where metric files live and what they hold (documented in docs/metrics_format.md).
+"""Where metric files live and what they hold (documented in docs/evaluation.md).
 
 Layout under ``results/<profile>/eval/``:
 

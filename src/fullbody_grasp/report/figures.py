@@ -153,3 +153,18 @@ def plot_training_curves(scalars: dict, path: Path, tags: Optional[list] = None,
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def write_eval_figures(ms, paper: dict, out_dir: Path) -> list[Path]:
+    """The evaluation figures for the report from a ``tables.MetricsSet``: ``per_object.png``
+    (Tab. 5, ours vs paper) and ``metrics_vs_paper.png`` (Tab. 1). Missing data shows as n/a."""
+    from . import tables
+
+    out_dir = Path(out_dir)
+    doc = ms.ours.get((tables.OURS, tables.PER_OBJECT_SPLIT))
+    po = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else {}
+    rows = [(name, vals, pv) for _s, _g, name, _d, vals, pv in tables.evaluation_rows(ms, paper)]
+    src = f"profile {ms.profile}"
+    return [plot_per_object(po, paper["tab_trajectory_per_object"], out_dir / "per_object.png",
+                            f"Per object, GOAL test set ({src}; grey: paper)"),
+            plot_metrics_vs_paper(rows, out_dir / "metrics_vs_paper.png", f"Tab. 1 metrics ({src}; grey: paper)")]
