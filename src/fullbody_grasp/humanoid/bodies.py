@@ -54,6 +54,28 @@ def kept_joint_map(names: list, parents: np.ndarray, dropped: set) -> np.ndarray
     return out
 
 
+def depth_first(kept: list, parents: np.ndarray) -> list:
+    """``kept`` joints in depth-first pre-order (a kept joint hangs under its nearest kept ancestor)."""
+    kset = set(kept)
+
+    def up(j):
+        p = int(parents[j])
+        while p >= 0 and p not in kset:
+            p = int(parents[p])
+        return p
+
+    kids = {j: [] for j in kept}
+    roots = []
+    for j in sorted(kept):
+        (kids[up(j)] if up(j) >= 0 else roots).append(j)
+    order, stack = [], list(reversed(roots))
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(kids[j]))
+    return order
+
+
 def assign_vertices(weights: np.ndarray, kept_map: np.ndarray) -> np.ndarray:
     """(V,) kept SMPL-X joint of every vertex: argmax LBS weight, remapped to kept joints."""
     return kept_map[np.argmax(weights, axis=1)]
@@ -115,10 +137,11 @@ def shape_of(name: str, table: dict) -> str:
 
 def build_bodies(v_template: np.ndarray, weights: np.ndarray, joints: np.ndarray, names: list,
                  parents: np.ndarray, dropped: set, density: float, shapes: dict) -> list[RigidBody]:
-    """One ``RigidBody`` per kept joint, in SMPL-X joint order (parents before children)."""
+    """One ``RigidBody`` per kept joint, in depth-first order of the kinematic tree (children by
+    SMPL-X index): the order MuJoCo and Newton give the bodies and joints of the nested MJCF."""
     import trimesh
 
-    kept = [j for j in range(len(names)) if names[j] not in dropped]
+    kept = depth_first([j for j in range(len(names)) if names[j] not in dropped], parents)
     kmap = kept_joint_map(names, parents, dropped)
     owner = assign_vertices(weights, kmap)
     index = {j: i for i, j in enumerate(kept)}
