@@ -33,7 +33,7 @@ from .networks import DiscEncoder
 LATENT_GROUP = "latent"
 
 
-class _AuxLossAdam(torch.optim.Adam):
+class AuxLossAdam(torch.optim.Adam):
     """Adam whose ``zero_grad`` seeds the gradients with an auxiliary loss when one is set.
 
     PPO.update calls zero_grad(); loss.backward(); [reduce]; clip; step() per minibatch, so the
@@ -65,7 +65,7 @@ class ASE(PPO):
         self.disc = DiscEncoder(d, c["disc_hidden"], zdim, cond, c["disc_normalize_input"]).to(dev)
         self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=c["disc_learning_rate"])
         # replace PPO's optimiser with one that can add the diversity loss (same params, same lr)
-        self.optimizer = _AuxLossAdam([p for g in self.optimizer.param_groups for p in g["params"]],
+        self.optimizer = AuxLossAdam([p for g in self.optimizer.param_groups for p in g["params"]],
                                       lr=self.learning_rate)
         # every buffer allocated here, outside the rollout's inference_mode
         self.latents = L.sample_latents(n, zdim, dev)

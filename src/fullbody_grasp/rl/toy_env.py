@@ -82,3 +82,37 @@ class CircleToyEnv(VecEnv):
         }
         self._reset(dones.nonzero().squeeze(-1))
         return self.get_observations(), torch.zeros(self.num_envs, device=self.device), dones.float(), extras
+
+
+class CircleTaskEnv(CircleToyEnv):
+    """High-level toy task on top of the circle env: move counter-clockwise at ``target_rate`` rad/s.
+
+    Task reward exp(-(omega - target_rate)^2 / width^2), omega = (p x v) / |p|^2. Observation groups
+    for ``HierarchicalVecEnv``: ``policy`` and ``prior_body`` = (p, v); ``targets_gt`` = the ideal
+    next position on the unit circle (padded to 6); ``tguid_active`` = 1 (guidance always on).
+    """
+
+    def __init__(self, *args, target_rate: float = 1.0, width: float = 0.5, **kw):
+        self.target_rate, self.width = target_rate, width
+        super().__init__(*args, **kw)
+
+    def _ideal_next(self) -> torch.Tensor:
+        th = torch.atan2(self.p[:, 1], self.p[:, 0]) + self.target_rate * self.dt
+        t = torch.zeros(self.num_envs, 6, device=self.device)
+        t[:, 0], t[:, 1] = torch.cos(th), torch.sin(th)
+        return t
+
+    def get_observations(self) -> TensorDict:
+        s = torch.cat([self.p, self.v], -1)
+        return TensorDict({"policy": s, "prior_body": s, "targets_gt": self._ideal_next(),
+                           "tguid_active": torch.ones(self.num_envs, 1, device=self.device)},
+                          batch_size=[self.num_envs], device=self.device)
+
+    def step(self, actions: torch.Tensor):
+        obs, _, dones, extras = super().step(actions)
+        s_next = extras["ase"]["disc_obs"][:, 4:]
+        p, v = s_next[:, :2], s_next[:, 2:]
+        omega = (p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]) / p.pow(2).sum(-1).clamp_min(1e-6)
+        r = torch.exp(-((omega - self.target_rate) / self.width) ** 2)
+        extras["log"]["/toy/task_reward"] = r.mean()
+        return obs, r, dones, extras
