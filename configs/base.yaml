@@ -268,6 +268,18 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   object_pos_noise_m: 0.05 # scale; not given: chosen
   object_yaw_noise_rad: 0.5  # scale; not given: chosen
   save_interval: 500       # scale
+  lam: 0.95                # GAE lambda (ASE default)
+  critic_hidden: [1024, 512, 256]  # chosen: as the actor
+  activation: relu         # chosen, as the priors (Sec. 4.3)
+  obs_normalization: true  # ASE normalize_input
+  action_std: 0.1          # constant std (Sec. 4.3 "constant variance"; value chosen)
+  num_mini_batches: 4      # scale; 2048*32/4 = 16384 samples per minibatch
+  num_learning_epochs: 6   # ASE default
+  clip_param: 0.2          # ASE e_clip
+  value_loss_coef: 5.0     # ASE critic_coef
+  entropy_coef: 0.0        # ASE
+  max_grad_norm: 1.0       # ASE grad_norm
+  target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)

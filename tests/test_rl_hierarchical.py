@@ -36,11 +36,35 @@ def test_target_guidance_loss_hand_computed():
 
 
 
+def _toy_hoi_cfg(**kw):
+    h = load_config("smoke").hoi
+    return dataclasses.replace(h, **{**dict(num_envs=64, learning_rate=3e-3, action_std=0.3, gamma=0.95,
+                                            num_mini_batches=4, num_learning_epochs=4, save_interval=100), **kw})
+
+
+def test_stage2_starts_from_stage1_weights(tmp_path):
+    from fullbody_grasp.rl.toy_env import CircleTaskEnv
+    from fullbody_grasp.rl.train import hoi_train_cfg, latest_checkpoint, run_training
+
+    torch.manual_seed(0)
+    prior = Hh.FrozenPrior(obs_dim=4, latent_dim=4, num_actions=2, hidden=[8], activation="relu",
+                           obs_normalization=False)
+    h = _toy_hoi_cfg(actor_hidden=[8], critic_hidden=[8], save_interval=1)
+    env = lambda: Hh.HierarchicalVecEnv(CircleTaskEnv(num_envs=8, seed=0), prior, body_takes_targets=False)
+    run_training(env(), hoi_train_cfg(h, 4, 0), tmp_path / "s1", total=2)
+    s1 = latest_checkpoint(tmp_path / "s1")
+    r2 = run_training(env(), hoi_train_cfg(h, 4, 0), tmp_path / "s2", total=0, init_checkpoint=s1)
+    saved = torch.load(s1, weights_only=False)["actor_state_dict"]
+    for k, v in r2.alg.actor.state_dict().items():
+        assert torch.equal(v, saved[k])
+    assert latest_checkpoint(tmp_path / "s2") is None
+
+
 @pytest.mark.slow
 def test_hoi_policy_over_frozen_toy_prior_learns_task(tmp_path):
     from fullbody_grasp.rl.runner import ASERunner
     from fullbody_grasp.rl.toy_env import CircleTaskEnv, CircleToyEnv
-    from fullbody_grasp.rl.train import rsl_train_cfg, train_ase
+    from fullbody_grasp.rl.train import hoi_train_cfg, train_ase
 
     torch.manual_seed(0)
     base = load_config("smoke").hand_prior
@@ -55,11 +79,9 @@ def test_hoi_policy_over_frozen_toy_prior_learns_task(tmp_path):
     disc = Hh.FrozenDiscriminator.from_checkpoint(ckpt, disc_obs_dim=8, hidden=[64, 64, 32], latent_dim=4)
     env = Hh.HierarchicalVecEnv(CircleTaskEnv(num_envs=64, seed=3), prior, body_takes_targets=False)
     assert env.num_actions == 4 + 6
-    hl = dataclasses.replace(p, actor_hidden=[32, 32], critic_hidden=[32, 32], action_std=0.3)
-    cfg = rsl_train_cfg(hl)
-    cfg["algorithm"].pop("ase_cfg")
-    cfg["algorithm"]["class_name"] = "fullbody_grasp.rl.hierarchical:HOIPPO"
-    cfg["algorithm"]["tguid_cfg"] = {"target_slice": [4, 10], "weight": 1.0}
+    hl = _toy_hoi_cfg(actor_hidden=[32, 32], critic_hidden=[32, 32])
+    cfg = hoi_train_cfg(hl, latent_b=4, latent_h=0)
+    assert cfg["algorithm"]["tguid_cfg"]["target_slice"] == [4, 10]
     runner = ASERunner(env, cfg, log_dir=str(tmp_path / "hl"), device="cpu")
     # the frozen discriminator scores transitions (the style term r_S of the hand-object reward)
     pair = env.base.sample_demo_pairs(256)

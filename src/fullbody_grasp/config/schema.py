@@ -300,6 +300,18 @@ class HOIConfig:
     object_pos_noise_m: float = scale(0.05, "object position noise (not given: chosen)")
     object_yaw_noise_rad: float = scale(0.5, "object yaw noise (not given: chosen)")
     save_interval: int = scale(500, "")
+    lam: float = const(0.95, "GAE lambda (ASE default)")
+    critic_hidden: list = const([1024, 512, 256], "critic as the actor (chosen)")
+    activation: str = const("relu", "chosen, as the priors")
+    obs_normalization: bool = const(True, "ASE normalize_input")
+    action_std: float = const(0.1, "constant std of z_b, z_h, targets (paper: constant; value chosen)")
+    num_mini_batches: int = scale(4, "2048*32/4 = 16384 samples per minibatch (ASE-sized)")
+    num_learning_epochs: int = const(6, "ASE default")
+    clip_param: float = const(0.2, "ASE e_clip")
+    value_loss_coef: float = const(5.0, "ASE critic_coef")
+    entropy_coef: float = const(0.0, "ASE: none")
+    max_grad_norm: float = const(1.0, "ASE grad_norm")
+    target_guidance_weight: float = const(1.0, "weight of L_xi in the actor loss (paper silent: chosen)")
     reward: HOIRewardConfig = field(default_factory=HOIRewardConfig)
 
 

@@ -15,7 +15,7 @@ from typing import Optional
 
 import yaml
 
-from ..config.schema import PriorConfig
+from ..config.schema import HOIConfig, PriorConfig
 from ..log import get_logger
 
 log = get_logger("rl.train")
@@ -57,26 +57,62 @@ def latest_checkpoint(log_dir: Path) -> Optional[Path]:
     return max(found)[1] if found else None
 
 
+def hoi_train_cfg(h: HOIConfig, latent_b: int, latent_h: int, obs_groups: Optional[dict] = None) -> dict:
+    """rsl-rl config of the hand-object policy: HOIPPO, fixed lr, constant std, L_xi on the targets."""
+    dist = {"class_name": "GaussianDistribution", "init_std": h.action_std, "std_type": "scalar", "learn_std": False}
+    start = latent_b + latent_h
+    return {
+        "num_steps_per_env": h.steps_per_env,
+        "save_interval": h.save_interval,
+        "obs_groups": obs_groups or {"actor": ["policy"], "critic": ["policy"]},
+        "check_for_nan": True,
+        "actor": {"class_name": "MLPModel", "hidden_dims": list(h.actor_hidden), "activation": h.activation,
+                  "obs_normalization": h.obs_normalization, "distribution_cfg": dist},
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(h.critic_hidden), "activation": h.activation,
+                   "obs_normalization": h.obs_normalization},
+        "algorithm": {
+            "class_name": "fullbody_grasp.rl.hierarchical:HOIPPO",
+            "learning_rate": h.learning_rate, "schedule": "fixed", "gamma": h.gamma, "lam": h.lam,
+            "num_learning_epochs": h.num_learning_epochs, "num_mini_batches": h.num_mini_batches,
+            "clip_param": h.clip_param, "value_loss_coef": h.value_loss_coef, "entropy_coef": h.entropy_coef,
+            "max_grad_norm": h.max_grad_norm,
+            "tguid_cfg": {"target_slice": [start, start + 6], "weight": h.target_guidance_weight},
+        },
+    }
+
+
 def train_ase(env, p: PriorConfig, log_dir: Path, device: str = "cpu", resolved_config: Optional[dict] = None,
               iterations: Optional[int] = None, resume: bool = True, obs_groups: Optional[dict] = None):
-    """Train until ``iterations`` (default ``p.max_iterations``) in total, resuming from the last checkpoint.
+    """Train a prior until ``iterations`` (default ``p.max_iterations``) in total, resuming from the
+    last checkpoint in ``log_dir``. Returns the runner."""
+    total = p.max_iterations if iterations is None else iterations
+    return run_training(env, rsl_train_cfg(p, obs_groups), log_dir, total, device,
+                        resolved_config or {"prior": asdict(p)}, resume)
 
-    Returns the runner. A resumed run starts at the checkpoint's iteration + 1, so killing a stage
-    and restarting it continues where its last checkpoint left off.
+
+def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = "cpu",
+                 resolved_config: Optional[dict] = None, resume: bool = True, init_checkpoint: Optional[Path] = None):
+    """Run rsl-rl (through ``ASERunner``) to ``total`` iterations with checkpoints and resume.
+
+    A resumed run starts at the checkpoint's iteration + 1, so killing a stage and restarting it
+    continues where its last checkpoint left off. ``init_checkpoint`` (e.g. HOI stage 1's final
+    model for stage 2) loads weights only, when ``log_dir`` holds no checkpoint of its own.
     """
     from .runner import ASERunner
 
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
-    (log_dir / "config.yaml").write_text(yaml.safe_dump(resolved_config or {"prior": asdict(p)}, sort_keys=False))
-    runner = ASERunner(env, rsl_train_cfg(p, obs_groups), log_dir=str(log_dir), device=device)
-    total = p.max_iterations if iterations is None else iterations
+    (log_dir / "config.yaml").write_text(yaml.safe_dump(resolved_config or {}, sort_keys=False))
+    runner = ASERunner(env, train_cfg, log_dir=str(log_dir), device=device)
     start = 0
     ckpt = latest_checkpoint(log_dir) if resume else None
     if ckpt is not None:
         runner.load(str(ckpt), map_location=device)
         start = runner.current_learning_iteration + 1
         log.info("resuming from %s (iteration %d)", ckpt, start)
+    elif init_checkpoint is not None:
+        runner.load(str(init_checkpoint), load_cfg={"actor": True, "critic": True}, map_location=device)
+        log.info("initialised from %s", init_checkpoint)
     if start >= total:
         log.info("already trained to iteration %d of %d", start, total)
         return runner
