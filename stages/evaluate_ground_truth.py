@@ -1,0 +1,80 @@
+#!/usr/bin/env python
+"""Stage evaluate_ground_truth: Tab. 1's ground-truth rows, the test clips scored as data.
+
+Reads ``results/<p>/body_model/`` (SMPL-X), ``results/<p>/preprocessed/`` (test clips) and
+``results/<p>/dataset/`` (object meshes); writes ``results/<p>/eval/ground_truth/<split>/`` with
+``metrics.json`` (layout: ``fullbody_grasp.eval.results``), ``per_clip.json`` and
+``provenance.json``. Success is the simulator's PD hold of the last frame (not wired here yet:
+``null``, shown as "--"); TTR does not apply to the ground truth.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
+from fullbody_grasp.log import get_logger, progress, setup_logging  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+
+NAME = "evaluate_ground_truth"
+
+
+def parse(argv=None):
+    setup_logging()
+    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
+                                epilog="Outputs: results/<profile>/eval/ground_truth/<split>/")
+    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
+    p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set eval.max_test_clips=4")
+    args = p.parse_args(argv)
+    try:
+        cfg = load_config(args.profile, None, args.overrides)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    return args, cfg
+
+
+def main(argv=None) -> None:
+    import torch
+
+    from fullbody_grasp.bodymodel.model import create_body_model
+    from fullbody_grasp.data.preprocess_io import load_clips
+    from fullbody_grasp.eval import results
+    from fullbody_grasp.eval.ground_truth import ground_truth_sequence, load_object_mesh
+    from fullbody_grasp.eval.hand import hand_mesh_from_weights
+    from fullbody_grasp.eval.sequence import per_sequence_table, summarise
+
+    torch.set_num_threads(1)
+    log = get_logger(NAME)
+    args, cfg = parse(argv)
+    root = results_dir(cfg)
+    clips = load_clips(root / "preprocessed", args.split, cfg.eval.max_test_clips or None)
+    if not clips:
+        raise ValueError(f"split '{args.split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
+    model = create_body_model(root / "body_model", batch_size=1)
+    hand = hand_mesh_from_weights(model.lbs_weights.numpy(), model.faces.astype("int64"), cfg.eval.hand_joint_ids)
+    meshes = {}
+    seqs = []
+    for c in clips:
+        if c.object_name not in meshes:
+            meshes[c.object_name] = load_object_mesh(root / "dataset", c.object_name)
+        seqs.append(ground_truth_sequence(c, model, hand, *meshes[c.object_name], cfg.sim.policy_hz))
+    phases, _po, scored = summarise(seqs, cfg.eval, progress=lambda xs: progress(xs, desc=f"GT {args.split}"))
+    source = sorted({c.data_source for c in clips})
+    doc = results.metrics_doc("ground_truth", args.split, cfg.profile, ", ".join(source), phases,
+                              n_clips=len(clips), success_protocol="not computed: simulator PD hold not wired yet")
+    out = results.ground_truth_path(root / "eval", args.split).parent
+    with atomic_dir(out) as tmp:
+        write_json(tmp / "metrics.json", doc)
+        write_json(tmp / "per_clip.json", per_sequence_table(seqs, scored))
+        write_json(tmp / "provenance.json", provenance(cfg, NAME, ", ".join(source), split=args.split))
+    log.info("%s: %d clips; approaching %s; manipulation %s", args.split, len(clips),
+             {k: v for k, v in phases["approaching"].items() if v is not None},
+             {k: v for k, v in phases["manipulation"].items() if v is not None})
+
+
+if __name__ == "__main__":
+    run_stage(main, NAME)
