@@ -88,3 +88,86 @@ stages:
     outs:
     - results/smoke/humanoid:
         cache: false
+  train_hand_prior:
+    cmd: python stages/train_hand_prior.py --profile smoke
+    deps:
+    - stages/train_hand_prior.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_prior.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    params:
+    - configs/base.yaml:
+      - hand_prior
+      - prior_env
+      - sim
+      - humanoid
+      - run
+    outs:
+    - results/smoke/priors/hand:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hand_prior.png:
+        cache: false
+  train_body_prior:
+    cmd: python stages/train_body_prior.py --profile smoke
+    deps:
+    - stages/train_body_prior.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_prior.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    params:
+    - configs/base.yaml:
+      - body_prior
+      - body_prior_reward
+      - prior_env
+      - sim
+      - humanoid
+      - run
+    outs:
+    - results/smoke/priors/body:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_body_prior.png:
+        cache: false
+  train_fullbody_prior:
+    cmd: python stages/train_fullbody_prior.py --profile smoke
+    deps:
+    - stages/train_fullbody_prior.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_prior.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    params:
+    - configs/base.yaml:
+      - fullbody_prior
+      - body_prior_reward
+      - prior_env
+      - sim
+      - humanoid
+      - run
+    outs:
+    - results/smoke/priors/fullbody:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_fullbody_prior.png:
+        cache: false

@@ -102,11 +102,46 @@ STAGES: list[Stage] = [
         outs=["results/{p}/humanoid/"],
         config_keys=["humanoid"],
     ),
+    Stage(
+        name="train_hand_prior",
+        doc="hand skill prior (Sec. 4.1): ASE on the detached, fixed right hand; checkpoints, resume, curves",
+        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+              "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
+        outs=["results/{p}/priors/hand/"],
+        plots=["reports/{p}/figures/train_hand_prior.png"],
+        config_keys=["hand_prior", "prior_env", "sim", "humanoid", "run"],
+        resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
+    ),
+    Stage(
+        name="train_body_prior",
+        doc="goal-conditioned body skill prior (Sec. 4.1, supp.): ASE + r_xi^b + r_reg^b on the full humanoid",
+        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+              "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
+        outs=["results/{p}/priors/body/"],
+        plots=["reports/{p}/figures/train_body_prior.png"],
+        config_keys=["body_prior", "body_prior_reward", "prior_env", "sim", "humanoid", "run"],
+        resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
+    ),
+    Stage(
+        name="train_fullbody_prior",
+        doc="one full-body prior over body and hand DoF (no-decoupling ablation, Tab. 3 row 1)",
+        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+              "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
+        outs=["results/{p}/priors/fullbody/"],
+        plots=["reports/{p}/figures/train_fullbody_prior.png"],
+        config_keys=["fullbody_prior", "body_prior_reward", "prior_env", "sim", "humanoid", "run"],
+        resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
+    ),
 ]
 
 
 def _fmt(t: str, p: str, v: Optional[str], s: Optional[str]) -> str:
     return t.replace("{p}", p).replace("{v}", v or "").replace("{s}", s or "")
+
+
+def _resources(r: Resources, profile: str) -> Resources:
+    """The smoke profile runs on CPU (run.device: cpu): its jobs take no GPU token."""
+    return Resources(0, r.mem_mb, r.runtime_min, r.threads) if profile == "smoke" and r.gpu else r
 
 
 def concrete_stages(profile: str, stages: Optional[list] = None) -> list[ConcreteStage]:
@@ -128,7 +163,7 @@ def concrete_stages(profile: str, stages: Optional[list] = None) -> list[Concret
                 outs=tuple(_fmt(o, profile, v, s) for o in st.outs),
                 metrics=tuple(_fmt(o, profile, v, s) for o in st.metrics),
                 plots=tuple(_fmt(o, profile, v, s) for o in st.plots),
-                config_keys=tuple(st.config_keys), resources=st.resources, variant=v, split=s))
+                config_keys=tuple(st.config_keys), resources=_resources(st.resources, profile), variant=v, split=s))
     return out
 
 

@@ -1,0 +1,145 @@
+"""Shared rsl-rl ``VecEnv`` machinery of the skill-prior environments.
+
+The interface the ASE algorithm (``rl.ase``) expects: ``get_observations()`` -> TensorDict with a
+``policy`` group; ``step(a)`` -> (obs, reward, dones, extras) with auto-reset, where
+``extras["ase"]["disc_obs"]`` holds the transition pair (phi^D(s), phi^D(s')) computed *before*
+the reset, ``extras["ase"]["enc_cond"]`` the encoder's condition (body prior: the targets),
+``extras["time_outs"]`` and ``extras["log"]``; ``sample_demo_pairs(n)`` reference pairs,
+``disc_obs_dim`` and ``enc_cond_dim``. ``reward`` is the *task* reward only; ASE adds the style
+and encoder rewards.
+
+Step order (all worlds at once, no host synchronisation on CUDA):
+1. scene step with the policy's action mapped onto the scene's DoF (``_scene_actions``);
+2. features of s' from (s', s) -> disc pair, task reward, terminations (fall, NaN guard), time-outs
+   (``prev_*`` hold the body poses of s, the predecessor of s');
+3. reference-state initialisation of the done worlds: a reference frame f is drawn for *every*
+   world and the scene resets the masked ones (inputs are full-width, the scene picks the rows);
+   the reset worlds' predecessor is the reference frame f-1, so their first velocities are the
+   reference's;
+4. observation features of the (possibly reset) states.
+Buffers are allocated once; per step only torch temporaries are created.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from .motion_lib import MotionLib
+
+
+def check_device(device: str) -> str:
+    """The configured ``run.device``; fails clearly when CUDA is asked for and absent."""
+    if str(device).startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError(f"run.device={device} but CUDA is not available here (torch {torch.__version__}); "
+                           "use --set run.device=cpu or the smoke profile")
+    return str(device)
+
+
+class PriorEnv(VecEnv):
+    """Subclasses define ``features(pos, quat, prev_pos, prev_quat) -> (phi, phi_D)``,
+    ``_scene_actions(a)``, ``_task(pos, quat, prev_pos, prev_quat) -> (reward, terminated, log)``,
+    ``_observe(phi, pos, quat) -> obs``, and optionally ``_on_reset(mask, frames)`` / ``enc_cond()``."""
+
+    enc_cond_dim = 0
+
+    def __init__(self, cfg, scene, motion: MotionLib, num_actions: int, name: str):
+        self.cfg_full, self.scene, self.motion, self.name = cfg, scene, motion, name
+        self.num_envs = scene.W
+        self.num_actions = int(num_actions)
+        self.device = scene.device
+        self.dt = 1.0 / cfg.sim.policy_hz
+        self.max_episode_length = int(math.ceil(cfg.prior_env.episode_seconds * cfg.sim.policy_hz))
+        self.cfg = {"env": name, "num_envs": self.num_envs, "num_actions": self.num_actions,
+                    "max_episode_length": self.max_episode_length}
+        W, dev = self.num_envs, self.device
+        B = len(scene.body_names)
+        self.episode_length_buf = torch.zeros(W, dtype=torch.long, device=dev)
+        self.prev_pos = torch.zeros(W, B, 3, device=dev)
+        self.prev_quat = torch.zeros(W, B, 4, device=dev)
+        self.prev_quat[..., 3] = 1.0
+        self.ref_frame = torch.zeros(W, dtype=torch.long, device=dev)
+        self._all = torch.ones(W, dtype=torch.bool, device=dev)
+        park = torch.tensor(list(cfg.prior_env.park_position), dtype=torch.float32, device=dev)
+        top = cfg.sim.table_height
+        self._park_table = torch.cat([park + torch.tensor([0.0, 0.0, top], device=dev),
+                                      torch.tensor([0.0, 0.0, 0.0, 1.0], device=dev)])
+        self._park_object = torch.cat([park + torch.tensor([0.0, 0.0, top + 0.3], device=dev),
+                                       torch.tensor([0.0, 0.0, 0.0, 1.0], device=dev)])
+        # the priors have no object: table and object out of the way, the object pinned there
+        scene.reset(None, object_pose=self._park_object, table_pose=self._park_table)
+        scene.set_object_pinned(True)
+        self._reset_worlds(self._all)
+        s = scene.state()
+        phi, phi_D = self.features(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
+        self.disc_feat_dim = phi_D.shape[-1]
+        self.disc_obs_dim = 2 * self.disc_feat_dim
+        self.disc_cur = phi_D.clone()
+        self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"]).clone()
+        self.prev_pos.copy_(s["body_pos"])
+        self.prev_quat.copy_(s["body_quat"])
+
+    # ---- reference-state initialisation ---------------------------------------------------
+    def _reset_worlds(self, mask: torch.Tensor) -> None:
+        frames = self.motion.sample_frames(self.num_envs)
+        st = self._reset_state(frames)
+        self.scene.reset(mask, object_pose=self._park_object, **st)
+        m = mask.view(-1, 1, 1)
+        pp, pq = self.motion.bodies(frames - 1)
+        self.prev_pos.copy_(torch.where(m, pp, self.prev_pos))
+        self.prev_quat.copy_(torch.where(m, pq, self.prev_quat))
+        self.ref_frame.copy_(torch.where(mask, frames, self.ref_frame))
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self._on_reset(mask, frames)
+
+    def _reset_state(self, frames: torch.Tensor) -> dict:
+        return self.motion.state(frames)
+
+    def _on_reset(self, mask: torch.Tensor, frames: torch.Tensor) -> None:
+        pass
+
+    def enc_cond(self):
+        return None
+
+    # ---- VecEnv ------------------------------------------------------------------------
+    def get_observations(self) -> TensorDict:
+        return TensorDict({"policy": self.obs_buf}, batch_size=[self.num_envs], device=self.device)
+
+    def sample_demo_pairs(self, n: int) -> torch.Tensor:
+        """``n`` reference transition pairs (phi^D(f), phi^D(f+1)), (n, disc_obs_dim)."""
+        f = self.motion.sample_frames(n)
+        pos = [self.motion.bodies(f + k) for k in (-1, 0, 1)]
+        _, d0 = self.features(pos[1][0], pos[1][1], pos[0][0], pos[0][1])
+        _, d1 = self.features(pos[2][0], pos[2][1], pos[1][0], pos[1][1])
+        return torch.cat([d0, d1], -1)
+
+    def step(self, actions: torch.Tensor):
+        a = actions.to(self.device, torch.float32)
+        self.scene.step(self._scene_actions(a))
+        s = self.scene.state()
+        pos, quat = s["body_pos"], s["body_quat"]
+        self.ref_frame.copy_(self.motion.offset(self.ref_frame, 1))
+        _, phi_D = self.features(pos, quat, self.prev_pos, self.prev_quat)
+        reward, terminated, log = self._task(pos, quat, self.prev_pos, self.prev_quat)
+        cond = self.enc_cond()
+        extras = {"ase": {"disc_obs": torch.cat([self.disc_cur, phi_D], -1)}}
+        if cond is not None:
+            extras["ase"]["enc_cond"] = cond.clone()
+        terminated = terminated | s["reset_by_guard"]
+        self.episode_length_buf += 1
+        time_out = self.episode_length_buf >= self.max_episode_length
+        dones = terminated | time_out
+        extras["time_outs"] = time_out & ~terminated
+        log["/" + self.name + "/terminated"] = terminated.float().mean()
+        extras["log"] = log
+        # prev_* still hold s; reset worlds get the reference frame f-1 as their predecessor
+        if self.device.type == "cuda" or bool(dones.any()):
+            self._reset_worlds(dones)
+        s = self.scene.state()
+        phi, self.disc_cur = self.features(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
+        self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"])
+        self.prev_pos.copy_(s["body_pos"])
+        self.prev_quat.copy_(s["body_quat"])
+        return self.get_observations(), reward, dones.float(), extras

@@ -1,0 +1,43 @@
+"""The hand-prior environment (paper Sec. 4.1): the right hand detached and fixed in space.
+
+Scene: ``Scene(..., hand_only=True)`` (the wrist's subtree welded to the world at its rest pose,
+finger self-collision on, ``sim.hand_prior_self_collision``). Action: every actuated finger DoF
+(residual on the current finger pose, ``sim.pd``). Observation: phi_h = (theta_h, theta_h_dot,
+x_h). Discriminator / encoder input: (phi_h^D(s), phi_h^D(s')). Task reward: none (the prior is
+trained with the ASE style and encoder rewards only, Eq. 1). Episodes start from reference
+finger states (joint angles and rates of a random training frame) and end by time-out or when
+the simulator's NaN guard had to reset the world.
+"""
+from __future__ import annotations
+
+import torch
+
+from .base import PriorEnv
+from .observations import HandSpec, hand_features
+
+
+class HandPriorEnv(PriorEnv):
+    def __init__(self, cfg, scene, motion, parent_of):
+        if not scene.hand_only:
+            raise ValueError("HandPriorEnv needs Scene(..., hand_only=True): the detached, fixed hand")
+        self.spec = HandSpec.build(scene.body_names, scene.hand_body_names, parent_of, cfg.sim.hand_root_body,
+                                   list(cfg.prior_env.hand_tip_bodies), scene.device)
+        self._zero = torch.zeros(scene.W, device=scene.device)
+        self._false = torch.zeros(scene.W, dtype=torch.bool, device=scene.device)
+        super().__init__(cfg, scene, motion, scene.num_actions, "hand_prior")
+
+    def features(self, pos, quat, prev_pos, prev_quat):
+        return hand_features(pos, quat, prev_pos, prev_quat, self.spec, self.dt)
+
+    def _reset_state(self, frames):
+        st = self.motion.state(frames)
+        return {"joint_q": st["joint_q"], "joint_qd": st["joint_qd"]}
+
+    def _scene_actions(self, a):
+        return a
+
+    def _task(self, pos, quat, prev_pos, prev_quat):
+        return self._zero, self._false, {}
+
+    def _observe(self, phi, pos, quat):
+        return phi

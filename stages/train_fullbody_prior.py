@@ -1,0 +1,26 @@
+#!/usr/bin/env python
+"""Stage train_fullbody_prior: the fullbody skill prior (paper Sec. 4.1) with ASE on rsl-rl; see stages/_train_prior.py.
+
+Reads results/<p>/{humanoid,preprocessed,objects}/; writes results/<p>/priors/fullbody/ (checkpoints
+model_<it>.pt, config.yaml, tensorboard events, env.json, summary.json, provenance.json) and
+reports/<p>/figures/train_fullbody_prior.png. A killed run resumes from its last checkpoint.
+"""
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _train_prior import run_prior_stage  # noqa: E402
+
+from fullbody_grasp.pipeline.stage import run_stage  # noqa: E402
+
+NAME = "train_fullbody_prior"
+
+
+def main(argv=None) -> None:
+    run_prior_stage(NAME, "fullbody", argv)
+
+
+if __name__ == "__main__":
+    run_stage(main, NAME)
