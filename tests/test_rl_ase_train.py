@@ -95,3 +95,21 @@ def test_latents_resampled_on_reset_and_timer():
     changed = (alg.latents != z0).any(-1)
     assert changed.all()
     assert int(alg.latent_timer[2]) == 1 and int(alg.latent_timer[0]) == 3
+
+
+def test_curves_png_from_tensorboard(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    from fullbody_grasp.rl.curves import plot_curves
+
+    w = SummaryWriter(str(tmp_path / "run"))
+    for i in range(5):
+        w.add_scalar("Loss/style_reward", float(i), i)
+        w.add_scalar("Loss/encoder_reward", 2.0 * i, i)
+    w.close()
+    data = plot_curves(tmp_path / "run", tmp_path / "a.png", json_out=tmp_path / "a.json")
+    plot_curves(tmp_path / "run", tmp_path / "b.png")
+    assert data["Loss/encoder_reward"][-1] == (4, 8.0)
+    assert (tmp_path / "a.png").read_bytes() == (tmp_path / "b.png").read_bytes()
+    with pytest.raises(FileNotFoundError):
+        plot_curves(tmp_path / "nothing", tmp_path / "c.png")

@@ -143,3 +143,21 @@ def test_task_reward_terms_sum_with_config():
     assert t["r_c_tab"].tolist() == [1.0, 0.0]   # world 1: no hand force
     assert torch.allclose(t["r_reg"], torch.full((n,), 2.0))
     assert abs(t["r_xi"][1] - t["r_xi"][0] - 2 * 0.008) < 1e-6
+
+
+def test_point_box_distance_and_phi_ho():
+    box_q = quat_from_axis_angle(torch.tensor([[0.0, 0.0, 1.0]]), torch.tensor([math.pi / 2]))
+    half = torch.tensor([[1.0, 0.5, 0.1]])
+    # box rotated 90 deg: its long (x) axis lies along world y; point 0.7 m along world x is 0.2 m outside
+    d = H.point_box_distance(torch.tensor([[0.7, 0.0, 0.0]]), torch.zeros(1, 3), box_q, half)
+    assert abs(d.item() - 0.2) < 1e-5
+    above = H.point_box_distance(torch.tensor([[0.0, 0.9, 0.4]]), torch.zeros(1, 3), box_q, half)
+    assert abs(above.item() - 0.3) < 1e-5  # inside the footprint, 0.3 m above the top
+    ident = torch.tensor([[0.0, 0.0, 0.0, 1.0]])
+    T = H.object_pose_features(torch.tensor([[1.0, 2.0, 0.8]]), ident, torch.zeros(1, 3), torch.zeros(1, 3),
+                               torch.tensor([[1.0, 0.0, 0.0]]), box_q)
+    # root at (1,0,0) facing +y: the object 2 m ahead is at +x of the heading frame
+    assert torch.allclose(T[0, :3], torch.tensor([2.0, 0.0, 0.8]), atol=1e-5)
+    phi = H.phi_ho(T, torch.zeros(1, 16, 3), torch.zeros(1, 16, 6), torch.zeros(1, 32), torch.zeros(1, 6),
+                   torch.zeros(1, 18), torch.ones(1), torch.full((1,), 0.4))
+    assert phi.shape == (1, 15 + 48 + 96 + 32 + 6 + 18 + 2) and phi[0, -1] == 0.4

@@ -201,3 +201,35 @@ def r_T(r_x_: torch.Tensor, r_theta_: torch.Tensor, r_c_: torch.Tensor, r_xi_: t
 def r_HO(r_T_: torch.Tensor, r_S_: torch.Tensor, w_T: float, w_S: float) -> torch.Tensor:
     """r_HO = w_T r_T + w_S r_S."""
     return w_T * r_T_ + w_S * r_S_
+
+
+# --- hand-object feature vector phi_ho (Sec. 4.2) -------------------------------------------
+def point_box_distance(p: torch.Tensor, box_pos: torch.Tensor, box_quat: torch.Tensor,
+                       half_extents: torch.Tensor) -> torch.Tensor:
+    """Euclidean distance (N,) from points (N, 3) to oriented boxes (0 inside): x_tab for the table."""
+    from .rotations import quat_rotate_inverse
+
+    local = quat_rotate_inverse(box_quat, p - box_pos)
+    return torch.linalg.norm(torch.clamp(local.abs() - half_extents, min=0.0), dim=-1)
+
+
+def object_pose_features(obj_pos, obj_quat, obj_lin_vel, obj_ang_vel, root_pos, root_quat) -> torch.Tensor:
+    """(T_o, T_o_dot) in the root heading frame: position (3), rotation 6D (6), linear and angular
+    velocity (3 + 3), (N, 15)."""
+    from .rotations import heading_quat, quat_mul, quat_rotate_inverse, quat_to_6d
+
+    h = heading_quat(root_quat)
+    return torch.cat([quat_rotate_inverse(h, obj_pos - root_pos), quat_to_6d(quat_mul(quat_conj(h), obj_quat)),
+                      quat_rotate_inverse(h, obj_lin_vel), quat_rotate_inverse(h, obj_ang_vel)], dim=-1)
+
+
+def phi_ho(T_o: torch.Tensor, g_x_: torch.Tensor, g_theta_: torch.Tensor, g_c_: torch.Tensor,
+           g_xi_: torch.Tensor, f: torch.Tensor, x_tab: torch.Tensor, eta_: torch.Tensor) -> torch.Tensor:
+    """phi_ho = (T_o, T_o_dot, g_x, g_theta, g_c, g_xi, f_h, x_tab, eta) flattened to (N, D).
+
+    ``T_o`` from ``object_pose_features``; ``f`` the net contact forces on the hand bodies, the
+    object and the table (N, K) or (N, K, 3); ``x_tab`` (N,), ``eta_`` (N,).
+    """
+    n = T_o.shape[0]
+    parts = [T_o, g_x_, g_theta_, g_c_, g_xi_, f, x_tab.reshape(n, 1), eta_.reshape(n, 1)]
+    return torch.cat([t.reshape(n, -1) for t in parts], dim=-1)
