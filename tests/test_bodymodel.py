@@ -142,3 +142,25 @@ def test_render_is_byte_stable(body, arrays, tmp_path):
     a = render_body_model(body, tmp_path / "a.png", grasp_dir=arrays["hands_componentsr"][0]).read_bytes()
     b = render_body_model(body, tmp_path / "b.png", grasp_dir=arrays["hands_componentsr"][0]).read_bytes()
     assert a == b and len(a) > 10000
+
+
+def test_resolve_model_dir(model_dir, tmp_path):
+    from fullbody_grasp.bodymodel.model import resolve_model_dir
+    from fullbody_grasp.config.schema import Config
+
+    cfg = Config()
+    path, source = resolve_model_dir(cfg, synthetic_dir=model_dir)
+    assert source == "synthetic" and path.name == "SMPLX_NEUTRAL.npz"
+    cfg.data.smplx_model_dir = str(model_dir)
+    assert resolve_model_dir(cfg)[1] == "smplx"
+    cfg.data.smplx_model_dir = None
+    with pytest.raises(FileNotFoundError, match="prepare_body_model"):
+        resolve_model_dir(cfg, synthetic_dir=tmp_path)
+
+
+def test_face_index_out_of_range(tmp_path):
+    f = np.zeros((NUM_FACES, 3), dtype=np.int64)
+    f[0, 0] = NUM_VERTICES
+    np.savez(tmp_path / "m.npz", **_fake(f=f))
+    with pytest.raises(ValueError, match="key 'f'"):
+        validate_model_file(tmp_path / "m.npz")

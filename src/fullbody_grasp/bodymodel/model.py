@@ -59,6 +59,9 @@ def validate_model_file(path: Path | str) -> Path:
                     raise ValueError(f"{path}: key '{key}' has shape {arr.shape}, expected {want}; {FIX}")
                 if arr.dtype.kind in "fc" and not np.all(np.isfinite(arr)):
                     raise ValueError(f"{path}: key '{key}' holds NaN or inf values; {FIX}")
+            f = npz["f"]
+            if f.size and (int(f.min()) < 0 or int(f.max()) >= V):
+                raise ValueError(f"{path}: key 'f' indexes vertex {int(f.max())}, outside 0..{V - 1}; {FIX}")
             if npz["shapedirs"].shape[2] < 10:
                 raise ValueError(f"{path}: key 'shapedirs' has {npz['shapedirs'].shape[2]} directions, "
                                  f"smplx needs at least 10; {FIX}")
