@@ -1,0 +1,168 @@
+"""Prior environments on the warp CPU scene with small stand-in assets (4 worlds):
+FK = simulator body poses, reference-state init reproduces the reference frame (joint angles,
+body poses, features = the demo features), step shapes and finite values, body-prior reward at
+its target = the hand-computed maximum, fall termination, demo pairs."""
+import math
+
+import pytest
+import torch
+
+from fullbody_grasp.config import load_config
+from fullbody_grasp.sim.testing import hand_mjcf, primitive_object
+from fullbody_grasp.tasks.envs import env_from_segments
+from fullbody_grasp.tasks.envs.base import check_device
+from fullbody_grasp.tasks.envs.kinematics import ChainFK
+from fullbody_grasp.tasks.envs.testing import sine_segments, stick_humanoid_mjcf
+
+torch.set_num_threads(1)
+W = 4
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory):
+    d = tmp_path_factory.mktemp("envs")
+    cfg = load_config("smoke")
+    primitive_object(d / "objects" / "box", cfg, "box", size=(0.1, 0.1, 0.1), mass=1.0)
+    hand = hand_mjcf(d / "hand" / "humanoid.xml", n_fingers=5, root_z=1.0)
+    stick = stick_humanoid_mjcf(d / "stick" / "humanoid.xml")
+    return cfg, d, hand, stick
+
+
+@pytest.fixture(scope="module")
+def hand_env(assets):
+    from fullbody_grasp.sim import Scene
+
+    cfg, d, hand, _ = assets
+    sc = Scene(cfg, hand.parent, d / "objects" / "box", W, "cpu", hand_only=True)
+    return env_from_segments("hand", cfg, sc, hand, sine_segments(sc.num_actions, frames=30, amplitude=0.3, seed=1))
+
+
+@pytest.fixture(scope="module")
+def body_env(assets):
+    from fullbody_grasp.sim import Scene
+
+    cfg, d, _, stick = assets
+    sc = Scene(cfg, stick.parent, d / "objects" / "box", W, "cpu")
+    return env_from_segments("body", cfg, sc, stick, sine_segments(sc.num_actions, frames=30, amplitude=0.1, seed=2))
+
+
+def _close(a, b, tol=1e-4):
+    return torch.allclose(a, b, atol=tol), (a - b).abs().max()
+
+
+def test_fk_matches_simulator_body_poses(assets):
+    from fullbody_grasp.sim import Scene
+
+    cfg, d, hand, _ = assets
+    sc = Scene(cfg, hand.parent, d / "objects" / "box", 2, "cpu")
+    fk = ChainFK(hand, sc.dof_names, sc.body_names)
+    g = torch.Generator().manual_seed(0)
+    q = (torch.rand(2, sc.num_actions, generator=g) - 0.5) * 0.8
+    rp = torch.tensor([[0.1, 0.2, 0.5], [-0.3, 0.0, 0.9]])
+    rq = torch.nn.functional.normalize(torch.rand(2, 4, generator=g), dim=-1)
+    sc.reset(root_pose=torch.cat([rp, rq], 1), joint_q=q)
+    s = sc.state()
+    P, Q = fk.fk(rp, rq, q)
+    assert _close(P, s["body_pos"], 1e-5)[0]
+    same = torch.minimum((Q - s["body_quat"]).abs().amax(-1), (Q + s["body_quat"]).abs().amax(-1))
+    assert same.max() < 1e-5
+
+
+@pytest.mark.parametrize("which", ["hand", "body"])
+def test_reference_state_init_reproduces_the_reference_frame(which, hand_env, body_env):
+    env = hand_env if which == "hand" else body_env
+    mask = torch.ones(W, dtype=torch.bool)
+    env._reset_worlds(mask)
+    s = env.scene.state()
+    f = env.ref_frame
+    ok, err = _close(s["joint_q"], env.motion.joint_q[f])
+    assert ok, err
+    pos, quat = env.motion.bodies(f)
+    ok, err = _close(s["body_pos"], pos)
+    assert ok, err
+    # the features of the reset state (with the reference frame f-1 as predecessor) = the demo features
+    pp, pq = env.motion.bodies(f - 1)
+    _, d_sim = env.features(s["body_pos"], s["body_quat"], env.prev_pos, env.prev_quat)
+    _, d_ref = env.features(pos, quat, pp, pq)
+    ok, err = _close(d_sim, d_ref, 1e-3)
+    assert ok, err
+
+
+@pytest.mark.parametrize("which", ["hand", "body"])
+def test_step_shapes_finite_and_extras(which, hand_env, body_env):
+    env = hand_env if which == "hand" else body_env
+    obs = env.get_observations()["policy"]
+    g = torch.Generator().manual_seed(0)
+    for _ in range(3):
+        a = 0.3 * torch.randn(W, env.num_actions, generator=g)
+        obs, rew, dones, ex = env.step(a)
+        assert obs["policy"].shape == (W, obs["policy"].shape[1]) and torch.isfinite(obs["policy"]).all()
+        assert rew.shape == (W,) and dones.shape == (W,) and torch.isfinite(rew).all()
+        assert ex["ase"]["disc_obs"].shape == (W, env.disc_obs_dim) and torch.isfinite(ex["ase"]["disc_obs"]).all()
+        assert ex["time_outs"].dtype == torch.bool
+    assert env.sample_demo_pairs(7).shape == (7, env.disc_obs_dim)
+    if which == "hand":
+        n = env.scene.num_actions
+        # phi_h: 15 finger joints x (6 + 6 + 3); phi_h^D: 15 x 12 + 5 fingertips x 3
+        assert env.num_actions == n and env.obs_buf.shape[1] == 15 * 15 and env.disc_feat_dim == 15 * 12 + 15
+        assert (rew == 0).all()                 # no task reward: ASE rewards only
+    else:
+        J = env.bspec.joints.numel()              # 21 stick bodies below the root incl. the right wrist
+        assert J == 21 and env.obs_buf.shape[1] == J * 18 + 4 + 6
+        assert env.disc_feat_dim == J * 12 + 10 * 3 + 4
+        assert env.num_actions == env.scene.num_actions - 48 and ex["ase"]["enc_cond"].shape == (W, 6)
+
+
+def test_disc_pair_first_half_is_the_previous_second_half(hand_env):
+    env = hand_env
+    a = torch.zeros(W, env.num_actions)
+    _, _, d1, ex1 = env.step(a)
+    _, _, _, ex2 = env.step(a)
+    D = env.disc_feat_dim
+    keep = d1 == 0
+    assert torch.allclose(ex2["ase"]["disc_obs"][keep, :D], ex1["ase"]["disc_obs"][keep, D:], atol=1e-6)
+
+
+def test_body_reward_at_target_is_the_hand_computed_maximum(body_env):
+    env = body_env
+    s = env.scene.state()
+    pos, quat = s["body_pos"].clone(), s["body_quat"].clone()
+    env.target_root.copy_(pos[:, env.bspec.root])
+    env.target_wrist.copy_(pos[:, env.bspec.wrist])
+    r, fell, log = env._task(pos, quat, pos, quat)         # at the targets, wrist at rest
+    # exp(2.0 * 0.2) + exp(3.0 * 0.005) + 1 - exp(0 - 0.8)
+    expected = math.exp(0.4) + math.exp(0.015) + 1 - math.exp(-0.8)
+    assert torch.allclose(r, torch.full((W,), expected), atol=1e-5)
+    # a target 1 m away: its term drops to exp(0) = 1
+    env.target_root.add_(torch.tensor([1.0, 0.0, 0.0]))
+    r2, _, _ = env._task(pos, quat, pos, quat)
+    assert torch.allclose(r - r2, torch.full((W,), math.exp(0.4) - 1.0), atol=1e-5)
+
+
+def test_fall_terminates(body_env):
+    env = body_env
+    s = env.scene.state()
+    pos, quat = s["body_pos"].clone(), s["body_quat"].clone()
+    pos[0, env.bspec.root, 2] = env.fall_height - 0.01
+    pos[1, env.bspec.root, 2] = env.fall_height + 0.01
+    _, fell, _ = env._task(pos, quat, pos, quat)
+    assert fell[0] and not fell[1]
+
+
+def test_body_prior_holds_the_hand_and_acts_on_the_body(body_env):
+    env = body_env
+    a = torch.zeros(W, env.num_actions)
+    full = env._scene_actions(a).clone()
+    theta = env.scene.state()["joint_q"]
+    hand = env.scene.is_hand
+    # hand DoF: theta + k_s a = the held reference pose; body DoF: the policy's (zero) action
+    assert torch.allclose((theta + env.scene.k_s * full)[:, hand], env.hold_q[:, hand], atol=1e-5)
+    assert (full[:, ~hand] == 0).all()
+
+
+def test_cuda_requested_without_cuda_fails_clearly():
+    if torch.cuda.is_available():
+        pytest.skip("CUDA present")
+    with pytest.raises(RuntimeError, match="CUDA is not available"):
+        check_device("cuda")
+    assert check_device("cpu") == "cpu"
