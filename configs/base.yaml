@@ -326,6 +326,7 @@ eval:                      # supp. Metric details
   baselines: [[goal, approaching, goal_test], [imos, manipulation, s10_test]]  # [name, phase, split]: Sec. 5.3 / Tab. 1 (GOAL until grasp on the object split, IMoS after grasp on s10)
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
+  hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
 
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   name: full

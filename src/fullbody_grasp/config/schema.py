@@ -337,6 +337,7 @@ class EvalConfig:
                             "[name, phase it covers, test split] per kinematic baseline (Sec. 5.3)")
     paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
     geometry_backend: str = scale("warp", "inside tests/distances: 'warp' (BVH, fast) or 'numpy' (reference)")
+    hold_table_xy_m: list = const([50.0, 0.0], "kinematic success test: the table moved this far away ('without a table')")
 
 
 @dataclass

@@ -1,0 +1,69 @@
+"""Grasp success of a kinematic pose (ground truth, GOAL, IMoS) in the simulator (supp. "Metric
+details"): "we directly initialize the sequences in the predicted grasping pose without a table
+and consider a grasp successful if the object does not drop to the ground within 0.5 s"; the
+humanoid "maintains the grasp via PD-control" (Sec. 5.2).
+
+Protocol: every world of a ``sim.Scene`` is reset to one pose (humanoid joint angles, root and
+object pose; the table moved out of reach, ``cfg.eval.hold_table_xy_m``); each policy step the
+PD targets are the initial joint angles (the action that makes theta_hat = theta_0 under the
+scene's residual PD law); after each step the object is *held* when it touches the hand and its
+lowest point is above the floor (``metrics.held_mask``); success = held for 0.5 s
+(``metrics.grasp_success``), i.e. at every step of the replay.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from . import metrics as M
+
+
+def hold_actions(target_q: torch.Tensor, theta: torch.Tensor, limit_centre: torch.Tensor,
+                 is_hand: torch.Tensor, k_s: torch.Tensor) -> torch.Tensor:
+    """Residual action a with theta_ref + k_s a = target_q, where theta_ref is the current angle
+    for hand DoF and the limit centre for body DoF (``sim.pd.theta_ref``)."""
+    ref = torch.where(is_hand, theta, limit_centre.expand_as(theta))
+    return (target_q - ref) / k_s
+
+
+def _rotate_xyzw(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vertices v (N,3) by quaternions q (W,4) in x,y,z,w order -> (W,N,3)."""
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_quat(q).as_matrix()            # scipy uses x, y, z, w
+    return np.einsum("wij,nj->wni", R, v)
+
+
+def object_lowest_z(object_vertices: np.ndarray, pos: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
+    """Lowest vertex height (W,) of the object mesh (body frame) at the given poses."""
+    return (_rotate_xyzw(np.asarray(quat_xyzw, float), np.asarray(object_vertices, float))[..., 2]
+            + np.asarray(pos, float)[:, None, 2]).min(axis=1)
+
+
+def hold_success(scene, joint_q: torch.Tensor, object_pose: torch.Tensor, object_vertices: np.ndarray, ev,
+                 policy_hz: float, root_pose: torch.Tensor | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Replay the poses (one per world) with PD for ``ev.success_hold_seconds``.
+
+    joint_q (W,A) actuated joint angles, object_pose (W,7) and root_pose (W,7) as position +
+    quaternion x,y,z,w (Newton's order), object_vertices (N,3) in the object body's frame.
+    Returns (success (W,) bool, held (steps, W) bool)."""
+    W = scene.W
+    dev = scene.device
+    far = torch.zeros(W, 7, device=dev)
+    far[:, 0], far[:, 1] = float(ev.hold_table_xy_m[0]), float(ev.hold_table_xy_m[1])
+    far[:, 2], far[:, 6] = float(scene.cfg.sim.table_height), 1.0
+    target = torch.as_tensor(joint_q, dtype=torch.float32, device=dev)
+    scene.reset(root_pose=root_pose, joint_q=target, object_pose=object_pose, table_pose=far)
+    n = math.ceil(ev.success_hold_seconds * policy_hz - 1e-9)
+    held = []
+    for _ in range(n):
+        s = scene.state()
+        scene.step(hold_actions(target, s["joint_q"], scene.limit_centre, scene.is_hand, scene.k_s))
+        s = scene.state()
+        low = object_lowest_z(object_vertices, s["object_pos"].cpu().numpy(), s["object_quat"].cpu().numpy())
+        contact = (s["contact_hand_object"].norm(dim=-1) > 0).any(dim=1).cpu().numpy()
+        held.append(M.held_mask(low, np.full(W, ev.ground_z_m), ev.success_support_tol_m, contact))
+    held = np.stack(held)
+    return np.array([M.grasp_success(held[:, w], policy_hz, ev.success_hold_seconds) for w in range(W)]), held
