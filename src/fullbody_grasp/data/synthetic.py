@@ -222,6 +222,20 @@ def _grasp_target(sc, subj: Subject, obj_v_world: np.ndarray, person_xy: np.ndar
     return R, wrist, approach
 
 
+def _clear_open_hand(subj: Subject, R_w, wrist, approach, sdf_world, gap: float, iters: int = 4):
+    """Back the wrist off along the approach until no vertex of the open hand (rigid with the
+    wrist: rest-pose hand vertices moved by the wrist transform) is closer than ``gap`` to the
+    object surface; the palm point alone does not guarantee that (heel of the palm, thumb base)."""
+    h = subj.hand
+    rest = subj.vtemp[h["hand_ids"]] - subj.J[R_WRIST]
+    for _ in range(iters):
+        d = sdf_world(rest @ R_w.T + wrist).min()
+        if d >= gap - 1e-4:
+            break
+        wrist = wrist - approach * (gap - d)
+    return wrist
+
+
 def _finger_pose(subj: Subject, s: dict, sc) -> np.ndarray:
     """Right-hand pose (45,) for per-finger closures s[name] in [0, 1]."""
     pose = np.zeros((15, 3))
@@ -296,6 +310,8 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
     Ro = K.rot("z", scene.obj_yaw)
     obj_world = ov @ Ro.T + scene.obj_pos
     R_w, wrist, approach = _grasp_target(sc, subj, obj_world, scene.stand)
+    sdf_world = lambda p: sdf_local((p - scene.obj_pos) @ Ro)  # noqa: E731
+    wrist = _clear_open_hand(subj, R_w, wrist, approach, sdf_world, sc.palm_gap_m)
 
     def full(i):  # absolute fullpose of frame i from the walking motion
         fp = np.zeros(165)
@@ -325,7 +341,6 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
                                 sc.ik_pos_scale, sc.ik_rot_scale)
     log.debug("%s/%s: IK error max %.1f mm", subj.name, obj_name, err.max() * 1e3)
     # finger closure at the grasp pose (object static on the table)
-    sdf_world = lambda p: sdf_local((p - scene.obj_pos) @ Ro)  # noqa: E731
     closure = _close_fingers(buf, sc, subj, poses[1], transl[i_g], sdf_world)
     hand_closed = _finger_pose(subj, closure, sc)
 
