@@ -4,8 +4,9 @@
 Reads ``results/<p>/body_model/`` (SMPL-X), ``results/<p>/preprocessed/`` (test clips) and
 ``results/<p>/dataset/`` (object meshes); writes ``results/<p>/eval/ground_truth/<split>/`` with
 ``metrics.json`` (layout: ``fullbody_grasp.eval.results``), ``per_clip.json`` and
-``provenance.json``. Success is the simulator's PD hold of the last frame (not wired here yet:
-``null``, shown as "--"); TTR does not apply to the ground truth.
+``provenance.json``. Success: each phase's last frame held with PD for 0.5 s in the simulator
+without a table (needs ``results/<p>/{humanoid,objects}``; ``--no-success`` skips it); TTR does
+not apply to the ground truth.
 """
 import argparse
 import sys
@@ -26,6 +27,8 @@ def parse(argv=None):
                                 epilog="Outputs: results/<profile>/eval/ground_truth/<split>/")
     p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
     p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
+    p.add_argument("--no-success", action="store_true",
+                   help="skip the simulator PD-hold success test (success reads '--')")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set eval.max_test_clips=4")
     args = p.parse_args(argv)
@@ -43,7 +46,10 @@ def main(argv=None) -> None:
     from fullbody_grasp.bodymodel.model import create_body_model
     from fullbody_grasp.data.preprocess_io import load_clips
     from fullbody_grasp.eval import results
-    from fullbody_grasp.eval.ground_truth import ground_truth_sequence, load_object_mesh
+    from fullbody_grasp.eval.ground_truth import at_policy_rate, ground_truth_sequence, hold_items, load_object_mesh
+    from fullbody_grasp.eval.hold import kinematic_success
+    from fullbody_grasp.eval.phases import PHASES
+    from fullbody_grasp.eval.score import aggregate
     from fullbody_grasp.eval.hand import hand_mesh_from_weights
     from fullbody_grasp.eval.sequence import per_sequence_table, summarise
 
@@ -62,10 +68,20 @@ def main(argv=None) -> None:
         if c.object_name not in meshes:
             meshes[c.object_name] = load_object_mesh(root / "dataset", c.object_name)
         seqs.append(ground_truth_sequence(c, model, hand, *meshes[c.object_name], cfg.sim.policy_hz))
-    phases, _po, scored = summarise(seqs, cfg.eval, progress=lambda xs: progress(xs, desc=f"GT {args.split}"))
+    _, _, scored = summarise(seqs, cfg.eval, progress=lambda xs: progress(xs, desc=f"GT {args.split}"))
+    protocol = "phase's last frame held with PD for %.1f s in the simulator, no table" % cfg.eval.success_hold_seconds
+    if args.no_success:
+        protocol = "not computed (--no-success)"
+    else:   # success: the simulator holds each phase's last frame (supp. Metric details)
+        items = [(k, ph, it) for k, (c, sc) in enumerate(zip(clips, scored))
+                 for ph, it in hold_items(at_policy_rate(c, cfg.sim.policy_hz), sc)]
+        ok = kinematic_success(cfg, root / "humanoid", root / "objects", [it for _, _, it in items], cfg.run.device)
+        for (k, ph, _), s in zip(items, ok):
+            scored[k][ph]["success"] = s
+    phases = {p: aggregate(scored, p) for p in PHASES}
     source = sorted({c.data_source for c in clips})
     doc = results.metrics_doc("ground_truth", args.split, cfg.profile, ", ".join(source), phases,
-                              n_clips=len(clips), success_protocol="not computed: simulator PD hold not wired yet")
+                              n_clips=len(clips), success_protocol=protocol)
     out = results.ground_truth_path(root / "eval", args.split).parent
     with atomic_dir(out) as tmp:
         write_json(tmp / "metrics.json", doc)

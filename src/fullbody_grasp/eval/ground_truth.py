@@ -44,10 +44,31 @@ def policy_step(clip_fps: float, policy_hz: float) -> int:
     return int(round(step))
 
 
+def at_policy_rate(clip, policy_hz: float):
+    """The clip subsampled to the policy rate (unchanged when already there)."""
+    return clip.at_policy_rate(policy_step(clip.fps, policy_hz)) if clip.fps != policy_hz else clip
+
+
+def hold_items(clip, scored: dict) -> list:
+    """The frames whose pose is held in the simulator for the success metric, one per scored
+    phase: approaching -> the grasp frame (the phase's last), manipulation -> the clip's last
+    frame. ``clip`` at the policy rate; returns [(phase, (object_name, params, transl, rotvec))]."""
+    out = []
+    for phase in ("approaching", "manipulation"):
+        if not scored.get(phase):
+            continue
+        T = clip.transl.shape[0]
+        f = scored["boundary"] if phase == "approaching" and scored.get("boundary") is not None else T - 1
+        params = {k: np.asarray(getattr(clip, k))[f] for k in ("transl", "global_orient", "body_pose", "right_hand_pose")}
+        out.append((phase, (clip.object_name, params, np.asarray(clip.object_transl)[f],
+                            np.asarray(clip.object_global_orient)[f])))
+    return out
+
+
 def ground_truth_sequence(clip, model, hand: HandMesh, object_vertices: np.ndarray, object_faces: np.ndarray,
                           policy_hz: float, success: Optional[dict] = None) -> EvalSequence:
     """An ``EvalSequence`` of one test clip at the policy rate (both phases, no TTR targets)."""
-    c = clip.at_policy_rate(policy_step(clip.fps, policy_hz)) if clip.fps != policy_hz else clip
+    c = at_policy_rate(clip, policy_hz)
     params = {k: np.asarray(getattr(c, k), dtype=np.float64) for k in POSE_KEYS}
     return eval_sequence(c.name, model, params, hand, c.object_name, object_vertices, object_faces,
                          c.object_transl, c.object_global_orient, c.fps, success=dict(success or {}))

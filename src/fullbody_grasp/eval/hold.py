@@ -67,3 +67,58 @@ def hold_success(scene, joint_q: torch.Tensor, object_pose: torch.Tensor, object
         held.append(M.held_mask(low, np.full(W, ev.ground_z_m), ev.success_support_tol_m, contact))
     held = np.stack(held)
     return np.array([M.grasp_success(held[:, w], policy_hz, ev.success_hold_seconds) for w in range(W)]), held
+
+
+def kinematic_success(cfg, humanoid_dir, objects_dir, items: list, device: str = "cpu") -> list:
+    """PD-hold success of kinematic frames. ``items``: [(object_name, params, object_transl (3,),
+    object_rotvec (3,))] with ``params`` one SMPL-X frame (transl, global_orient, body_pose,
+    right_hand_pose). One ``sim.Scene`` per object (its worlds = that object's items); the pose
+    goes through the humanoid's SMPL-X <-> joint mapping (``humanoid.mapping.PoseMapping``).
+    Returns success per item, in order."""
+    from pathlib import Path
+
+    from scipy.spatial.transform import Rotation
+
+    from ..humanoid.mapping import PoseMapping
+    from ..sim import Scene
+
+    mapping = PoseMapping.from_summary(Path(humanoid_dir))
+    out: list = [None] * len(items)
+    by_obj: dict = {}
+    for i, it in enumerate(items):
+        by_obj.setdefault(it[0], []).append(i)
+    for obj, idx in sorted(by_obj.items()):
+        obj_dir = Path(objects_dir) / obj
+        verts = _visual_vertices(obj_dir)
+        scene = Scene(cfg, Path(humanoid_dir), obj_dir, len(idx), device)
+        order = _dof_order(scene.dof_names, mapping.joint_names)
+        q = np.concatenate([mapping.smplx_to_qpos(items[i][1]["global_orient"], items[i][1]["body_pose"],
+                                                  items[i][1]["right_hand_pose"], items[i][1]["transl"],
+                                                  quat_order="xyzw") for i in idx])
+        obj_pose = np.concatenate([np.concatenate([np.asarray(items[i][2], float).reshape(1, 3),
+                                                   Rotation.from_rotvec(np.asarray(items[i][3], float).reshape(1, 3)).as_quat()],
+                                                  axis=1) for i in idx])
+        t = lambda a: torch.as_tensor(a, dtype=torch.float32, device=scene.device)  # noqa: E731
+        succ, _ = hold_success(scene, t(q[:, 7:][:, order]), t(obj_pose), verts, cfg.eval, cfg.sim.policy_hz,
+                               root_pose=t(q[:, :7]))
+        for i, s in zip(idx, succ):
+            out[i] = bool(s)
+    return out
+
+
+def _visual_vertices(obj_dir) -> np.ndarray:
+    import trimesh
+
+    p = obj_dir / "visual.ply"
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: object not prepared; run the prepare_objects stage")
+    return np.asarray(trimesh.load(p, process=False, force="mesh").vertices, dtype=np.float64)
+
+
+def _dof_order(scene_names: list, mapping_names: list) -> np.ndarray:
+    """Index into the mapping's hinges for each of the scene's actuated DoF (by name)."""
+    pos = {n: i for i, n in enumerate(mapping_names)}
+    missing = [n for n in scene_names if n not in pos]
+    if missing:
+        raise ValueError(f"scene DoF {missing[:5]} not in the humanoid summary's joint_names: rebuild the humanoid")
+    return np.array([pos[n] for n in scene_names])

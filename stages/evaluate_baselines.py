@@ -1,0 +1,119 @@
+#!/usr/bin/env python
+"""Stage evaluate_baselines: Tab. 1's GOAL and IMoS rows, from their generated sequences.
+
+For each ``[name, phase, split]`` of ``cfg.eval.baselines`` it reads
+``<eval.baselines_dir>/<name>/<split>/*.npz`` (format: docs/baselines.md) and scores them with the
+same code as our policy and the ground truth, on the baseline's phase (GOAL: approaching, the
+whole sequence ending at the grasp; IMoS: manipulation, starting from it). Success: the last
+frame held with PD for 0.5 s in the simulator without a table. Without files a baseline's
+``metrics.json`` says ``"provided": false`` and its rows read "not provided". Writes
+``results/<p>/eval/baselines/<name>/<split>/{metrics.json, per_clip.json}`` and ``provenance.json``.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
+from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
+from fullbody_grasp.log import get_logger, progress, setup_logging  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+
+NAME = "evaluate_baselines"
+
+
+def parse(argv=None):
+    setup_logging()
+    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
+                                epilog="Outputs: results/<profile>/eval/baselines/")
+    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
+    p.add_argument("--no-success", action="store_true", help="skip the simulator PD-hold success test")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set eval.baselines_dir=/data/baselines")
+    args = p.parse_args(argv)
+    try:
+        cfg = load_config(args.profile, None, args.overrides)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    return args, cfg
+
+
+def score_baseline(cfg, root: Path, name: str, phase: str, split: str, files: list, with_success: bool,
+                   model, hand) -> tuple[dict, list]:
+    """Metrics document and per-clip rows of one provided baseline."""
+    from fullbody_grasp.data.preprocess_io import read_index
+    from fullbody_grasp.eval import results
+    from fullbody_grasp.eval.baselines import read_baseline_clip
+    from fullbody_grasp.eval.ground_truth import load_object_mesh
+    from fullbody_grasp.eval.hold import kinematic_success
+    from fullbody_grasp.eval.score import aggregate, score_sequence
+    from fullbody_grasp.eval.sequence import eval_sequence, per_sequence_table
+
+    clips = [read_baseline_clip(f) for f in files]
+    meshes: dict = {}
+    seqs = []
+    for c in clips:
+        if c.object_name not in meshes:
+            meshes[c.object_name] = load_object_mesh(root / "dataset", c.object_name)
+        # the whole sequence is the baseline's phase: GOAL ends at the grasp, IMoS starts from it
+        boundary = c.n_frames - 1 if phase == "approaching" else 0
+        seqs.append(eval_sequence(c.clip_id, model, c.params, hand, c.object_name, *meshes[c.object_name],
+                                  c.object_transl, c.object_global_orient, c.fps, phases=(phase,), boundary=boundary))
+    cache: dict = {}
+    scored = [score_sequence(s, cfg.eval, cache) for s in progress(seqs, desc=f"{name} {split}")]
+    protocol = "not computed (--no-success)"
+    if with_success:
+        items = [(c.object_name, {k: c.params[k][-1] for k in ("transl", "global_orient", "body_pose", "right_hand_pose")},
+                  c.object_transl[-1], c.object_global_orient[-1]) for c in clips]
+        for sc, ok in zip(scored, kinematic_success(cfg, root / "humanoid", root / "objects", items, cfg.run.device)):
+            if sc.get(phase):
+                sc[phase]["success"] = ok
+        protocol = "last frame held with PD for %.1f s in the simulator, no table" % cfg.eval.success_hold_seconds
+    source = read_index(root / "preprocessed").get("data_source", "unknown")
+    doc = results.metrics_doc(name, split, cfg.profile, source, {phase: aggregate(scored, phase)},
+                              n_clips=len(clips), success_protocol=protocol,
+                              files=str(files[0].parent))
+    return doc, per_sequence_table(seqs, scored)
+
+
+def main(argv=None) -> None:
+    import torch
+
+    from fullbody_grasp.bodymodel.model import create_body_model
+    from fullbody_grasp.eval import results
+    from fullbody_grasp.eval.baselines import baseline_dir, list_baseline_clips
+    from fullbody_grasp.eval.hand import hand_mesh_from_weights
+
+    torch.set_num_threads(1)
+    log = get_logger(NAME)
+    args, cfg = parse(argv)
+    root = results_dir(cfg)
+    out = root / "eval" / "baselines"
+    model = hand = None
+    with atomic_dir(out) as tmp:
+        for name, phase, split in cfg.eval.baselines:
+            folder = baseline_dir(cfg.eval.baselines_dir, name, split, REPO_ROOT)
+            files = list_baseline_clips(folder)
+            dest = tmp / name / split          # tmp stands for results/<p>/eval/baselines
+            dest.mkdir(parents=True)
+            if files is None:
+                shown = folder.relative_to(REPO_ROOT) if folder.is_relative_to(REPO_ROOT) else folder
+                reason = f"no .npz files in {shown} (format: docs/baselines.md)"
+                log.warning("%s/%s: not provided: %s", name, split, reason)
+                write_json(dest / "metrics.json", results.not_provided_doc(name, split, cfg.profile, reason))
+                continue
+            if model is None:
+                model = create_body_model(root / "body_model", batch_size=1)
+                hand = hand_mesh_from_weights(model.lbs_weights.numpy(), model.faces.astype("int64"),
+                                              cfg.eval.hand_joint_ids)
+            doc, rows = score_baseline(cfg, root, name, phase, split, files, not args.no_success, model, hand)
+            write_json(dest / "metrics.json", doc)
+            write_json(dest / "per_clip.json", rows)
+            log.info("%s/%s: %d clips, %s", name, split, len(files), doc["phases"][phase])
+        write_json(tmp / "provenance.json", provenance(cfg, NAME, "baseline outputs", baselines_dir=cfg.eval.baselines_dir))
+
+
+if __name__ == "__main__":
+    run_stage(main, NAME)
