@@ -3,7 +3,8 @@
 
 Reads ``results/<p>/body_model/smplx/SMPLX_NEUTRAL.npz`` and the training split's joint statistics
 ``results/<p>/preprocessed/pose_stats.npz`` (joint limits); writes ``results/<p>/humanoid/``:
-``humanoid.xml`` (MJCF), ``meshes/*.stl`` (ankle/foot hulls), ``summary.json``, ``provenance.json``.
+``humanoid.xml`` (MJCF), ``meshes/*.stl`` (ankle/foot hulls), ``summary.json``, ``provenance.json``,
+and ``reports/<p>/figures/humanoid.png`` (the collision geometry).
 """
 import json
 import sys
@@ -13,9 +14,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from fullbody_grasp.bodymodel.model import model_file, validate_model_file  # noqa: E402
 from fullbody_grasp.humanoid.build import build_humanoid  # noqa: E402
+from fullbody_grasp.humanoid.render import render_humanoid  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
-from fullbody_grasp.pipeline.stage import (atomic_dir, parse_stage_args, provenance, results_dir,  # noqa: E402
-                                           run_stage, write_json)
+from fullbody_grasp.pipeline.stage import (atomic_dir, parse_stage_args, provenance, reports_dir,  # noqa: E402
+                                           results_dir, run_stage, write_json)
 
 NAME = "build_humanoid"
 
@@ -42,8 +44,9 @@ def main(argv=None) -> None:
         write_json(tmp / "summary.json", summary)
         write_json(tmp / "provenance.json", provenance(cfg, NAME, _source(pre_dir), body_model_source=_source(body_dir),
                                                        model_file=str(mfile), pose_stats=str(stats)))
-    log.info("humanoid in %s: %d + %d DoF, %.1f kg", out, summary["dof"]["body"], summary["dof"]["hand"],
-             summary["total_mass"])
+        fig = render_humanoid(summary, tmp, reports_dir(cfg) / "figures" / "humanoid.png")
+    log.info("humanoid in %s: %d + %d DoF, %.1f kg; figure %s", out, summary["dof"]["body"], summary["dof"]["hand"],
+             summary["total_mass"], fig)
 
 
 if __name__ == "__main__":

@@ -100,9 +100,10 @@ def test_gain_formulas():
 
 
 def test_capsule_radius_inverts_volume():
-    r, H = 0.05, 0.3
-    V = np.pi * r * r * (H - 2 * r) + 4.0 / 3.0 * np.pi * r ** 3
-    assert capsule_radius(V, H) == pytest.approx(r, rel=1e-9)
+    r, L = 0.05, 0.3
+    assert capsule_radius(np.pi * r * r * L + 4.0 / 3.0 * np.pi * r ** 3, L) == pytest.approx(r, rel=1e-9)
+    leaf = np.pi * r * r * (L - r) + 4.0 / 3.0 * np.pi * r ** 3      # segment ends r short of the tip
+    assert capsule_radius(leaf, L, leaf=True) == pytest.approx(r, rel=1e-9)
 
 
 def test_mujoco_loads_and_pd_is_stable(built):
@@ -207,3 +208,11 @@ def test_bad_inputs(model_file, cfg, tmp_path):
         build_humanoid(model_file, cfg.humanoid, tmp_path / "h2", pose_stats=tmp_path / "none.npz")
     with pytest.raises(FileNotFoundError, match="build_humanoid"):
         PoseMapping.from_summary(tmp_path / "nothing")
+
+
+def test_render_is_byte_stable(built, tmp_path):
+    from fullbody_grasp.humanoid.render import render_humanoid
+
+    out, s = built
+    a = render_humanoid(s, out, tmp_path / "a.png").read_bytes()
+    assert a == render_humanoid(s, out, tmp_path / "b.png").read_bytes() and len(a) > 10000

@@ -18,7 +18,7 @@ DEMO_POSE = {  # SMPL-X joint index -> axis-angle (rad), in the parent frame of 
 RIGHT_GRASP_RAD = 0.9   # right-hand curl: rad per joint (RMS) along the first PCA (grasp) component
 
 
-def _draw(ax, v2: np.ndarray, depth: np.ndarray, faces: np.ndarray, normal_dot: np.ndarray) -> None:
+def draw_mesh(ax, v2: np.ndarray, depth: np.ndarray, faces: np.ndarray, normal_dot: np.ndarray) -> None:
     from matplotlib.collections import PolyCollection
 
     order = np.argsort(depth[faces].mean(axis=1))
@@ -36,8 +36,8 @@ def _views(ax_front, ax_side, verts: np.ndarray, faces: np.ndarray, title: str) 
     tri = verts[faces]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    _draw(ax_front, verts[:, [0, 1]] * np.array([-1, 1]), verts[:, 2], faces, n[:, 2])  # seen from +z
-    _draw(ax_side, verts[:, [2, 1]], verts[:, 0], faces, n[:, 0])                         # seen from +x
+    draw_mesh(ax_front, verts[:, [0, 1]] * np.array([-1, 1]), verts[:, 2], faces, n[:, 2])  # seen from +z
+    draw_mesh(ax_side, verts[:, [2, 1]], verts[:, 0], faces, n[:, 0])                         # seen from +x
     ax_front.set_title(f"{title}: front", fontsize=9)
     ax_side.set_title(f"{title}: side", fontsize=9)
 

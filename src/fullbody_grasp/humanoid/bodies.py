@@ -10,10 +10,12 @@ SMPL-X's local rotations written as intrinsic x-y-z Euler angles.
 Collision geometry approximates the hull by one primitive per body (the paper: boxes, cylinders
 and capsules, hulls only for ankles and feet):
 
-* capsule: axis = principal axis of the hull's vertices, length = their extent along it, radius
-  solving pi r^2 H - (2/3) pi r^3 = V (a capsule of total length H with the hull's volume V);
-* cylinder: same axis and length, radius sqrt(V / (pi H));
-* box: the hull's oriented bounding box scaled by (V / V_box)^(1/3) (same volume, same shape);
+* capsule: segment from the joint to its child joint (a leaf: along the hull's principal axis
+  to its farthest vertex), radius such that the capsule has the hull's volume V;
+* cylinder: same segment, radius sqrt(V / (pi L));
+* box: the hull's bounding box in the body frame, stretched along the bone to reach the joint
+  and every child joint, its two sides across the bone scaled so the volume is V (boxes of a
+  chain, like the spine, meet);
 * hull: the convex hull itself (a mesh geom; MuJoCo collides its convex hull).
 """
 from __future__ import annotations
@@ -81,10 +83,13 @@ def assign_vertices(weights: np.ndarray, kept_map: np.ndarray) -> np.ndarray:
     return kept_map[np.argmax(weights, axis=1)]
 
 
-def capsule_radius(volume: float, length: float) -> float:
-    """r with pi r^2 H - (2/3) pi r^3 = V, 0 < r <= H/2 (bisection; the left side increases in r)."""
-    lo, hi = 0.0, 0.5 * length
-    f = lambda r: np.pi * r * r * length - 2.0 / 3.0 * np.pi * r ** 3 - volume  # noqa: E731
+def capsule_radius(volume: float, length: float, leaf: bool = False) -> float:
+    """Radius r of a capsule with volume V whose segment runs from the joint to the child joint
+    (length L): pi r^2 L + 4/3 pi r^3 = V; for a leaf body the segment stops r short of the
+    farthest vertex at distance L: pi r^2 (L - r) + 4/3 pi r^3 = V. Both sides increase in r:
+    bisection."""
+    f = lambda r: np.pi * r * r * (length - (r if leaf else 0.0)) + 4.0 / 3.0 * np.pi * r ** 3 - volume  # noqa: E731
+    lo, hi = 0.0, (length if leaf else (3.0 * volume / (4.0 * np.pi)) ** (1.0 / 3.0))
     if f(hi) <= 0:
         return hi
     for _ in range(60):
@@ -93,34 +98,46 @@ def capsule_radius(volume: float, length: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def _principal_axis(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
-    return c, vt[0]
+def bone_direction(pts: np.ndarray, child_offsets: list) -> tuple[np.ndarray, float, bool]:
+    """(unit direction, length, leaf) of a body's bone: towards the mean child joint, or for a leaf
+    along the hull's principal axis (oriented away from the joint) to its farthest vertex."""
+    if child_offsets:
+        d = np.mean(child_offsets, axis=0)
+        return d / np.linalg.norm(d), float(np.linalg.norm(d)), False
+    c = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - c, full_matrices=False)
+    a = vt[0] if vt[0] @ c >= 0 else -vt[0]
+    return a, float((pts @ a).max()), True
 
 
-def fit_primitive(shape: str, hull) -> dict:
-    """Primitive parameters (body frame) approximating a ``trimesh`` convex hull."""
+def fit_primitive(shape: str, hull, child_offsets: list) -> dict:
+    """Primitive parameters (body frame, origin at the joint) approximating a convex ``hull``:
+    capsules and cylinders along the bone (joint -> child joint, so a limb's capsules meet at
+    its joints), radius matching the hull's volume; boxes axis-aligned in the body frame (the
+    canonical T-pose axes), the hull's bounding box with the two cross-bone sides scaled by
+    sqrt(V_hull / V_box) so the volume matches without opening gaps along the chain."""
     V = float(hull.volume)
     pts = np.asarray(hull.vertices)
     if shape in ("capsule", "cylinder"):
-        c, a = _principal_axis(pts)
-        t = (pts - c) @ a
-        H = float(t.max() - t.min())
-        mid = c + a * 0.5 * (t.max() + t.min())
+        a, L, leaf = bone_direction(pts, child_offsets)
         if shape == "cylinder":
-            r = float(np.sqrt(V / (np.pi * H)))
-            half = 0.5 * H
-        else:
-            r = capsule_radius(V, H)
-            half = max(0.5 * H - r, 0.0)
-        return {"radius": r, "fromto": np.concatenate([mid - a * half, mid + a * half]).tolist()}
+            return {"radius": float(np.sqrt(V / (np.pi * L))), "fromto": [0.0, 0.0, 0.0] + (a * L).tolist()}
+        r = capsule_radius(V, L, leaf)
+        end = a * (L - r if leaf else L)
+        return {"radius": r, "fromto": [0.0, 0.0, 0.0] + end.tolist()}
     if shape == "box":
-        obb = hull.bounding_box_oriented
-        ext = np.asarray(obb.primitive.extents, float)
-        s = (V / float(np.prod(ext))) ** (1.0 / 3.0)
-        T = np.asarray(obb.primitive.transform, float)
-        return {"half_extents": (0.5 * s * ext).tolist(), "pos": T[:3, 3].tolist(), "rot": T[:3, :3].tolist()}
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        if child_offsets:  # the bone axis: the one along which the joint and its children spread most
+            span = np.ptp(np.vstack([np.zeros(3)] + list(child_offsets)), axis=0)
+            keep = int(np.argmax(span))
+        else:
+            keep = int(np.argmax(np.abs(bone_direction(pts, child_offsets)[0])))
+        along = [0.0] + [float(c[keep]) for c in child_offsets]  # reach the joint and every child joint
+        lo[keep], hi[keep] = min(lo[keep], min(along)), max(hi[keep], max(along))
+        ext = hi - lo
+        s = np.full(3, np.sqrt(V / float(np.prod(ext))))
+        s[keep] = 1.0
+        return {"half_extents": (0.5 * s * ext).tolist(), "pos": (0.5 * (lo + hi)).tolist(), "rot": np.eye(3).tolist()}
     if shape == "hull":
         return {}
     raise ValueError(f"unknown collision shape '{shape}' (humanoid.collision_shapes): use box, capsule, cylinder or hull")
@@ -145,6 +162,12 @@ def build_bodies(v_template: np.ndarray, weights: np.ndarray, joints: np.ndarray
     kmap = kept_joint_map(names, parents, dropped)
     owner = assign_vertices(weights, kmap)
     index = {j: i for i, j in enumerate(kept)}
+
+    def up(c):  # nearest kept ancestor
+        p = int(parents[c])
+        while p >= 0 and p not in index:
+            p = int(parents[p])
+        return p
     bodies = []
     for j in kept:
         pts = v_template[owner == j] - joints[j]
@@ -161,5 +184,5 @@ def build_bodies(v_template: np.ndarray, weights: np.ndarray, joints: np.ndarray
             name=names[j], smplx_joint=j, parent=index[p] if p >= 0 else -1, joint_pos=joints[j].copy(),
             hull_vertices=np.asarray(hull.vertices), hull_faces=np.asarray(hull.faces), volume=float(hull.volume),
             mass=float(hull.mass), com=np.asarray(hull.center_mass), inertia=np.asarray(hull.moment_inertia),
-            shape=shape, geom=fit_primitive(shape, hull)))
+            shape=shape, geom=fit_primitive(shape, hull, [joints[c] - joints[j] for c in kept if up(c) == j])))
     return bodies
