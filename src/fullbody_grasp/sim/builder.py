@@ -124,9 +124,14 @@ def extract_hand_mjcf(mjcf: Path, hand_root: str, out: Path) -> Path:
     body, wpos, wquat = found
     for child in list(wb):
         wb.remove(child)
-    body.set("pos", " ".join(f"{v:.9g}" for v in wpos))
-    body.set("quat", " ".join(f"{v:.9g}" for v in wquat / np.linalg.norm(wquat)))
-    wb.append(body)
+    # a static anchor (the forearm, welded to the world) carries the wrist, so the wrist keeps
+    # its 3 hinges: the hand prior actuates wrist + fingers (16 joints x 3 = the paper's 48 DoF)
+    anchor = ET.SubElement(wb, "body", name=f"{hand_root}_anchor",
+                           pos=" ".join(f"{v:.9g}" for v in wpos),
+                           quat=" ".join(f"{v:.9g}" for v in wquat / np.linalg.norm(wquat)))
+    body.set("pos", "0 0 0")
+    body.attrib.pop("quat", None)
+    anchor.append(body)
     names = {b.get("name") for b in body.iter("body")} | {j.get("name") for j in body.iter("joint")}
     for sec in ("actuator", "contact", "equality", "tendon", "sensor"):
         s = root.find(sec)

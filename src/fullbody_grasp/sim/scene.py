@@ -185,6 +185,7 @@ class Scene:
         self.graph = None
         if self.use_graph:
             self._capture()
+        wp.synchronize_device(self.wp_device)
         log.info("scene: %d worlds on %s, %d substeps of %.4f s, njmax %d, nconmax %d, graph %s",
                  W, device, self.substeps, self.dt, self.njmax, self.nconmax, self.graph is not None)
 
@@ -270,19 +271,33 @@ class Scene:
         self.overflow_t.zero_()
         self.solver.reset(self.state_0, flags=0)
 
+    def _torch_stream(self):
+        """Run warp launches on torch's current stream (CUDA), so torch writes and warp reads of
+        the shared zero-copy arrays stay ordered without a host sync."""
+        import contextlib
+
+        import warp as wp
+
+        if not self.wp_device.is_cuda:
+            return contextlib.nullcontext()
+        return wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device)))
+
     def _fk(self, world_mask: Optional[torch.Tensor]):
         import newton
 
-        if world_mask is None:
-            newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0)
-            return
-        self._art_mask_t.copy_(world_mask[self._art_world.clamp(min=0)] & (self._art_world >= 0))
-        newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0, mask=self._art_mask_wp)
+        with self._torch_stream():
+            if world_mask is None:
+                newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0)
+                return
+            self._art_mask_t.copy_(world_mask[self._art_world.clamp(min=0)] & (self._art_world >= 0))
+            newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0,
+                           mask=self._art_mask_wp)
 
     def _solver_reset(self, world_mask: torch.Tensor):
         self._world_mask_t[: self.W].copy_(world_mask)
         self._world_mask_t[self.W] = False
-        self.solver.reset(self.state_0, world_mask=self._world_mask_wp, flags=0)
+        with self._torch_stream():
+            self.solver.reset(self.state_0, world_mask=self._world_mask_wp, flags=0)
 
     # ------------------------------------------------------------------------------------------
     def step(self, actions: torch.Tensor) -> None:
@@ -304,7 +319,7 @@ class Scene:
             wp.capture_launch(self.graph, stream=ws)
             ts.wait_stream(ws)
         else:
-            with wp.ScopedDevice(self.wp_device):
+            with wp.ScopedDevice(self.wp_device), self._torch_stream():
                 self._substeps()
         self.steps += 1
         self._nan_guard()
@@ -390,8 +405,12 @@ class Scene:
         flags = self.model.body_flags.numpy()
         obj = np.arange(self.W) * self.B_local + self.info.object_body
         flags[obj] = int(newton.BodyFlags.KINEMATIC if pinned else newton.BodyFlags.DYNAMIC)
+        import warp as wp
+
+        wp.synchronize_device(self.wp_device)
         self.model.body_flags.assign(flags)
         self.solver.notify_model_changed(newton.ModelFlags.BODY_PROPERTIES)
+        wp.synchronize_device(self.wp_device)
         self.pinned = bool(pinned)
         if pinned:   # hold the current pose from now on
             self.snap_q[:, self.obj_q:self.obj_q + 7] = self.jq[:, self.obj_q:self.obj_q + 7]
