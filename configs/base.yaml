@@ -23,6 +23,7 @@ data:
     max_objects_per_subject: 0   # 0 = all objects for every subject
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
+    workers: 1                    # scale; processes generating sequences (output independent of it)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
     betas_std: 1.0                # subject betas ~ N(0, 1), the SMPL-X shape prior
     object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
@@ -280,6 +281,10 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   entropy_coef: 0.0        # ASE
   max_grad_norm: 1.0       # ASE grad_norm
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
+  episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)
+  drop_height_m: 0.1       # object 10 cm below its start = dropped -> early termination (chosen; paper silent)
+  train_object: ""         # scale; one object per scene (builder replicates one world): '' = the object with most train clips
+  max_clips: 0             # scale; train clips of that object (0 = all)
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)

@@ -41,6 +41,7 @@ class SyntheticDataConfig:
                                "GOAL test objects (procedural stand-ins)")
     max_objects_per_subject: int = scale(0, "0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const(6.0, "length of a generated sequence")
+    workers: int = scale(1, "processes generating sequences (files do not depend on it)")
     intents: list = const(["lift", "pass", "offhand", "use"], "GRAB motion intents drawn per sequence")
     betas_std: float = const(1.0, "synthetic subject betas ~ N(0, std)")
     object_pitch_m: float = const(0.002, "SDF grid pitch for the procedural object meshes")
@@ -312,6 +313,10 @@ class HOIConfig:
     entropy_coef: float = const(0.0, "ASE: none")
     max_grad_norm: float = const(1.0, "ASE grad_norm")
     target_guidance_weight: float = const(1.0, "weight of L_xi in the actor loss (paper silent: chosen)")
+    episode_seconds: float = const(4.0, "HOI episode time-out; reference motions are <= 4 s (supp. Preprocessing)")
+    drop_height_m: float = const(0.1, "object dropped = 10 cm below its start -> early termination (chosen)")
+    train_object: str = scale("", "object whose train clips the HOI scene holds (one object per scene); '' = most clips")
+    max_clips: int = scale(0, "train clips of that object used (0 = all)")
     reward: HOIRewardConfig = field(default_factory=HOIRewardConfig)
 
 

@@ -27,6 +27,7 @@ Contact labels: 0 = no contact, k > 0 = contact with SMPL-X joint k - 1.
 """
 from __future__ import annotations
 
+import os
 import pickle
 import re
 import zipfile
@@ -320,7 +321,9 @@ def _write_ply(path: Path, verts, faces) -> None:
     import trimesh
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    trimesh.Trimesh(np.asarray(verts, np.float64), np.asarray(faces, np.int64), process=False).export(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.ply")     # atomic: parallel writers share meshes
+    trimesh.Trimesh(np.asarray(verts, np.float64), np.asarray(faces, np.int64), process=False).export(tmp)
+    os.replace(tmp, path)
 
 
 def write_sequence(seq: GrabSequence, grab_root, model_path=None, hand_faces=None) -> Path:
@@ -355,7 +358,9 @@ def write_sequence(seq: GrabSequence, grab_root, model_path=None, hand_faces=Non
                          f"(model file key 'f') so the template .ply is a mesh")
     _write_ply(root / vtemp_rel, seq.vtemp, seq.vtemp_faces)
     if seq.betas is not None:
-        np.save(root / sdir / f"{seq.subject}_betas.npy", np.asarray(seq.betas, np.float32).reshape(1, -1))
+        tmp = root / sdir / f".{seq.subject}_betas.{os.getpid()}.tmp.npy"
+        np.save(tmp, np.asarray(seq.betas, np.float32).reshape(1, -1))
+        os.replace(tmp, root / sdir / f"{seq.subject}_betas.npy")
     _write_ply(root / obj_rel, seq.object_vertices, seq.object_faces)
     _write_ply(root / table_rel, seq.table_vertices, seq.table_faces)
     hands = {}

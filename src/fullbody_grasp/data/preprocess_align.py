@@ -127,6 +127,47 @@ class SmplxPoser:
         o = self.model(**self.torch_params(params, T), return_verts=True)
         return o.vertices, o.joints
 
+    def with_template(self, v_template: np.ndarray) -> "SmplxPoser":
+        """A poser of the same model file with another template (a subject's), without rereading
+        the file: a copy whose ``v_template`` buffer is replaced."""
+        import copy
+
+        import torch
+
+        other = copy.copy(self)
+        other.model = copy.deepcopy(self.model)
+        other.model.v_template = torch.as_tensor(np.asarray(v_template, np.float32)).reshape(
+            self.model.v_template.shape).to(self.model.v_template)
+        other._subset = {}
+        return other
+
+    def subset_forward(self, params: dict, T: int, vertex_ids: np.ndarray):
+        """Linear blend skinning of the vertices ``vertex_ids`` only (betas and expression zero),
+        differentiable: the same maths as smplx's ``lbs`` (pose correctives, rigid transforms,
+        skinning) restricted to a subset, ~V/|subset| times cheaper. Returns (T, |subset|, 3)."""
+        import torch
+        from smplx.lbs import batch_rigid_transform, batch_rodrigues
+
+        key = tuple(np.asarray(vertex_ids).tolist())
+        if key not in getattr(self, "_subset", {}):
+            m = self.model
+            ids = torch.as_tensor(np.asarray(vertex_ids, np.int64))
+            V = m.v_template.shape[0]
+            J = torch.einsum("jv,vc->jc", m.J_regressor, m.v_template)
+            pd = m.posedirs.reshape(m.posedirs.shape[0], V, 3)[:, ids].reshape(m.posedirs.shape[0], -1)
+            self._subset = {**getattr(self, "_subset", {}),
+                            key: (ids, m.v_template[ids], J, pd, m.lbs_weights[ids])}
+        ids, vt, J, pd, W = self._subset[key]
+        p = self.torch_params(params, T)
+        full = torch.cat([p[k] for k in POSE_KEYS], dim=1).reshape(T, -1, 3)
+        rot = batch_rodrigues(full.reshape(-1, 3)).reshape(T, -1, 3, 3)
+        eye = torch.eye(3, dtype=rot.dtype)
+        v_posed = vt[None] + (torch.matmul((rot[:, 1:] - eye).reshape(T, -1), pd)).reshape(T, -1, 3)
+        _, A = batch_rigid_transform(rot, J[None].expand(T, -1, -1), self.model.parents)
+        Tm = torch.matmul(W, A.reshape(T, A.shape[1], 16)).reshape(T, -1, 4, 4)
+        v = torch.einsum("tvij,tvj->tvi", Tm[..., :3, :3], v_posed) + Tm[..., :3, 3]
+        return v + p["transl"][:, None]
+
     def pose(self, params: dict, frames=None, need_vertices: bool = True):
         """Pose frames ``frames`` (indices; default all) of ``params`` (arrays (T, d)).
         Returns (vertices (n,V,3) or None, joints (n,J,3)) as float64 numpy."""

@@ -453,22 +453,39 @@ def synthetic_plan(sc, seed: int) -> list[tuple]:
     return out
 
 
-def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None) -> list:
-    """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
-    [(GrabSequence-free summary dict)]. ``progress`` wraps the iterable (tqdm) if given."""
+_SUBJECTS: dict = {}
+
+
+def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item) -> dict:
+    """Generate and write one planned sequence (also the process-pool worker)."""
     from .grab import write_sequence
 
     torch.set_num_threads(1)
     buf = K.load_smplx_buffers(str(model_file))
-    subjects = {}
-    rows = []
+    s, o, intent, k = item
+    key = (str(model_file), s, seed)
+    if key not in _SUBJECTS:
+        _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
+    seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps)
+    path = write_sequence(seq, out_root, model_path=model_file)
+    return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
+            "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"]}
+
+
+def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None) -> list:
+    """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
+    one summary dict per sequence, in plan order. ``sc.workers`` > 1 spreads the sequences over
+    processes (each sequence is seeded by its own keys, so the files do not depend on it).
+    ``progress`` wraps the iterable (tqdm) if given."""
+    from functools import partial
+
     plan = synthetic_plan(sc, seed)
-    it = progress(plan, desc="synthetic sequences") if progress else plan
-    for s, o, intent, k in it:
-        if s not in subjects:
-            subjects[s] = make_subject(buf, s, seed, sc.betas_std)
-        seq = generate_sequence(buf, subjects[s], o, intent, k, sc, seed, table_height, fps)
-        path = write_sequence(seq, out_root, model_path=model_file)
-        rows.append({"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
-                     "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"]})
-    return rows
+    job = partial(_generate_one, model_file, sc, seed, table_height, fps, out_root)
+    if sc.workers <= 1:
+        return [job(item) for item in (progress(plan, desc="synthetic sequences") if progress else plan)]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=sc.workers, mp_context=mp.get_context("spawn")) as pool:
+        it = pool.map(job, plan)
+        return list(progress(it, total=len(plan), desc="synthetic sequences") if progress else it)

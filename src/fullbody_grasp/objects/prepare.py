@@ -41,11 +41,12 @@ def load_mesh(path: Path):
 
 def decimate(mesh, target_faces: int):
     """Quadric decimation to about ``target_faces``; returns (mesh, report dict)."""
-    import fast_simplification
     import trimesh
 
     n0 = len(mesh.faces)
     if n0 > target_faces:
+        import fast_simplification
+
         v, f = fast_simplification.simplify(np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces),
                                             target_reduction=1.0 - target_faces / n0)
         out = trimesh.Trimesh(v, f, process=True)
@@ -97,6 +98,8 @@ def convex_decompose(mesh, ocfg, cache_dir: Path | None = None) -> list:
         d = np.load(cfile)
         n = int(d["n"])
         return [trimesh.Trimesh(d[f"v{i}"], d[f"f{i}"], process=False) for i in range(n)]
+    if mesh.is_convex:       # a convex mesh is its own decomposition
+        return [mesh.convex_hull]
     import coacd
 
     coacd.set_log_level("error")
