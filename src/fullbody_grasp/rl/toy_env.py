@@ -116,3 +116,36 @@ class CircleTaskEnv(CircleToyEnv):
         r = torch.exp(-((omega - self.target_rate) / self.width) ** 2)
         extras["log"]["/toy/task_reward"] = r.mean()
         return obs, r, dones, extras
+
+
+class ShapeEnv(VecEnv):
+    """A learner benchmark env: random features of the real tasks' sizes at negligible cost.
+
+    Observations, demo and policy (s, s') pairs are cheap random walks of dimension ``obs_dim`` /
+    ``disc_obs_dim``; the reward is a smooth function of the action. It measures what ASE's PPO,
+    discriminator and encoder updates cost at a given scale, apart from the simulator.
+    """
+
+    def __init__(self, num_envs: int, obs_dim: int, num_actions: int, disc_obs_dim: int, episode_length: int = 300,
+                 seed: int = 0, device: str = "cpu"):
+        self.num_envs, self.num_actions, self.device = num_envs, num_actions, device
+        self.max_episode_length, self.cfg = episode_length, {"shape_env": True}
+        self.disc_obs_dim, self.enc_cond_dim = disc_obs_dim, 0
+        self.gen = torch.Generator(device=device).manual_seed(seed)
+        self.obs = torch.zeros(num_envs, obs_dim, device=device)
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long, device=device)
+
+    def sample_demo_pairs(self, n: int) -> torch.Tensor:
+        return torch.randn(n, self.disc_obs_dim, generator=self.gen, device=self.device)
+
+    def get_observations(self) -> TensorDict:
+        return TensorDict({"policy": self.obs}, batch_size=[self.num_envs], device=self.device)
+
+    def step(self, actions: torch.Tensor):
+        self.obs = 0.9 * self.obs + 0.1 * torch.randn(self.obs.shape, generator=self.gen, device=self.device)
+        self.episode_length_buf += 1
+        dones = self.episode_length_buf >= self.max_episode_length
+        self.episode_length_buf[dones] = 0
+        pair = torch.randn(self.num_envs, self.disc_obs_dim, generator=self.gen, device=self.device)
+        extras = {"time_outs": dones, "ase": {"disc_obs": pair}, "log": {}}
+        return self.get_observations(), -actions.pow(2).mean(-1), dones.float(), extras
