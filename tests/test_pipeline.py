@@ -48,8 +48,8 @@ def test_rule_names_unique_and_outputs_under_profile():
         rules = concrete_stages(profile)
         assert len({r.rule for r in rules}) == len(rules)
         for r in rules:
-            for o in r.outs + r.metrics:
-                assert o.startswith(f"results/{profile}/"), o
+            for o in r.outs + r.metrics:   # generated tables and reports are per profile too
+                assert o.startswith((f"results/{profile}/", f"paper_tables/{profile}/", f"reports/{profile}/")), o
             assert f"--profile {profile}" in r.cmd
         outs = [o for r in rules for o in r.outs + r.metrics + r.plots]
         assert len(outs) == len(set(outs)), "two stages write the same output"
@@ -69,8 +69,8 @@ def test_registry_dependencies_are_produced_or_source():
 
 def _snakemake_jobs(profile: str) -> set:
     snk = shutil.which("snakemake", path=str(REPO_ROOT / ".venv" / "bin")) or shutil.which("snakemake")
-    cmd = [sys.executable, "-m", "snakemake", "-n", "--forceall", "--cores", "1", "--quiet", "rules",
-           "--config", f"profile={profile}", "all"]
+    cmd = [sys.executable, "-m", "snakemake", "-n", "--nolock", "--forceall", "--cores", "1", "--quiet", "rules", "all",
+           "--config", f"profile={profile}"]
     r = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
     jobs = set()
