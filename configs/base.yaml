@@ -168,7 +168,7 @@ sim:
   sim_hz: 120              # supp. Simulation environment
   policy_hz: 30            # paper Sec. 5.1 (4 physics steps per policy step)
   njmax: 400               # scale; constraint rows per world (NOTES.md)
-  nconmax: 100             # scale; contacts per world (NOTES.md)
+  nconmax: 192             # scale; contacts per world (NOTES.md had 100; the bone-aligned primitives needed 104 in broadphase at rest: chosen with headroom)
   table_height: 0.75       # m, used when the data gives no table pose
   object_density: 500.0    # kg/m^3, "constant density" (supp.; value not given: chosen)
   hand_root_body: right_wrist   # MJCF body whose subtree is the right hand (sensing, hand DoF; SMPL-X joint 21)

@@ -161,7 +161,7 @@ class SimConfig:
     sim_hz: int = const(120, "physics rate (supp. Simulation environment)")
     policy_hz: int = const(30, "policy rate (Sec. 5.1)")
     njmax: int = scale(400, "constraint buffer per world (NOTES.md)")
-    nconmax: int = scale(100, "contact buffer per world (NOTES.md)")
+    nconmax: int = scale(192, "contact buffer per world (100 in NOTES.md overflowed the broadphase with the bone-aligned primitives: 104 needed at rest)")
     table_height: float = const(0.75, "table top height when the data gives none (m)")
     object_density: float = const(500.0, "constant object density (kg/m^3, supp.)")
     hand_root_body: str = const("right_wrist", "MJCF body whose subtree is the right hand (contact sensing, hand DoF)")
