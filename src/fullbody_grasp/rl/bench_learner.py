@@ -55,9 +55,16 @@ def main(argv=None) -> None:
         del runner, env
         if device == "cuda":
             torch.cuda.empty_cache()
-    if args.out:
-        with open(args.out, "w") as f:
-            json.dump(results, f, indent=1)
+    if args.out:   # merged into the file under learner.<cpu|cuda>, other sections kept
+        from pathlib import Path
+
+        path = Path(args.out)
+        data = json.loads(path.read_text()) if path.exists() else {}
+        data.setdefault("learner", {})["cuda" if device == "cuda" else "cpu"] = {
+            "what": "ASE learner only (PPO + discriminator/encoder updates, rollout bookkeeping) on ShapeEnv: "
+                    "no simulator; body-prior sizes", "profile": args.profile, "results": results}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=2) + "\n")
 
 
 if __name__ == "__main__":
