@@ -171,3 +171,135 @@ stages:
     plots:
     - reports/smoke/figures/train_fullbody_prior.png:
         cache: false
+  evaluate_ground_truth__goal_test:
+    cmd: python stages/evaluate_ground_truth.py --profile smoke --split goal_test
+    deps:
+    - stages/evaluate_ground_truth.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+    outs:
+    - results/smoke/eval/ground_truth/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/ground_truth/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/ground_truth/goal_test/metrics.json:
+        cache: false
+  evaluate_ground_truth__s10_test:
+    cmd: python stages/evaluate_ground_truth.py --profile smoke --split s10_test
+    deps:
+    - stages/evaluate_ground_truth.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+    outs:
+    - results/smoke/eval/ground_truth/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/ground_truth/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/ground_truth/s10_test/metrics.json:
+        cache: false
+  evaluate_baselines__goal_test:
+    cmd: python stages/evaluate_baselines.py --profile smoke --split goal_test
+    deps:
+    - stages/evaluate_baselines.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+    outs:
+    - results/smoke/eval/baselines/goal/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/baselines/goal/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/baselines/goal/goal_test/metrics.json:
+        cache: false
+  evaluate_baselines__s10_test:
+    cmd: python stages/evaluate_baselines.py --profile smoke --split s10_test
+    deps:
+    - stages/evaluate_baselines.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+    outs:
+    - results/smoke/eval/baselines/imos/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/baselines/imos/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/baselines/imos/s10_test/metrics.json:
+        cache: false
+  make_tables:
+    cmd: python stages/make_tables.py --profile smoke --allow-missing
+    deps:
+    - stages/make_tables.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/eval/results.py
+    - configs/paper_reported.yaml
+    - results/smoke/eval/ground_truth/goal_test/metrics.json
+    - results/smoke/eval/ground_truth/s10_test/metrics.json
+    - results/smoke/eval/baselines/goal/goal_test/metrics.json
+    - results/smoke/eval/baselines/imos/s10_test/metrics.json
+    params:
+    - configs/base.yaml:
+      - eval
+    outs:
+    - paper_tables/smoke:
+        cache: false

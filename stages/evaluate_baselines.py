@@ -6,8 +6,10 @@ For each ``[name, phase, split]`` of ``cfg.eval.baselines`` it reads
 same code as our policy and the ground truth, on the baseline's phase (GOAL: approaching, the
 whole sequence ending at the grasp; IMoS: manipulation, starting from it). Success: the last
 frame held with PD for 0.5 s in the simulator without a table. Without files a baseline's
-``metrics.json`` says ``"provided": false`` and its rows read "not provided". Writes
-``results/<p>/eval/baselines/<name>/<split>/{metrics.json, per_clip.json}`` and ``provenance.json``.
+``metrics.json`` says ``"provided": false`` and its rows read "not provided". One run per test
+split (``--split``): writes ``results/<p>/eval/baselines/<name>/<split>/{metrics.json,
+per_clip.json, provenance.json}`` for the baseline of that split (``per_clip.json`` is ``[]``
+when not provided). The split -> baseline map of the stage registry must match ``eval.baselines``.
 """
 import argparse
 import sys
@@ -28,6 +30,7 @@ def parse(argv=None):
     p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
                                 epilog="Outputs: results/<profile>/eval/baselines/")
     p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
+    p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
     p.add_argument("--no-success", action="store_true", help="skip the simulator PD-hold success test")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set eval.baselines_dir=/data/baselines")
@@ -90,19 +93,21 @@ def main(argv=None) -> None:
     log = get_logger(NAME)
     args, cfg = parse(argv)
     root = results_dir(cfg)
-    out = root / "eval" / "baselines"
+    wanted = [(n, ph, sp) for n, ph, sp in cfg.eval.baselines if sp == args.split]
+    check_registry(wanted, args.split)
     model = hand = None
-    with atomic_dir(out) as tmp:
-        for name, phase, split in cfg.eval.baselines:
-            folder = baseline_dir(cfg.eval.baselines_dir, name, split, REPO_ROOT)
-            files = list_baseline_clips(folder)
-            dest = tmp / name / split          # tmp stands for results/<p>/eval/baselines
-            dest.mkdir(parents=True)
+    for name, phase, split in wanted:
+        folder = baseline_dir(cfg.eval.baselines_dir, name, split, REPO_ROOT)
+        files = list_baseline_clips(folder)
+        with atomic_dir(results.baseline_path(root / "eval", name, split).parent) as dest:
             if files is None:
                 shown = folder.relative_to(REPO_ROOT) if folder.is_relative_to(REPO_ROOT) else folder
                 reason = f"no .npz files in {shown} (format: docs/baselines.md)"
                 log.warning("%s/%s: not provided: %s", name, split, reason)
                 write_json(dest / "metrics.json", results.not_provided_doc(name, split, cfg.profile, reason))
+                write_json(dest / "per_clip.json", [])
+                write_json(dest / "provenance.json", provenance(cfg, NAME, "none (not provided)", split=split,
+                                                                baselines_dir=cfg.eval.baselines_dir))
                 continue
             if model is None:
                 model = create_body_model(root / "body_model", batch_size=1)
@@ -111,8 +116,20 @@ def main(argv=None) -> None:
             doc, rows = score_baseline(cfg, root, name, phase, split, files, not args.no_success, model, hand)
             write_json(dest / "metrics.json", doc)
             write_json(dest / "per_clip.json", rows)
+            write_json(dest / "provenance.json", provenance(cfg, NAME, doc["data_source"], split=split,
+                                                            baselines_dir=cfg.eval.baselines_dir))
             log.info("%s/%s: %d clips, %s", name, split, len(files), doc["phases"][phase])
-        write_json(tmp / "provenance.json", provenance(cfg, NAME, "baseline outputs", baselines_dir=cfg.eval.baselines_dir))
+
+
+def check_registry(wanted: list, split: str) -> None:
+    """The registry declares one baseline output per split (BASELINE_OF_SPLIT); the config must agree."""
+    from fullbody_grasp.pipeline.registry import BASELINE_OF_SPLIT
+
+    names = [n for n, _, _ in wanted]
+    expect = [BASELINE_OF_SPLIT[split]] if split in BASELINE_OF_SPLIT else []
+    if names != expect:
+        raise ValueError(f"eval.baselines lists {names or 'no baseline'} for split '{split}' but the stage registry "
+                         f"(pipeline/registry.py BASELINE_OF_SPLIT) declares {expect}: change both together")
 
 
 if __name__ == "__main__":

@@ -116,8 +116,16 @@ def _visual_vertices(obj_dir) -> np.ndarray:
 
 
 def _dof_order(scene_names: list, mapping_names: list) -> np.ndarray:
-    """Index into the mapping's hinges for each of the scene's actuated DoF (by name)."""
+    """Index into the mapping's hinges for each of the scene's actuated DoF (by name). The scene
+    names a DoF either by its hinge (``left_hip_x``) or, where Newton's MJCF import merged a
+    body's three hinges into one joint, ``<hinge>_<hinge>_<hinge>:<k>`` (the k-th of them)."""
     pos = {n: i for i, n in enumerate(mapping_names)}
+    groups: dict = {}
+    for n in mapping_names:
+        groups.setdefault(n.rsplit("_", 1)[0], []).append(n)
+    for g in list(groups.values()):
+        for k, n in enumerate(g):
+            pos.setdefault(f"{'_'.join(g)}:{k}", pos[n])
     missing = [n for n in scene_names if n not in pos]
     if missing:
         raise ValueError(f"scene DoF {missing[:5]} not in the humanoid summary's joint_names: rebuild the humanoid")

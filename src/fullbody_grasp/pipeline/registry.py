@@ -134,9 +134,65 @@ STAGES: list[Stage] = [
     ),
 ]
 
+# ---- evaluation and reporting (Sec. 5.2-5.3, Tabs. 1-5) -----------------------------------------
+# Tab. 1 compares one baseline per test split (must match cfg.eval.baselines; evaluate_baselines
+# checks): GOAL on the GOAL object split, IMoS on subject s10. "{b}" in a path = the split's baseline.
+BASELINE_OF_SPLIT = {"goal_test": "goal", "s10_test": "imos"}
+_EVAL_CODE = ["src/fullbody_grasp/eval", "src/fullbody_grasp/sim", "src/fullbody_grasp/humanoid"]
+_EVAL_DATA = ["results/{p}/body_model/", "results/{p}/preprocessed/", "results/{p}/dataset/",
+              "results/{p}/humanoid/", "results/{p}/objects/"]
+
+
+def _eval_metrics(variants: bool = True) -> list:
+    """Every metrics file of Tab. 1-5 (the inputs of make_tables / make_report)."""
+    out = [f"results/{{p}}/eval/ground_truth/{s}/metrics.json" for s in TEST_SPLITS]
+    out += [f"results/{{p}}/eval/baselines/{b}/{s}/metrics.json" for s, b in BASELINE_OF_SPLIT.items()]
+    if variants and any(st.name == "evaluate" for st in STAGES):
+        out += [f"results/{{p}}/eval/{v}/{s}/metrics.json" for v in VARIANTS for s in TEST_SPLITS]
+    return out
+
+
+STAGES += [
+    Stage(
+        name="evaluate_ground_truth",
+        doc="Tab. 1 ground-truth rows: the test clips scored as data (GD/FS/IV/ID/CR; success by PD hold in the sim)",
+        deps=_EVAL_CODE + _EVAL_DATA,
+        outs=["results/{p}/eval/ground_truth/{s}/per_clip.json", "results/{p}/eval/ground_truth/{s}/provenance.json"],
+        metrics=["results/{p}/eval/ground_truth/{s}/metrics.json"],
+        config_keys=["eval", "sim", "run"],
+        splits=True,
+    ),
+    Stage(
+        name="evaluate_baselines",
+        doc="Tab. 1 GOAL/IMoS rows: their generated sequences scored like ours, or 'not provided' without files",
+        deps=_EVAL_CODE + _EVAL_DATA,
+        outs=["results/{p}/eval/baselines/{b}/{s}/per_clip.json", "results/{p}/eval/baselines/{b}/{s}/provenance.json"],
+        metrics=["results/{p}/eval/baselines/{b}/{s}/metrics.json"],
+        config_keys=["eval", "sim", "run"],
+        splits=True,
+    ),
+]
+
+
+# the tables and the report read every metrics file; before `evaluate` is registered the policy
+# rows read "not provided" (--allow-missing)
+_HAS_EVALUATE = any(st.name == "evaluate" for st in STAGES)
+STAGES += [
+    Stage(
+        name="make_tables",
+        doc="the paper's Tabs. 1-5 as LaTeX (ours, and beside the paper's numbers) from the metrics files",
+        deps=["src/fullbody_grasp/report", "src/fullbody_grasp/eval/results.py", "configs/paper_reported.yaml"]
+        + _eval_metrics(),
+        outs=["paper_tables/{p}/"],
+        config_keys=["eval"],
+        extra_args="" if _HAS_EVALUATE else "--allow-missing",
+    ),
+]
+
 
 def _fmt(t: str, p: str, v: Optional[str], s: Optional[str]) -> str:
-    return t.replace("{p}", p).replace("{v}", v or "").replace("{s}", s or "")
+    b = BASELINE_OF_SPLIT.get(s or "", "")
+    return t.replace("{p}", p).replace("{v}", v or "").replace("{s}", s or "").replace("{b}", b)
 
 
 def _resources(r: Resources, profile: str) -> Resources:
