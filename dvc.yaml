@@ -303,3 +303,38 @@ stages:
     outs:
     - paper_tables/smoke:
         cache: false
+  make_report:
+    cmd: python stages/make_report.py --profile smoke
+    deps:
+    - stages/make_report.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/eval/results.py
+    - src/fullbody_grasp/eval/rollout.py
+    - configs/paper_reported.yaml
+    - results/smoke/preprocessed
+    - results/smoke/objects
+    - results/smoke/eval/ground_truth/goal_test/metrics.json
+    - results/smoke/eval/ground_truth/s10_test/metrics.json
+    - results/smoke/eval/baselines/goal/goal_test/metrics.json
+    - results/smoke/eval/baselines/imos/s10_test/metrics.json
+    - reports/smoke/figures/train_hand_prior.png
+    - reports/smoke/figures/train_body_prior.png
+    - reports/smoke/figures/train_fullbody_prior.png
+    params:
+    - configs/base.yaml:
+      - eval
+      - report
+      - sim
+    outs:
+    - reports/smoke/report.md:
+        cache: false
+    - reports/smoke/videos:
+        cache: false
+    plots:
+    - reports/smoke/figures/eval/per_object.png:
+        cache: false
+    - reports/smoke/figures/eval/metrics_vs_paper.png:
+        cache: false

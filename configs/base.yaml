@@ -333,6 +333,14 @@ eval:                      # supp. Metric details
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
   hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
 
+report:                    # reports/<p>/report.md (presentation only: no effect on any number)
+  video_clips: 3           # scale; rollouts per test split in reports/<p>/videos/<split>.gif
+  video_frame_stride: 3    # policy frames (30 Hz) per GIF frame: 10 GIF frames per second of motion
+  video_fps: 10            # GIF frame rate: real time with the stride above
+  video_dpi: 80            # small files (< 2 MB for 3 clips x 4 s)
+  video_object_points: 400 # object mesh vertices drawn per frame
+  video_max_bytes: 2000000 # the stage fails when a GIF is larger (lower dpi/clips or raise the stride)
+
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   name: full
   decoupling: true

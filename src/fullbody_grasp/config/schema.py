@@ -346,6 +346,16 @@ class EvalConfig:
 
 
 @dataclass
+class ReportConfig:
+    video_clips: int = scale(3, "rollouts per test split drawn in reports/<p>/videos/<split>.gif")
+    video_frame_stride: int = const(3, "policy frames per GIF frame")
+    video_fps: int = const(10, "GIF frames per second")
+    video_dpi: int = const(80, "GIF resolution (file size)")
+    video_object_points: int = const(400, "object mesh vertices drawn per frame")
+    video_max_bytes: int = const(2_000_000, "largest GIF the report stage accepts")
+
+
+@dataclass
 class VariantConfig:
     name: str = "full"
     decoupling: bool = True
@@ -369,4 +379,5 @@ class Config:
     prior_env: PriorEnvConfig = field(default_factory=PriorEnvConfig)
     hoi: HOIConfig = field(default_factory=HOIConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    report: ReportConfig = field(default_factory=ReportConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)

@@ -40,6 +40,7 @@ class EvalSequence:
     boundary: Optional[int] = None       # grasp frame; None: first hand-object contact
     success: dict = field(default_factory=dict)   # phase -> bool, from the simulator (absent: None)
     gd_sim: Optional[float] = None       # GD measured in the simulator (m), ours only
+    sim_lowest_z: Optional[np.ndarray] = None    # (T,) lowest simulated collision point: gd_sim per phase
     wrist: Optional[np.ndarray] = None   # (T, 3) right wrist, for TTR
     targets: Optional[np.ndarray] = None         # (K, 3) wrist targets
     target_frames: Optional[np.ndarray] = None   # (K,) frame each target is due
@@ -81,7 +82,8 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
             ids.append(M.interpenetration_depth(hand_obj[f], seq.object_vertices, seq.object_faces,
                                                 ev.winding_threshold, be))
         res = {"gd": M.ground_distance(M.lowest_z(body), ev.ground_z_m),
-               "gd_sim": seq.gd_sim,
+               "gd_sim": (M.ground_distance(np.asarray(seq.sim_lowest_z)[a:b], ev.ground_z_m)
+                          if seq.sim_lowest_z is not None else seq.gd_sim),
                "fs": M.foot_skating(body, ev.foot_skate_m_per_frame, seq.fps, ev.fs_reference_fps),
                "iv": float(np.mean(ivs)), "id": float(np.mean(ids)),
                "cr": float(contact[a:b].mean()),

@@ -187,6 +187,19 @@ STAGES += [
         config_keys=["eval"],
         extra_args="" if _HAS_EVALUATE else "--allow-missing",
     ),
+    Stage(
+        name="make_report",
+        doc="reports/<p>/report.md: the tables (Markdown), training curves, per-object bars, a GIF per test split",
+        deps=["src/fullbody_grasp/report", "src/fullbody_grasp/eval/results.py", "src/fullbody_grasp/eval/rollout.py",
+              "configs/paper_reported.yaml", "results/{p}/preprocessed/", "results/{p}/objects/"]
+        + _eval_metrics()
+        + ([f"results/{{p}}/eval/full/{s}/rollouts.npz" for s in TEST_SPLITS] if _HAS_EVALUATE else [])
+        + [pl.replace("{v}", v) for st in STAGES if st.name.startswith("train_") for pl in st.plots
+           for v in (VARIANTS if "{v}" in pl else [""])],
+        outs=["reports/{p}/report.md", "reports/{p}/videos/"],
+        plots=["reports/{p}/figures/eval/per_object.png", "reports/{p}/figures/eval/metrics_vs_paper.png"],
+        config_keys=["eval", "report", "sim"],
+    ),
 ]
 
 

@@ -1,0 +1,46 @@
+"""``reports/<p>/report.md``: the tables, the figures, the videos, with relative links.
+
+``render_report`` only assembles text from what it is given (tables from ``report.markdown``,
+figure and video paths relative to the report's folder with their captions); the
+``make_report`` stage decides what exists. Every caption names the profile and data source.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import markdown, tables
+
+
+@dataclass
+class Figure:
+    path: Path            # absolute
+    caption: str
+
+
+def _rel(path: Path, base: Path) -> str:
+    return Path(os.path.relpath(Path(path), Path(base))).as_posix()
+
+
+def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_source: str,
+                  training: list[Figure], evaluation: list[Figure], videos: list[Figure], notes: list[str]) -> str:
+    """The Markdown text of the report (links relative to ``report_dir``)."""
+    p = ms.profile
+    out = [f"# Full-body hand-object interaction synthesis: reproduction report (profile `{p}`)", "",
+           f"Profile **{p}**, data: **{data_source}**. Numbers are ours, computed by this pipeline from "
+           f"`results/{p}/eval/**/metrics.json`; the paper's (Braun et al., 3DV 2024, on GRAB) appear in "
+           "parentheses only. The LaTeX versions of the same tables: "
+           f"[`paper_tables/{p}/`]({_rel(Path(ms.eval_root).parents[2] / 'paper_tables' / p, report_dir)}/).", ""]
+    if notes:
+        out += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    out += ["## Tables", ""]
+    for title, text in markdown.all_tables(ms, paper):
+        out += [f"### {title}", "", text]
+    for head, figs in (("Evaluation figures", evaluation), ("Training curves", training), ("Videos", videos)):
+        out += [f"## {head}", ""]
+        if not figs:
+            out += ["None available for this profile (the stages that make them have not run).", ""]
+        for f in figs:
+            out += [f"![{f.caption}]({_rel(f.path, report_dir)})", "", f"*{f.caption}*", ""]
+    return "\n".join(out).rstrip() + "\n"

@@ -1,0 +1,183 @@
+#!/usr/bin/env python
+"""Stage evaluate: our policy (one ablation variant) on one test split, Tab. 1/3/4/5 numbers.
+
+Every test clip of ``--split`` is one world: the humanoid starts in the T-pose at the clip's first
+root position and heading, the object and table as in the clip; the variant's trained stage-2
+hand-object policy follows the clip's trajectory for the clip's length (``eval.rollout``). The
+recorded states become SMPL-X parameters (``humanoid.mapping``), are Gaussian-smoothed and scored
+with the same code as the ground truth and the baselines; the unsmoothed scores are kept for
+Tab. 4. Success and ``gd_sim`` are measured in the simulator.
+
+Writes ``results/<p>/eval/<variant>/<split>/``: ``metrics.json`` (layout:
+``fullbody_grasp.eval.results``), ``per_clip.json``, ``rollouts.npz`` (states and SMPL-X joints
+for the report's videos) and ``provenance.json``. ``--policy tpose`` replaces the trained policy
+by a PD hold of the T-pose (a plumbing check, written to ``eval/tpose_hold/<split>/``, never read
+by the tables).
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
+from fullbody_grasp.log import get_logger, progress, setup_logging  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+
+NAME = "evaluate"
+STUB_METHOD = "tpose_hold"
+
+
+def parse(argv=None):
+    setup_logging()
+    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
+                                epilog="Outputs: results/<profile>/eval/<variant>/<split>/")
+    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
+    p.add_argument("--variant", default="full", help=f"ablation variant: {', '.join(available('ablations'))}")
+    p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
+    p.add_argument("--policy", default="trained", choices=["trained", "tpose"],
+                   help="'trained': the variant's stage-2 HOI policy; 'tpose': PD hold of the T-pose (check only)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set eval.max_test_clips=4")
+    args = p.parse_args(argv)
+    try:
+        cfg = load_config(args.profile, args.variant, args.overrides)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    return args, cfg
+
+
+def env_and_policy(kind: str, cfg, root: Path, object_name: str, n_worlds: int, split: str):
+    """(EvalEnv, policy callable) for one object's worlds."""
+    from fullbody_grasp.eval.rollout import SceneEvalEnv, hold_tpose_policy
+    from fullbody_grasp.sim import Scene
+
+    if kind == "tpose":
+        scene = Scene(cfg, root / "humanoid", root / "objects" / object_name, n_worlds, cfg.run.device)
+        return SceneEvalEnv(scene), hold_tpose_policy(scene)
+    from fullbody_grasp.eval.hoi_adapter import hoi_env_and_policy
+
+    return hoi_env_and_policy(cfg, root, object_name, n_worlds, split)
+
+
+def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> dict:
+    """Roll out and score ``clips`` (policy rate); returns the pieces of the output files."""
+    import numpy as np
+
+    from fullbody_grasp.bodymodel.model import create_body_model
+    from fullbody_grasp.eval import rollout as R
+    from fullbody_grasp.eval.ground_truth import load_object_mesh
+    from fullbody_grasp.eval.hand import hand_mesh_from_weights
+    from fullbody_grasp.eval.hold import _visual_vertices
+    from fullbody_grasp.eval.phases import PHASES
+    from fullbody_grasp.eval.score import aggregate, per_object, score_sequence
+    from fullbody_grasp.humanoid.mapping import PoseMapping
+
+    model = create_body_model(root / "body_model", batch_size=1)
+    hand = hand_mesh_from_weights(model.lbs_weights.numpy(), model.faces.astype("int64"), cfg.eval.hand_joint_ids)
+    mapping = PoseMapping.from_summary(root / "humanoid")
+    summary = json.loads((root / "humanoid" / "summary.json").read_text())
+    table = json.loads((root / "objects" / "table.json").read_text())
+    points = R.geometry_points(summary, root / "humanoid")
+    fps = float(cfg.sim.policy_hz)
+    by_obj: dict = {}
+    for i, c in enumerate(clips):
+        by_obj.setdefault(c.object_name, []).append(i)
+    seqs, raw, joints, recs = [None] * len(clips), [None] * len(clips), [None] * len(clips), {}
+    for obj, idx in sorted(by_obj.items()):
+        env, policy = env_and_policy(kind, cfg, root, obj, len(idx), split)
+        starts = [R.tpose_start(clips[i], model, mapping, table["top_center_local"], cfg.eval.ground_z_m) for i in idx]
+        rec = R.rollout(env, policy, starts)
+        rows = [env.scene.body_names.index(b["name"]) for b in summary["bodies"]]
+        mesh = load_object_mesh(root / "dataset", obj)
+        common = (rec, starts, mapping, env.scene.dof_names, model, hand, mesh,
+                  _visual_vertices(root / "objects" / obj), table["extents"], cfg.eval, fps, (points, rows))
+        s, j = R.to_sequences(*common, smooth=True)
+        u, _ = R.to_sequences(*common, smooth=False)
+        for k, i in enumerate(idx):
+            seqs[i], raw[i], joints[i] = s[k], u[k], j[k]
+        recs[obj] = (idx, rec)
+        log.info("%s: %d worlds rolled out, %d NaN-guard resets", obj, len(idx), int(rec["nan_resets"]))
+    cache: dict = {}
+    scored = [score_sequence(s, cfg.eval, cache) for s in progress(seqs, desc="score (smoothed)")]
+    scored_raw = [score_sequence(s, cfg.eval, cache) for s in progress(raw, desc="score (unsmoothed)")]
+    return {"phases": {p: aggregate(scored, p) for p in PHASES},
+            "phases_unsmoothed": {p: aggregate(scored_raw, p) for p in PHASES},
+            "per_object": per_object(scored, [c.object_name for c in clips]),
+            "seqs": seqs, "scored": scored, "joints": joints, "recs": recs,
+            "rollouts": _rollout_arrays(clips, joints, recs, scored)}
+
+
+def _rollout_arrays(clips, joints, recs, scored) -> dict:
+    """One npz for the report: per clip (padded to the longest) SMPL-X joints, object and table
+    poses, simulated body positions, targets, frame counts, success."""
+    import numpy as np
+
+    n = len(clips)
+    T = max(j.shape[0] for j in joints)
+    K = max(len(c.target_frames) for c in clips)
+    out = {"clip": np.array([c.name for c in clips]), "object": np.array([c.object_name for c in clips]),
+           "n_frames": np.zeros(n, np.int64), "joints": np.zeros((n, T, 55, 3), np.float32),
+           "targets": np.full((n, K, 3), np.nan, np.float32), "target_frames": np.full((n, K), -1, np.int64),
+           "success": np.array([bool((s.get("approaching") or s.get("manipulation") or {}).get("success")) for s in scored])}
+    for key in ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact"):
+        first = next(iter(recs.values()))[1][key]
+        out[key] = np.zeros((n, T) + first.shape[2:], first.dtype)
+    for idx, rec in recs.values():
+        for k, i in enumerate(idx):
+            t = int(rec["n_frames"][k])
+            out["n_frames"][i] = t
+            out["joints"][i, :t] = joints[i]
+            for key in ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact"):
+                out[key][i, :t] = rec[key][k, :t]
+    for i, c in enumerate(clips):
+        kk = len(c.target_frames)
+        out["targets"][i, :kk] = c.wrist_target_pos
+        out["target_frames"][i, :kk] = c.target_frames
+    return out
+
+
+def main(argv=None) -> None:
+    import numpy as np
+    import torch
+
+    from fullbody_grasp.data.preprocess_io import load_clips
+    from fullbody_grasp.eval import results
+    from fullbody_grasp.eval.ground_truth import at_policy_rate
+    from fullbody_grasp.eval.sequence import per_sequence_table
+
+    torch.set_num_threads(1)
+    log = get_logger(NAME)
+    args, cfg = parse(argv)
+    root = results_dir(cfg)
+    clips = load_clips(root / "preprocessed", args.split, cfg.eval.max_test_clips or None)
+    if not clips:
+        raise ValueError(f"split '{args.split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
+    clips = [at_policy_rate(c, cfg.sim.policy_hz) for c in clips]
+    res = evaluate_clips(cfg, root, clips, args.policy, args.split, log)
+    source = ", ".join(sorted({c.data_source for c in clips}))
+    method = "ours" if args.policy == "trained" else STUB_METHOD
+    variant = cfg.variant.name
+    out_name = variant if args.policy == "trained" else STUB_METHOD
+    doc = results.metrics_doc(method, args.split, cfg.profile, source, res["phases"], variant=variant,
+                              phases_unsmoothed=res["phases_unsmoothed"], per_object=res["per_object"],
+                              n_clips=len(clips), policy=args.policy,
+                              success_protocol="object held (above the surface beneath it, touching the hand) "
+                                               f"for {cfg.eval.success_hold_seconds} s in the policy rollout",
+                              smoothing_sigma_frames=cfg.eval.smoothing_sigma_frames)
+    out = results.ours_path(root / "eval", out_name, args.split).parent
+    with atomic_dir(out) as tmp:
+        write_json(tmp / "metrics.json", doc)
+        write_json(tmp / "per_clip.json", per_sequence_table(res["seqs"], res["scored"]))
+        np.savez_compressed(tmp / "rollouts.npz", profile=cfg.profile, data_source=source, method=method,
+                            variant=variant, split=args.split, **res["rollouts"])
+        write_json(tmp / "provenance.json", provenance(cfg, NAME, source, split=args.split, policy=args.policy))
+    log.info("%s/%s (%s): approaching %s; manipulation %s", out_name, args.split, args.policy,
+             {k: v for k, v in res["phases"]["approaching"].items() if v is not None},
+             {k: v for k, v in res["phases"]["manipulation"].items() if v is not None})
+
+
+if __name__ == "__main__":
+    run_stage(main, NAME)

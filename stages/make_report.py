@@ -1,0 +1,179 @@
+#!/usr/bin/env python
+"""Stage make_report: reports/<profile>/report.md, a report a person reads.
+
+Reads the metrics files (``results/<p>/eval/**/metrics.json``, missing ones read "not provided"),
+the paper's numbers (``eval.paper_reported``), the training-curve PNGs the training stages wrote
+(``reports/<p>/figures/train_*.png``), the policy rollouts of variant full
+(``results/<p>/eval/full/<split>/rollouts.npz``) or, where those are missing, the ground-truth
+test clips (``results/<p>/preprocessed``), labelled as such. Writes ``reports/<p>/report.md``
+(tables as Markdown, the same numbers as ``paper_tables/<p>/``; relative links),
+``reports/<p>/figures/eval/{per_object,metrics_vs_paper}.png`` and
+``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``).
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
+from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
+from fullbody_grasp.log import get_logger, setup_logging  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+
+NAME = "make_report"
+SPLITS = ["goal_test", "s10_test"]
+VIDEO_VARIANT = "full"
+
+
+def parse(argv=None):
+    setup_logging()
+    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
+                                epilog="Outputs: reports/<profile>/report.md, figures/eval/, videos/")
+    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set report.video_clips=2")
+    args = p.parse_args(argv)
+    try:
+        cfg = load_config(args.profile, None, args.overrides)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        raise SystemExit(2)
+    return args, cfg
+
+
+def reports_root(cfg) -> Path:
+    return REPO_ROOT / "reports" / cfg.profile
+
+
+def _object_points(root: Path, name: str, n: int):
+    from fullbody_grasp.eval.hold import _visual_vertices
+    from fullbody_grasp.report.video import sample_points
+
+    return sample_points(_visual_vertices(root / "objects" / name), n)
+
+
+def rollout_clips(cfg, root: Path, npz: Path, table_extents) -> list:
+    """RenderClips of the first ``report.video_clips`` rollouts in ``npz``."""
+    import numpy as np
+
+    from fullbody_grasp.eval.rollout import table_footprint
+    from fullbody_grasp.report.video import RenderClip
+
+    d = np.load(npz)
+    out = []
+    for i in range(min(cfg.report.video_clips, len(d["clip"]))):
+        t = int(d["n_frames"][i])
+        k = d["target_frames"][i] >= 0
+        ok = "success" if bool(d["success"][i]) else "no success"
+        out.append(RenderClip(f"{d['clip'][i]} ({ok})", d["joints"][i, :t], _object_points(root, str(d["object"][i]),
+                              cfg.report.video_object_points), d["object_pos"][i, :t], d["object_quat"][i, :t],
+                              table_footprint(d["table_pos"][i, 0], d["table_quat"][i, 0], table_extents),
+                              d["targets"][i][k], d["target_frames"][i][k]))
+    return out
+
+
+def ground_truth_clips(cfg, root: Path, split: str, table: dict) -> list:
+    """RenderClips of the split's first test clips as captured (no policy involved)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from fullbody_grasp.data.preprocess_io import load_clips
+    from fullbody_grasp.eval.ground_truth import at_policy_rate
+    from fullbody_grasp.eval.rollout import table_footprint
+    from fullbody_grasp.report.video import RenderClip
+
+    out = []
+    for c in load_clips(root / "preprocessed", split, cfg.report.video_clips or None):
+        c = at_policy_rate(c, cfg.sim.policy_hz)
+        R_t = Rotation.from_rotvec(c.table_global_orient[0])
+        top = c.table_transl[0] + R_t.apply(np.asarray(table["top_center_local"], float))
+        out.append(RenderClip(c.name, np.asarray(c.joints), _object_points(root, c.object_name, cfg.report.video_object_points),
+                              np.asarray(c.object_transl), Rotation.from_rotvec(c.object_global_orient).as_quat(),
+                              table_footprint(top, R_t.as_quat(), table["extents"]),
+                              np.asarray(c.wrist_target_pos), np.asarray(c.target_frames)))
+    return out
+
+
+def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> list:
+    from fullbody_grasp.eval import results
+    from fullbody_grasp.report.document import Figure
+    from fullbody_grasp.report.video import write_gif
+
+    table = json.loads((root / "objects" / "table.json").read_text())
+    figs = []
+    for split in SPLITS:
+        npz = results.ours_path(root / "eval", VIDEO_VARIANT, split).parent / "rollouts.npz"
+        if npz.is_file():
+            clips, what = rollout_clips(cfg, root, npz, table["extents"]), f"policy rollouts (variant {VIDEO_VARIANT})"
+        else:
+            clips, what = ground_truth_clips(cfg, root, split, table), "GROUND-TRUTH test clips (no policy rollout yet)"
+        if not clips:
+            log.warning("%s: no clips to draw", split)
+            continue
+        title = f"{split}: {what}; profile {cfg.profile}, data {source}"
+        path = write_gif(clips, out_dir / f"{split}.gif", title, cfg.report.video_frame_stride, cfg.report.video_fps,
+                         cfg.report.video_dpi)
+        size = path.stat().st_size
+        if size > cfg.report.video_max_bytes:
+            raise ValueError(f"{path}: {size} bytes > report.video_max_bytes = {cfg.report.video_max_bytes}; lower "
+                             "report.video_dpi / report.video_clips or raise report.video_frame_stride")
+        figs.append(Figure(rep / "videos" / path.name,
+                           f"{title}. Skeleton: SMPL-X joints; green: object; brown: table top; red dashes: wrist "
+                           f"target trajectory (x: current target); blue: right wrist."))
+        log.info("%s: %d clips, %d bytes (%s)", path.name, len(clips), size, what)
+    return figs
+
+
+def main(argv=None) -> None:
+    import torch
+
+    from fullbody_grasp.data.preprocess_io import read_index
+    from fullbody_grasp.report import tables
+    from fullbody_grasp.report.document import Figure, render_report
+    from fullbody_grasp.report.figures import write_eval_figures
+
+    torch.set_num_threads(1)
+    log = get_logger(NAME)
+    args, cfg = parse(argv)
+    root = results_dir(cfg)
+    rep = reports_root(cfg)
+    ms = tables.load_metrics_set(root / "eval", cfg.profile, cfg.eval.baselines)
+    paper = tables.load_paper_reported(REPO_ROOT / cfg.eval.paper_reported)
+    source = read_index(root / "preprocessed").get("data_source", "unknown")
+    cap = f"profile {cfg.profile}, data {source}"
+    with atomic_dir(rep / "figures" / "eval") as tmp:
+        pngs = write_eval_figures(ms, paper, tmp)
+    evaluation = [Figure(rep / "figures" / "eval" / p.name, c) for p, c in zip(pngs, (
+        f"Success and TTR per object, GOAL test set, variant full ({cap}); grey: the paper (GRAB)",
+        f"Tab. 1 metrics per row ({cap}); grey: the paper (GRAB); n/a: not computed or not provided"))]
+    training = [Figure(p, f"Training curves: {p.stem[len('train_'):]} ({cap})")
+                for p in sorted((rep / "figures").glob("train_*.png"))]
+    with atomic_dir(rep / "videos") as tmp:
+        videos = make_videos(cfg, root, tmp, rep, source, log)
+        write_json(tmp / "provenance.json", provenance(cfg, NAME, source, videos=[v.path.name for v in videos]))
+    notes = []
+    if source == "synthetic":
+        notes.append("Data: the synthetic GRAB-format stand-in (procedural motions and objects), not GRAB: the "
+                     "numbers test the pipeline, they are not comparable with the paper's.")
+    missing = [f"{v}/{s}" for (v, s), d in ms.ours.items() if d is None]
+    if missing:
+        notes.append(f"Policy metrics missing for {', '.join(missing)} (the evaluate stage has not run for them): "
+                     "their rows read 'not provided'.")
+    for (name, split), d in ms.baselines.items():
+        if d is not None and not d.get("provided"):
+            notes.append(f"Baseline {name} ({split}) not provided: {d.get('reason')}.")
+    notes.append("Hand pose references are refined by a contact/penetration optimisation instead of ContactOpt "
+                 "(a learned model not available offline; SPEC decision 5).")
+    text = render_report(ms, paper, rep, source, training, evaluation, videos, notes)
+    rep.mkdir(parents=True, exist_ok=True)
+    tmp = rep / ".report.md.tmp"
+    tmp.write_text(text)
+    tmp.replace(rep / "report.md")
+    log.info("wrote %s (%d training figures, %d videos)", (rep / "report.md").relative_to(REPO_ROOT),
+             len(training), len(videos))
+
+
+if __name__ == "__main__":
+    run_stage(main, NAME)

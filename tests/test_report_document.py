@@ -1,0 +1,95 @@
+"""stages/make_report.py on a fixture: report.md with the tables (same numbers as the LaTeX), a
+GIF per test split with more than one frame, relative links, captions with profile and data."""
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fullbody_grasp.config.loader import REPO_ROOT
+
+FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
+
+
+def _rollouts(path: Path, n=2, T=12):
+    """A rollouts.npz like stages/evaluate.py writes: a stick body walking towards a box."""
+    from fullbody_grasp.bodymodel.skeleton import rest_joints
+
+    J = rest_joints()                                   # (55, 3) T-pose, y up
+    J = J[:, [0, 2, 1]] * np.array([1, -1, 1])          # z up
+    J[:, 2] -= J[:, 2].min()
+    joints = np.stack([np.stack([J + [0.05 * t, 0.0, 0.0] for t in range(T)]) for _ in range(n)]).astype(np.float32)
+    quat = np.tile([0, 0, 0, 1.0], (n, T, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, clip=np.array([f"s1/box_{i}@0" for i in range(n)]), object=np.array(["box"] * n),
+                        n_frames=np.full(n, T), joints=joints, success=np.array([True, False][:n]),
+                        object_pos=np.tile([0.8, 0.0, 0.8], (n, T, 1)), object_quat=quat,
+                        table_pos=np.tile([0.8, 0.0, 0.75], (n, T, 1)), table_quat=quat,
+                        body_pos=np.zeros((n, T, 3, 3)), hand_contact=np.zeros((n, T), bool),
+                        targets=np.tile([0.7, -0.1, 1.0], (n, 3, 1)), target_frames=np.tile([4, 6, 8], (n, 1)))
+
+
+@pytest.fixture()
+def stage(tmp_path, monkeypatch):
+    import trimesh
+
+    from fullbody_grasp.data.preprocess_io import FORMAT_VERSION
+
+    spec = importlib.util.spec_from_file_location("make_report_stage", REPO_ROOT / "stages" / "make_report.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    (tmp_path / "configs").mkdir()
+    shutil.copy(REPO_ROOT / "configs" / "paper_reported.yaml", tmp_path / "configs")
+    res = tmp_path / "results" / "smoke"
+    shutil.copytree(FIXTURE, res / "eval")
+    for split in ("goal_test", "s10_test"):
+        _rollouts(res / "eval" / "full" / split / "rollouts.npz")
+    (res / "objects" / "box").mkdir(parents=True)
+    trimesh.creation.box(extents=(0.06, 0.06, 0.06)).export(res / "objects" / "box" / "visual.ply")
+    (res / "objects" / "table.json").write_text(json.dumps({"extents": [0.6, 1.0, 0.05], "top_center_local": [0, 0, 0]}))
+    (res / "preprocessed").mkdir()
+    (res / "preprocessed" / "index.json").write_text(json.dumps({"format_version": FORMAT_VERSION,
+                                                                  "data_source": "synthetic"}))
+    figs = tmp_path / "reports" / "smoke" / "figures"
+    figs.mkdir(parents=True)
+    shutil.copy(Path(__file__).parent / "golden" / "tables" / "tab_evaluation.tex", figs / "not_a_figure.tex")
+    from fullbody_grasp.report.figures import plot_training_curves
+    plot_training_curves({"loss": ([0, 1, 2], [3.0, 2.0, 1.5])}, figs / "train_hand_prior.png")
+    monkeypatch.setattr(mod, "REPO_ROOT", tmp_path)
+    monkeypatch.setattr(mod, "results_dir", lambda cfg: res)
+    monkeypatch.setattr(mod, "reports_root", lambda cfg: tmp_path / "reports" / cfg.profile)
+    return mod, tmp_path
+
+
+def test_help():
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "stages/make_report.py", "--help"], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "--profile" in r.stdout
+
+
+def test_report_with_tables_figures_and_gifs(stage):
+    from PIL import Image
+
+    mod, tmp = stage
+    mod.main(["--profile", "smoke", "--set", "report.video_clips=2", "--set", "report.video_frame_stride=4"])
+    rep = tmp / "reports" / "smoke"
+    text = (rep / "report.md").read_text()
+    gt_g = json.loads((FIXTURE / "ground_truth" / "goal_test" / "metrics.json").read_text())
+    gd = f"{gt_g['phases']['approaching']['gd']:.1f} (5.9)"        # ours (paper), Tab. 1 ground-truth row
+    assert gd in text
+    for title in ("Tab. 1", "Tab. 2", "Tab. 3", "Tab. 4", "Tab. 5"):
+        assert f"### {title}" in text
+    assert "`no_tguid` [not provided]" in text                    # the fixture lacks that variant
+    assert "Profile `smoke`; data: synthetic" in text
+    for split in ("goal_test", "s10_test"):
+        gif = rep / "videos" / f"{split}.gif"
+        assert f"](videos/{split}.gif)" in text                   # relative link
+        im = Image.open(gif)
+        assert im.n_frames == 3 and gif.stat().st_size < 2_000_000   # 12 frames, every 4th
+        assert f"{split}: policy rollouts (variant full); profile smoke, data synthetic" in text
+    assert "](figures/train_hand_prior.png)" in text and "not_a_figure" not in text
+    assert "](figures/eval/per_object.png)" in text and (rep / "figures" / "eval" / "per_object.png").is_file()
