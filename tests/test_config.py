@@ -60,11 +60,12 @@ def _leaf_paths(obj, prefix=""):
 
 
 def _yaml_paths(d, prefix=""):
+    """Every key path of the YAML, sections included (a dict-valued field such as
+    humanoid.collision_shapes is a section in YAML and one leaf in the schema)."""
     for k, v in d.items():
+        yield prefix + k
         if isinstance(v, dict):
             yield from _yaml_paths(v, prefix + k + ".")
-        else:
-            yield prefix + k
 
 
 def test_base_yaml_sets_every_field():
