@@ -82,17 +82,18 @@ class HOIEvalEnv:
 
 
 def hoi_env_and_policy(cfg, root: Path, object_name: str, n_worlds: int, split: str):
-    """(HOIEvalEnv, policy) of the variant's trained stage-2 policy on ``object_name``'s clips of
-    ``split`` (``results/<p>/hoi/<variant>/stage2``)."""
-    try:
-        from ..tasks.envs.hoi_env import build_hoi_env, load_hoi_policy
-    except ImportError as e:
-        raise FileNotFoundError(f"the HOI policy API (tasks.envs.hoi_env.build_hoi_env / load_hoi_policy) is not "
-                                f"available ({e}); evaluate --policy tpose checks the rest of the stage") from e
+    """(HOIEvalEnv, policy) of the variant's trained stage-2 policy (``rl.hoi.load_hoi_policy``:
+    the actor's mean, frozen) on ``object_name``'s clips of ``split``
+    (``results/<p>/hoi/<variant>/stage2``), the env built by ``build_hoi_env`` as in training."""
+    from ..rl.hoi import load_hoi_policy
+    from ..tasks.envs.hoi_env import build_hoi_env
+
     stage2 = Path(root) / "hoi" / cfg.variant.name / "stage2"
     if not stage2.is_dir():
         raise FileNotFoundError(f"{stage2} missing: train the variant first (snakemake {stage2})")
-    env = build_hoi_env(cfg, cfg.variant, root, cfg.run.device, n_worlds, 2, split=split, object_name=object_name,
-                        max_clips=0)
-    policy = load_hoi_policy(stage2, env, cfg.run.device)
+    args, policy = load_hoi_policy(stage2, cfg.run.device)
+    if args["variant"].name != cfg.variant.name:
+        raise ValueError(f"{stage2} was trained as variant '{args['variant'].name}', not '{cfg.variant.name}'")
+    env = build_hoi_env(cfg, args["variant"], root, cfg.run.device, n_worlds, int(args.get("stage", 2)), split=split,
+                        object_name=object_name, max_clips=0)
     return HOIEvalEnv(env), policy

@@ -198,8 +198,8 @@ def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model,
         ok, _ = sim_success(rec, w, object_vertices_sim, table_extents, ev, fps)
         low = None if geometry is None else sim_lowest_z(rec["body_pos"][w, :n], rec["body_quat"][w, :n], *geometry)
         c = st.clip
-        tf = np.asarray(c.target_frames)
-        keep = tf < n
+        tf = np.asarray(c.target_frames)   # all targets: those due after a cut-off end count as failed
+        keep = np.ones(len(tf), bool)
         seq = eval_sequence(c.name, model, params, hand, c.object_name, *object_mesh,
                             rec["object_pos"][w, :n].astype(float),
                             Rotation.from_quat(rec["object_quat"][w, :n].astype(float)).as_rotvec(), fps,
