@@ -171,6 +171,256 @@ stages:
     plots:
     - reports/smoke/figures/train_fullbody_prior.png:
         cache: false
+  train_hoi_stage1__none:
+    cmd: python stages/train_hoi_stage1.py --profile smoke --variant none
+    deps:
+    - stages/train_hoi_stage1.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - configs/ablations/none.yaml
+    - results/smoke/priors/fullbody
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/none/stage1:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage1_none.png:
+        cache: false
+  train_hoi_stage1__decoupling:
+    cmd: python stages/train_hoi_stage1.py --profile smoke --variant decoupling
+    deps:
+    - stages/train_hoi_stage1.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - configs/ablations/decoupling.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/decoupling/stage1:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage1_decoupling.png:
+        cache: false
+  train_hoi_stage1__no_tguid:
+    cmd: python stages/train_hoi_stage1.py --profile smoke --variant no_tguid
+    deps:
+    - stages/train_hoi_stage1.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - configs/ablations/no_tguid.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/no_tguid/stage1:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage1_no_tguid.png:
+        cache: false
+  train_hoi_stage1__full:
+    cmd: python stages/train_hoi_stage1.py --profile smoke --variant full
+    deps:
+    - stages/train_hoi_stage1.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - configs/ablations/full.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/full/stage1:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage1_full.png:
+        cache: false
+  train_hoi_stage2__none:
+    cmd: python stages/train_hoi_stage2.py --profile smoke --variant none
+    deps:
+    - stages/train_hoi_stage2.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - results/smoke/hoi/none/stage1
+    - configs/ablations/none.yaml
+    - results/smoke/priors/fullbody
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/none/stage2:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage2_none.png:
+        cache: false
+  train_hoi_stage2__decoupling:
+    cmd: python stages/train_hoi_stage2.py --profile smoke --variant decoupling
+    deps:
+    - stages/train_hoi_stage2.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - results/smoke/hoi/decoupling/stage1
+    - configs/ablations/decoupling.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/decoupling/stage2:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage2_decoupling.png:
+        cache: false
+  train_hoi_stage2__no_tguid:
+    cmd: python stages/train_hoi_stage2.py --profile smoke --variant no_tguid
+    deps:
+    - stages/train_hoi_stage2.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - results/smoke/hoi/no_tguid/stage1
+    - configs/ablations/no_tguid.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/no_tguid/stage2:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage2_no_tguid.png:
+        cache: false
+  train_hoi_stage2__full:
+    cmd: python stages/train_hoi_stage2.py --profile smoke --variant full
+    deps:
+    - stages/train_hoi_stage2.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - stages/_train_hoi.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - results/smoke/hoi/full/stage1
+    - configs/ablations/full.yaml
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - hoi
+      - prior_env
+      - sim
+      - humanoid
+      - run
+      - variant
+    outs:
+    - results/smoke/hoi/full/stage2:
+        cache: false
+    plots:
+    - reports/smoke/figures/train_hoi_stage2_full.png:
+        cache: false
   evaluate_ground_truth__goal_test:
     cmd: python stages/evaluate_ground_truth.py --profile smoke --split goal_test
     deps:
@@ -323,6 +573,14 @@ stages:
     - reports/smoke/figures/train_hand_prior.png
     - reports/smoke/figures/train_body_prior.png
     - reports/smoke/figures/train_fullbody_prior.png
+    - reports/smoke/figures/train_hoi_stage1_none.png
+    - reports/smoke/figures/train_hoi_stage1_decoupling.png
+    - reports/smoke/figures/train_hoi_stage1_no_tguid.png
+    - reports/smoke/figures/train_hoi_stage1_full.png
+    - reports/smoke/figures/train_hoi_stage2_none.png
+    - reports/smoke/figures/train_hoi_stage2_decoupling.png
+    - reports/smoke/figures/train_hoi_stage2_no_tguid.png
+    - reports/smoke/figures/train_hoi_stage2_full.png
     params:
     - configs/base.yaml:
       - eval

@@ -43,6 +43,7 @@ class Stage:
     splits: bool = False            # one concrete stage per test split
     resources: Resources = field(default_factory=Resources)
     extra_args: str = ""
+    variant_deps: dict = field(default_factory=dict)  # variant -> extra input templates (that variant only)
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,11 @@ class ConcreteStage:
     resources: Resources
     variant: Optional[str]
     split: Optional[str]
+
+
+# the frozen priors each HOI variant drives (variant.decoupling: body + hand, else the full-body prior)
+HOI_PRIOR_DEPS = {v: (["results/{p}/priors/fullbody/"] if v == "none" else
+                      ["results/{p}/priors/body/", "results/{p}/priors/hand/"]) for v in VARIANTS}
 
 
 def _script(name: str) -> str:
@@ -131,6 +137,31 @@ STAGES: list[Stage] = [
         plots=["reports/{p}/figures/train_fullbody_prior.png"],
         config_keys=["fullbody_prior", "body_prior_reward", "prior_env", "sim", "humanoid", "run"],
         resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
+    ),
+    Stage(
+        name="train_hoi_stage1",
+        doc="hand-object policy (Sec. 4.2), stage 1: object fixed to the table (free for one-stage variants), over the frozen priors",
+        deps=["stages/_train_hoi.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+              "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
+        outs=["results/{p}/hoi/{v}/stage1/"],
+        plots=["reports/{p}/figures/train_hoi_stage1_{v}.png"],
+        config_keys=["hoi", "prior_env", "sim", "humanoid", "run", "variant"],
+        variants=True,
+        variant_deps=HOI_PRIOR_DEPS,
+        resources=Resources(gpu=1, mem_mb=32000, runtime_min=10080),
+    ),
+    Stage(
+        name="train_hoi_stage2",
+        doc="hand-object policy (Sec. 4.2), stage 2: object free, initialised from stage 1's weights",
+        deps=["stages/_train_hoi.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+              "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/",
+              "results/{p}/hoi/{v}/stage1/"],
+        outs=["results/{p}/hoi/{v}/stage2/"],
+        plots=["reports/{p}/figures/train_hoi_stage2_{v}.png"],
+        config_keys=["hoi", "prior_env", "sim", "humanoid", "run", "variant"],
+        variants=True,
+        variant_deps=HOI_PRIOR_DEPS,
+        resources=Resources(gpu=1, mem_mb=32000, runtime_min=10080),
     ),
 ]
 
@@ -226,6 +257,7 @@ def concrete_stages(profile: str, stages: Optional[list] = None) -> list[Concret
             deps = [_script(st.name)] + [_fmt(d, profile, v, s) for d in COMMON_DEPS + st.deps]
             if v:
                 deps.append(_fmt("configs/ablations/{v}.yaml", profile, v, s))
+                deps += [_fmt(d, profile, v, s) for d in st.variant_deps.get(v, [])]
             out.append(ConcreteStage(
                 rule=rule, stage=st.name, cmd=f"python {_script(st.name)} {args}",
                 deps=tuple(dict.fromkeys(deps)),
