@@ -46,6 +46,7 @@ def short_name(label: str) -> str:
 @dataclass
 class TemplateInfo:
     """Indices inside one world (local), filled while building the template."""
+    mjcf: str = ""                                          # the MJCF the humanoid was built from (hand-only: the extract)
     humanoid_bodies: list = field(default_factory=list)     # local body indices
     body_names: list = field(default_factory=list)
     hand_bodies: list = field(default_factory=list)         # local indices (subset of humanoid_bodies)
@@ -190,6 +191,7 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
         work_dir = Path(work_dir or Path(object_dir).parent / ".sim_cache")
         mjcf = extract_hand_mjcf(mjcf, cfg.sim.hand_root_body, work_dir / f"hand_only_{mjcf.stem}.xml")
     info.floating = not hand_only
+    info.mjcf = str(mjcf)
 
     b0, j0, s0, d0 = b.body_count, b.joint_count, b.shape_count, b.joint_dof_count
     b.add_mjcf(str(mjcf), floating=info.floating, enable_self_collisions=True)

@@ -28,8 +28,10 @@ Physics choices:
   that world only) and counted; other worlds are untouched, so NaN never reaches the caller.
   ``last_reset_by_guard`` (W,) tells the env which episodes to terminate.
 * On CUDA the substep loop (+ sensor update) is captured once as a CUDA graph and replayed.
+* Friction: elliptic cone with ``cfg.sim.impratio`` > 1 (friction constraints stiffer than the
+  normal ones), so a grasped object does not creep out of a PD-closed hand (tests/test_sim_grasp.py).
 * Contact buffers: ``nconmax`` per world from the config, ``njmax`` at least 4 rows per contact
-  (pyramidal cone, condim 3) plus one limit row per DoF; MuJoCo's per-world overflow bitmask is
+  (enough for a pyramidal cone with condim 3; elliptic needs 3) plus one limit row per DoF; MuJoCo's per-world overflow bitmask is
   accumulated on the device, and ``check_overflow()`` warns and counts worlds that overflowed.
 """
 from __future__ import annotations
@@ -88,7 +90,8 @@ class Scene:
         with wp.ScopedDevice(self.wp_device):
             self.solver = newton.solvers.SolverMuJoCo(
                 m, njmax=self.njmax, nconmax=self.nconmax, iterations=cfg.sim.solver_iterations,
-                ls_iterations=cfg.sim.ls_iterations, cone=cfg.sim.cone, integrator=cfg.sim.integrator,
+                ls_iterations=cfg.sim.ls_iterations, cone=cfg.sim.cone, impratio=cfg.sim.impratio,
+                integrator=cfg.sim.integrator,
                 enable_multiccd=cfg.sim.enable_multiccd)
             self.state_0, self.state_1 = m.state(), m.state()
             self.control = m.control()
@@ -201,6 +204,12 @@ class Scene:
     @property
     def body_names(self) -> list:
         return list(self.info.body_names)
+
+    @property
+    def mjcf(self) -> Path:
+        """The MJCF the humanoid was built from (for a hand-only scene: the extracted hand, whose
+        welded forearm anchor carries the wrist)."""
+        return Path(self.info.mjcf)
 
     @property
     def hand_body_names(self) -> list:

@@ -27,6 +27,8 @@ def env_from_segments(kind: str, cfg, scene, mjcf: Path, segments, seed: int = 0
     """An env over an existing ``scene`` with reference ``segments`` (``motion_lib.Segment``, joint
     angles in ``scene.dof_names`` order)."""
     cls = _kind(kind)
+    if scene.hand_only:   # the scene's own extract (anchor + hand), not the full humanoid file
+        mjcf = scene.mjcf
     fk = ChainFK(mjcf, scene.dof_names, scene.body_names, ignore_root=scene.hand_only)
     motion = MotionLib(segments, fk, 1.0 / cfg.sim.policy_hz, scene.device, seed, cfg.prior_env.min_segment_frames)
     return cls(cfg, scene, motion, fk.parent_name)
@@ -51,7 +53,7 @@ def build_prior_env(kind: str, cfg, humanoid_dir: Path, object_dir: Path, prepro
     segs = segments_from_clips(clips, step, min_frames=cfg.prior_env.min_segment_frames)
     mapping = PoseMapping.from_summary(Path(humanoid_dir))
     scene = Scene(cfg, humanoid_dir, object_dir, num_envs, device, hand_only=cls is HandPriorEnv)
-    mjcf = find_mjcf(Path(humanoid_dir))
+    mjcf = scene.mjcf if scene.hand_only else find_mjcf(Path(humanoid_dir))
     fk = ChainFK(mjcf, scene.dof_names, scene.body_names, ignore_root=scene.hand_only)
     sim_segs = sim_segments(segs, mapping, fk.hinge_names(scene.dof_names))
     log.info("%s prior: %d clips -> %d reference segments, %d frames at %d Hz", kind, len(clips), len(segs),
