@@ -69,6 +69,11 @@ def write_gif(clips: list[RenderClip], path: Path, title: str, stride: int, fps:
         ax.set_box_aspect((1, 1, 1))
         ax.view_init(elev=18, azim=-60)
         ax.tick_params(labelsize=4, pad=0)
+        ax.grid(False)                     # static grid lines only add bytes to every frame
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.pane.set_alpha(0.0)
+        xs, ys = np.meshgrid(np.linspace(*xl, 2), np.linspace(*yl, 2))
+        ax.plot_wireframe(xs, ys, np.zeros_like(xs), color="#bbbbbb", lw=0.5)   # the floor
         ax.set_title(c.label, fontsize=6)
         if c.table is not None:
             t = c.table
