@@ -87,9 +87,11 @@ def test_bad_paper_file(tmp_path):
         T.load_paper_reported(tmp_path / "p.yaml")
 
 
-@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex not installed")
+@pytest.mark.skipif(shutil.which("pdflatex") is None and not os.environ.get("FBG_REQUIRE_PDFLATEX"),
+                    reason="pdflatex not installed (CI installs it and sets FBG_REQUIRE_PDFLATEX=1)")
 def test_tables_compile_with_pdflatex(written):
     out, _ = written
+    assert shutil.which("pdflatex"), "pdflatex missing: apt-get install texlive-latex-base texlive-latex-recommended"
     r = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "tables.tex"], cwd=out,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout[-3000:]
