@@ -93,3 +93,23 @@ def test_report_with_tables_figures_and_gifs(stage):
         assert f"{split}: policy rollouts (variant full); profile smoke, data synthetic" in text
     assert "](figures/train_hand_prior.png)" in text and "not_a_figure" not in text
     assert "](figures/eval/per_object.png)" in text and (rep / "figures" / "eval" / "per_object.png").is_file()
+
+
+def test_markdown_tables_carry_the_latex_numbers():
+    """Every number printed in a LaTeX table (ours and paper columns) appears in its Markdown twin."""
+    import re
+
+    from fullbody_grasp.report import markdown, tables
+
+    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]])
+    paper = tables.load_paper_reported(REPO_ROOT / "configs" / "paper_reported.yaml")
+    num = re.compile(r"(?<![\w.])\d+\.\d+(?:/\d+\.\d+\*)?")
+    for tex, md in ((tables.tab_evaluation, markdown.md_evaluation), (tables.tab_ablation, markdown.md_ablation),
+                    (tables.tab_no_smoothing, markdown.md_no_smoothing),
+                    (tables.tab_trajectory_per_object, markdown.md_per_object)):
+        body = tex(ms, paper, with_paper=True).split(r"\midrule\midrule")[1].split(r"\bottomrule")[0]
+        text = md(ms, paper)
+        latex_nums = num.findall(body)
+        assert latex_nums, tex.__name__
+        md_nums = num.findall(text.split("|---", 1)[1])
+        assert sorted(latex_nums) == sorted(md_nums), tex.__name__

@@ -14,21 +14,19 @@ _HEAD = {"success": "Success ↑", "gd": "GD [mm] ↓", "fs": "FS [%] ↓", "iv"
          "ttr": "TTR ↑", "cr": "CR"}
 
 
-def _num(values: Optional[dict], key: str, decimals: int) -> Optional[str]:
+def _num(values: Optional[dict], col) -> Optional[str]:
+    """The number as the LaTeX column prints it (its own formatter, e.g. GD 'smplx/sim*', else fmt)."""
     if values is None:
         return None
-    if key == "gd":
-        gd, sim = fmt(values.get("gd"), decimals), fmt(values.get("gd_sim"), decimals)
-        return None if gd is None else (f"{gd}/{sim}*" if sim is not None else gd)
-    return fmt(values.get(key), decimals)
+    return col.cell(values, col.decimals) if col.cell is not None else fmt(values.get(col.key), col.decimals)
 
 
-def _cell(ours: Optional[dict], paper: Optional[dict], key: str, decimals: int, provided: bool) -> str:
+def _cell(ours: Optional[dict], paper: Optional[dict], col, provided: bool) -> str:
     """'ours (paper)'; ours is '--' when not applicable/computed or when the row is not provided
     (the row label then says so)."""
-    o = _num(ours, key, decimals) if provided else None
+    o = _num(ours, col) if provided else None
     text = o if o is not None else MISSING
-    p = _num(paper, key, decimals) if paper is not None else None
+    p = _num(paper, col) if paper is not None else None
     return f"{text} ({p})" if p is not None else text
 
 
@@ -56,7 +54,7 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     rows, docs = [], []
     for sec, _g, name, doc, values, pv in T.evaluation_rows(ms, paper):
         docs.append(doc)
-        rows.append([_label(f"{sec}: {name}", _provided(doc))] + [_cell(values, pv, c.key, c.decimals, _provided(doc)) for c in cols])
+        rows.append([_label(f"{sec}: {name}", _provided(doc))] + [_cell(values, pv, c, _provided(doc)) for c in cols])
     note = ("Ours = variant full. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
             "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
     return _caption("Tab. 1, evaluation.", ms, docs, note) + _table(["Method"] + [_HEAD[c.key] for c in cols], rows)
@@ -69,7 +67,7 @@ def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
         docs.append(doc)
         flags = ["✓" if p[k] else "✗" for k in ("decoupling", "two_stage", "target_guidance")]
         vals = T._values(doc, "manipulation")
-        rows.append([_label(f"`{v}`", _provided(doc))] + flags + [_cell(vals, p, c.key, c.decimals, _provided(doc)) for c in T.SUCCESS_TTR])
+        rows.append([_label(f"`{v}`", _provided(doc))] + flags + [_cell(vals, p, c, _provided(doc)) for c in T.SUCCESS_TTR])
     return (_caption("Tab. 3, ablations.", ms, docs, f"{T.ABLATION_SPLIT}, manipulation phase.")
             + _table(["Variant", "decoupling", "two-stage", "t-guid.", "Success ↑", "TTR ↑"], rows))
 
@@ -83,7 +81,7 @@ def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
                                    ("Manipulation (GOAL test set)", our_g, "manipulation", "manipulation_goal")):
         for suffix, group, pk in ((" w/o smoothing", "phases_unsmoothed", "ours_without_smoothing"), ("", "phases", "ours")):
             vals = T._values(doc, phase, group)
-            rows.append([_label(f"{label}: Ours{suffix}", _provided(doc))] + [_cell(vals, P[key][pk], c.key, c.decimals, _provided(doc))
+            rows.append([_label(f"{label}: Ours{suffix}", _provided(doc))] + [_cell(vals, P[key][pk], c, _provided(doc))
                                                       for c in T.NOSMOOTH_COLUMNS])
     return (_caption("Tab. 4 (supp.), without smoothing.", ms, [our_g, our_s])
             + _table(["Method"] + [_HEAD[c.key] for c in T.NOSMOOTH_COLUMNS], rows))
@@ -93,7 +91,7 @@ def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_trajectory_per_object"]
     doc = ms.ours.get((T.OURS, T.PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if _provided(doc) else {}
-    rows = [[_label(o, _provided(doc) and o in ours)] + [_cell(ours.get(o), P.get(o), c.key, c.decimals, _provided(doc) and o in ours) for c in T.SUCCESS_TTR]
+    rows = [[_label(o, _provided(doc) and o in ours)] + [_cell(ours.get(o), P.get(o), c, _provided(doc) and o in ours) for c in T.SUCCESS_TTR]
             for o in sorted(set(P) | set(ours))]
     return (_caption("Tab. 5 (supp.), per object.", ms, [doc], f"Ours: variant full, {T.PER_OBJECT_SPLIT}.")
             + _table(["Object", "Success ↑", "TTR ↑"], rows))
