@@ -72,6 +72,8 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
         r = ranges.get(phase)
         if r is None or r[1] - r[0] < 2:
             out[phase] = None   # the phase did not happen (e.g. never grasped): not scored
+            if phase == "manipulation" and seq.targets is not None and len(seq.targets):
+                out["ttr_counts_ungrasped"] = [0, int(len(seq.targets))]   # its targets count as failed
             continue
         a, b = r
         body = seq.body_vertices[a:b]
@@ -110,12 +112,15 @@ def _ttr_counts(seq: EvalSequence, ev, start: int) -> tuple[int, int]:
 def aggregate(scored: list[dict], phase: str) -> dict:
     """Mean over the sequences scored on ``phase``, in the paper's units (UNITS). Success is the
     share of successful sequences; TTR pools targets, N_success / N_tot over all trajectories
-    (supp. formula). A metric no sequence has is None ("-" in the tables)."""
+    (supp. formula); a sequence with targets that never reached the manipulation phase (never
+    grasped) adds its targets as failed. A metric no sequence has is None ("-" in the tables)."""
     rows = [s[phase] for s in scored if s.get(phase)]
     out: dict = {"n_sequences": len(rows)}
     for k, (_, factor) in UNITS.items():
         if k == "ttr":
             counts = [r["ttr_counts"] for r in rows if r.get("ttr_counts")]
+            if phase == "manipulation":   # a rollout that never grasped fails all its targets
+                counts += [s["ttr_counts_ungrasped"] for s in scored if not s.get(phase) and s.get("ttr_counts_ungrasped")]
             tot = sum(c[1] for c in counts)
             out[k] = sum(c[0] for c in counts) / tot if tot else None
             continue
