@@ -31,8 +31,9 @@ Physics choices:
 * Friction: elliptic cone with ``cfg.sim.impratio`` > 1 (friction constraints stiffer than the
   normal ones), so a grasped object does not creep out of a PD-closed hand (tests/test_sim_grasp.py).
 * Contact buffers: ``nconmax`` per world from the config, ``njmax`` at least 4 rows per contact
-  (enough for a pyramidal cone with condim 3; elliptic needs 3) plus one limit row per DoF; MuJoCo's per-world overflow bitmask is
-  accumulated on the device, and ``check_overflow()`` warns and counts worlds that overflowed.
+  (a pyramidal cone with condim 3 needs 4, the elliptic one 3) plus one limit row per DoF;
+  MuJoCo's per-world overflow bitmask is accumulated on the device, and ``check_overflow()``
+  warns and counts worlds that overflowed.
 """
 from __future__ import annotations
 
