@@ -40,12 +40,12 @@ def _segment(n_dofs: int, frames: int, seed: int = 0) -> Segment:
     return Segment("still", root.astype(np.float32), quat.astype(np.float32), q.astype(np.float32))
 
 
-def _refs(scene, mjcf, hand_names, n_clips=1, frames=40, first_contact=30, gap=-0.004, below_wrist=False, seed=0):
+def _refs(scene, mjcf, hand_names, n_clips=1, frames=40, first_contact=30, gap=-0.004, outward=0.0, on_table=False, wrist_only=False,
+          seed=0):
     """References in simulator coordinates: the box below the fingers (top ``gap`` below the
-    lowest finger capsule surface, negative = overlapping; ``below_wrist``: ``gap`` below the
-    wrist capsule (radius 3.5 cm) instead, 2 cm further out, so only bent fingers reach it),
-    every finger body a target contact, the hand reference = the frame-0 hand pose in the box
-    frame, targets at the wrist."""
+    lowest finger capsule surface, negative = overlapping; moved ``outward`` along the fingers, away
+    from the wrist), every finger body a target contact, the hand reference = the frame-0 hand pose
+    in the box frame, targets at the wrist."""
     from fullbody_grasp.tasks.envs.hoi_env import HOIReferences
     from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
 
@@ -58,9 +58,7 @@ def _refs(scene, mjcf, hand_names, n_clips=1, frames=40, first_contact=30, gap=-
     fingers = hp[1:]
     centre = fingers.mean(0)
     centre[2] = fingers[:, 2].min() - 0.008 - gap - BOX / 2
-    if below_wrist:
-        centre[2] = hp[0, 2] - 0.035 - gap - BOX / 2
-        centre[1] += 0.02 * torch.sign(fingers[:, 1].mean() - hp[0, 1])
+    centre[1] += outward * torch.sign(fingers[:, 1].mean() - hp[0, 1])
     o_pose = torch.cat([centre, torch.tensor([0.0, 0.0, 0.0, 1.0])])
     oq = o_pose[3:].expand(len(rows), 4)
     x_obj = quat_rotate_inverse(oq, hp - centre)
@@ -68,9 +66,15 @@ def _refs(scene, mjcf, hand_names, n_clips=1, frames=40, first_contact=30, gap=-
     J = len(rows)
     c = torch.ones(J)
     c[0] = 0.0
+    if wrist_only:                                  # the wrist the only target contact, the box below it
+        c = torch.zeros(J)
+        c[0] = 1.0
+        centre[2] = hp[0, 2] - 0.035 - gap - BOX / 2
     wrist, root = hp[0], pos[0, scene.body_names.index("pelvis")]
     K = 3
     table = torch.tensor([50.0, 0.0, 0.75, 0.0, 0.0, 0.0, 1.0])   # parked: nothing under the box
+    if on_table:                                                   # the box rests on the table
+        table = torch.cat([centre - torch.tensor([0.0, 0.0, BOX / 2]), torch.tensor([0.0, 0.0, 0.0, 1.0])])
     rep = lambda x, *s: x.expand(n_clips, *s).clone()  # noqa: E731
     return HOIReferences(
         names=[f"clip{k}" for k in range(n_clips)], motion=motion,
@@ -88,26 +92,49 @@ def assets(tmp_path_factory):
     cfg = load_config("smoke")
     primitive_object(d / "objects" / "box", cfg, "box", size=(BOX, BOX, BOX), mass=0.5)
     stick = stick_humanoid_mjcf(d / "stick" / "humanoid.xml")
-    # the same figure with the pelvis welded in place (a test rig for the learning test: no balance)
-    rig = d / "rig" / "humanoid.xml"
-    rig.parent.mkdir()
-    rig.write_text(stick.read_text().replace('<freejoint name="root"/>', ""))
-    return d, stick, rig
+    return d, stick, None
+
+
+def _weld_root(sc) -> None:
+    """Test rig: the humanoid's root body made kinematic (held at its reset pose by ``_RigEnv``)."""
+    import newton
+
+    flags = sc.model.body_flags.numpy()
+    flags[np.arange(sc.W) * sc.B_local + sc.info.humanoid_bodies[0]] = int(newton.BodyFlags.KINEMATIC)
+    sc.model.body_flags.assign(flags)
+    sc.solver.notify_model_changed(newton.ModelFlags.BODY_PROPERTIES)
+
+
+def _rig_class():
+    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
+
+    class _RigEnv(HOIEnv):
+        """HOIEnv with the pelvis welded in place: no balance to keep, the arm and hand still free."""
+
+        def step(self, actions):
+            sc = self.scene
+            sc.jq[:, sc.root_q:sc.root_q + 7] = sc.snap_q[:, sc.root_q:sc.root_q + 7]
+            sc.jqd[:, :6] = 0.0
+            return super().step(actions)
+
+    return _RigEnv
 
 
 def _make(assets, cfg, n=W, pinned=True, fixed=False, **kw):
     from fullbody_grasp.sim import Scene
     from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
 
-    d, stick, rig = assets
-    stick = rig if fixed else stick
+    d, stick, _ = assets
     sc = Scene(cfg, stick.parent, d / "objects" / "box", n, "cpu")
+    if fixed:
+        _weld_root(sc)
     wrist = cfg.sim.hand_root_body
     hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
     refs = _refs(sc, stick, hand_names, **kw)
     fk = ChainFK(stick, sc.dof_names, sc.body_names)
     cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
-    return HOIEnv(cfg, sc, refs, fk.parent_name, cols, pinned=pinned, seed=0)
+    cls = _rig_class() if fixed else HOIEnv
+    return cls(cfg, sc, refs, fk.parent_name, cols, pinned=pinned, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -231,3 +258,67 @@ def test_hierarchical_env_adds_the_style_reward(env):
     lg = ex["log"]
     assert abs(float(lg["HOI/r_HO"]) - (0.9 * float(lg["HOI/r_T"]) + 0.1 * float(lg["HOI/r_S"]))) < 1e-4
     assert float(lg["HOI/r_S"]) > 0 and "hoi" not in ex
+
+
+def _test_priors(base, latent=4, gain=0.15, seed=0):
+    """Frozen test priors with a known structure. Body prior: the constant action that holds the
+    reference pose plus, linear in z_b, latent 0 lowering the right arm (shoulder x hinge, ``gain``
+    rad per unit) and the other latents moving it sideways a little; hand prior: 0 (fingers keep
+    their pose); random discriminators."""
+    from fullbody_grasp.rl.hierarchical import FrozenDiscriminator, FrozenPrior
+
+    sc = base.scene
+    g = torch.Generator().manual_seed(seed)
+    ob, oh = base.obs_prior_body.shape[-1] + 6, base.obs_prior_hand.shape[-1]
+    body_dofs = base.action_cols[: int((~sc.is_hand).sum())]
+    hand_dofs = base.action_cols[body_dofs.numel():]
+    names = [sc.dof_names[i] for i in body_dofs.tolist()]
+    A = torch.zeros(len(names), latent)
+    for r, n in enumerate(names):
+        if n.startswith("right_shoulder"):
+            A[r, 1:] = 0.3 * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
+            if n.endswith(":0"):
+                A[r, 0] = gain / float(sc.k_s[body_dofs[r]])
+    body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
+    hold = (base.refs.motion.joint_q[0] - sc.limit_centre) / sc.k_s
+    eye = torch.eye(latent)
+    with torch.no_grad():
+        for p in body.parameters():
+            p.zero_()
+        body.actor.mlp[0].weight[:, ob:] = torch.cat([eye, -eye])
+        body.actor.mlp[2].weight.copy_(torch.cat([A, -A], 1))
+        body.actor.mlp[2].bias.copy_(hold[body_dofs])
+    hand = FrozenPrior(oh, latent, hand_dofs.numel(), [2], "relu", False)
+    with torch.no_grad():
+        for p in hand.parameters():
+            p.zero_()
+    db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
+    dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
+    return body, hand, db, dh
+
+
+def test_stage1_learns_to_touch_the_object(assets, tmp_path):
+    """Must-show: a tiny stage-1 run (object pinned 1 cm below the wrist, pelvis welded, frozen
+    test priors in which z_b can lower the arm) raises the contact-mask reward (wrist = the target
+    contact) above its starting value."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
+
+    torch.manual_seed(0)
+    cfg = _cfg(episode_seconds=0.5)
+    base = _make(assets, cfg, n=16, gap=0.01, fixed=True, wrist_only=True)
+    assert base.pinned
+    env = HOIHierarchicalEnv(base, *_test_priors(base), 1.0, 0.0, 1e-4)
+    h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=3e-3,
+                            action_std=0.3, steps_per_env=8, num_mini_batches=2, num_learning_epochs=4,
+                            gamma=0.9, save_interval=100)
+    n = 20
+    train_hoi(env, h, tmp_path / "s1", total=n)
+    ea = EventAccumulator(str(tmp_path / "s1"))
+    ea.Reload()
+    v = [e.value for e in ea.Scalars("HOI/r_c_mask")]
+    assert len(v) == n
+    start, end = sum(v[:3]) / 3, sum(v[-4:]) / 4
+    assert end > start + 0.1, v
