@@ -111,7 +111,7 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
                         "held_raised": last("HOI/held_raised"), "dropped": last("HOI/dropped")},
         "nan_resets": env.base.scene.nan_count, "overflow_worlds": env.base.scene.check_overflow(),
         "checkpoint": last_ck.name, "data_source": src})
-    write_json(work / "provenance.json", provenance(cfg, name, src, variant=v.name, stage=stage))
+    write_json(work / "provenance.json", provenance(cfg, name, src, variant=v.name, hoi_stage=stage))
     fig = reports_dir(cfg) / "figures" / f"train_hoi_stage{stage}_{v.name}.png"
     plot_training_curves(scal, fig, tags=[t for t in CURVE_TAGS if t in scal],
                          title=f"HOI stage {stage}, {v.name} ({cfg.profile}, {src} data)")
