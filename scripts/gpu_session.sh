@@ -19,7 +19,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}" GIT_PYTHON_REFRESH=quiet PYTHONUNBUFFERED=1 FBG_NO_PROGRESS=1
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
-P=gpu
+P=${P:-gpu}   # scale profile (P=smoke: a CPU rehearsal of the same steps)
 VARIANT=${VARIANT:-full}
 SETS=${SETS:-}
 t() { local s=$SECONDS; echo "=== $* ($(date +%T))"; "$@"; echo "=== done in $((SECONDS - s)) s: $1 $2"; }
@@ -59,7 +59,7 @@ for step in "$@"; do
         t python stages/evaluate_ground_truth.py --profile $P --split $s
       done
       t python stages/make_tables.py --profile $P --allow-missing
-      [[ -f stages/make_report.py ]] && t python stages/make_report.py --profile $P --allow-missing || true
+      t python stages/make_report.py --profile $P
       ;;
     pack)
       files=$(ls -d reports/bench.json reports/$P paper_tables/$P results/$P/DATA_NOTE.txt \
