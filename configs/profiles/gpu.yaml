@@ -6,5 +6,5 @@ preprocess: {refine_iterations: 100}
 hand_prior: &prior {num_envs: 4096, max_iterations: 300, num_mini_batches: 8, save_interval: 50}
 body_prior: *prior
 fullbody_prior: *prior
-hoi: {num_envs: 2048, max_iterations: 300, save_interval: 50}
+hoi: {num_envs: 4096, max_iterations: 120, num_mini_batches: 8, save_interval: 20}   # 60 iterations per HOI stage, 131k samples each
 eval: {max_test_clips: 0}
