@@ -8,8 +8,9 @@ iterations from scratch. Stage 2: object free, initialised from stage 1's ``poli
 
 Resume: training runs in ``results/<p>/hoi/<v>/.stage<k>.work/`` (checkpoints, config.yaml,
 tensorboard events), which survives a kill; a restart with the same resolved config continues from
-its last checkpoint (another config starts over). On success the folder becomes
-``results/<p>/hoi/<v>/stage<k>/`` plus ``policy.pt`` (the final checkpoint), ``env.json``
+its last checkpoint (another config, or for stage 2 another stage-1 policy, starts over). On success the folder becomes
+``results/<p>/hoi/<v>/stage<k>/`` (only the last ``model_<it>.pt`` kept) plus ``policy.pt`` (its
+actor and critic), ``env.json``
 (``rl.hoi.load_hoi_policy``), ``summary.json`` (env-steps/s, final reward terms, grasp/contact
 statistics) and ``provenance.json``; the figure goes to
 ``reports/<p>/figures/train_hoi_stage<k>_<v>.png``.
@@ -29,6 +30,27 @@ FINAL_TAGS = CURVE_TAGS + ["HOI/r_S_body", "HOI/r_S_hand", "HOI/hand_object_cont
 def _source(folder: Path) -> str:
     p = folder / "provenance.json"
     return json.loads(p.read_text()).get("data_source", "unknown") if p.is_file() else "unknown"
+
+
+def _read(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _file_id(path: Path) -> str:
+    """Content hash of a checkpoint (a stage-2 run resumes only on the same stage-1 policy)."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _write_policy(checkpoint: Path, out: Path) -> None:
+    """policy.pt: the actor and critic of ``checkpoint`` (what stage 2 starts from and
+    ``load_hoi_policy`` reads), without the optimiser state."""
+    import torch
+
+    ck = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    torch.save({"actor_state_dict": ck["actor_state_dict"], "critic_state_dict": ck["critic_state_dict"],
+                "iter": ck["iter"], "infos": {"source": checkpoint.name}}, out)
 
 
 def run_hoi_stage(name: str, stage: int, argv=None) -> None:
@@ -66,8 +88,14 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
     if (work / "config.yaml").is_file() and yaml.safe_load((work / "config.yaml").read_text()) != resolved:
         log.warning("%s holds a run with another config: starting over", work)
         shutil.rmtree(work)
+    init_id = _file_id(init) if init is not None else None
+    if work.is_dir() and _read(work / "init.json").get("id") != init_id:
+        log.warning("%s was started from another stage-1 policy: starting over", work)
+        shutil.rmtree(work)
     if latest_checkpoint(work) is not None:
         log.info("resuming the interrupted run in %s", work)
+    work.mkdir(parents=True, exist_ok=True)
+    write_json(work / "init.json", {"init_checkpoint": str(init) if init is not None else None, "id": init_id})
 
     env = build_hoi_env(cfg, v, res, device, h.num_envs, stage)
     total = stage_iterations(h, stage)
@@ -88,7 +116,10 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
     elif int(torch.load(last_ck, map_location="cpu", weights_only=False)["iter"]) < total - 1:
         runner.save(str(work / f"model_{total - 1}.pt"))
         last_ck = latest_checkpoint(work)
-    shutil.copyfile(last_ck, work / "policy.pt")
+    _write_policy(last_ck, work / "policy.pt")
+    for f in work.glob("model_*.pt"):   # keep the last checkpoint only (policy.pt: its actor + critic)
+        if f != last_ck:
+            f.unlink()
     scal = read_scalars(work)
 
     def last(tag):

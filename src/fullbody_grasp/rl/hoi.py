@@ -47,10 +47,15 @@ def policy_env_json(env, h, variant, stage: int, checkpoint: str, results_dir) -
     the policy network."""
     from dataclasses import asdict
 
+    from ..config.loader import REPO_ROOT
+
     meta = dict(getattr(env, "meta", {}))
+    res = Path(results_dir).resolve()
+    if res.is_relative_to(REPO_ROOT.resolve()):     # portable: relative to the repository root
+        res = res.relative_to(REPO_ROOT.resolve())
     return {
         "build_hoi_env": {"variant": asdict(variant), "stage": int(stage), "object_name": meta.get("object"),
-                          "results_dir": str(results_dir)},
+                          "results_dir": str(res)},
         "policy": {"checkpoint": checkpoint, "num_obs": meta.get("num_obs"), "num_actions": env.num_actions,
                    "latent_b": env.latent_b, "latent_h": env.latent_h, "target_slice":
                        [env.latent_b + env.latent_h, env.latent_b + env.latent_h + 6],
@@ -87,7 +92,8 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
 
     * ``env_builder_args``: keyword arguments of ``tasks.envs.hoi_env.build_hoi_env`` except
       ``cfg``, ``device`` and ``num_envs``: ``variant`` (a ``VariantConfig``), ``stage``,
-      ``object_name`` (the object the policy was trained on) and ``results_dir``. To evaluate on
+      ``object_name`` (the object the policy was trained on) and ``results_dir`` (absolute; stored
+      relative to the repository root). To evaluate on
       another split/object pass ``split=`` / ``object_name=`` yourself.
     * ``policy``: a callable (``HOIPolicy``, on ``device``, frozen) mapping the env's observation
       TensorDict to the deterministic high-level action (the actor's mean), e.g.::
@@ -118,6 +124,10 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
     pol.actor.load_state_dict({k: v for k, v in state.items() if not k.startswith("distribution.")}, strict=True)
     pol = pol.to(device).eval()
     pol.info = info
+    from ..config.loader import REPO_ROOT
+
     args = dict(info["build_hoi_env"])
     args["variant"] = VariantConfig(**args["variant"])
+    if not Path(args["results_dir"]).is_absolute():
+        args["results_dir"] = str(REPO_ROOT / args["results_dir"])
     return args, pol
