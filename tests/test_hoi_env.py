@@ -322,3 +322,43 @@ def test_stage1_learns_to_touch_the_object(assets, tmp_path):
     assert len(v) == n
     start, end = sum(v[:3]) / 3, sum(v[-4:]) / 4
     assert end > start + 0.1, v
+
+
+def test_stage_split_and_pinning_per_variant():
+    from fullbody_grasp.rl.hoi import stage_iterations
+    from fullbody_grasp.tasks.envs.hoi_env import object_pinned
+
+    h = dataclasses.replace(load_config("smoke").hoi, max_iterations=10, stage1_fraction=0.3)
+    assert (stage_iterations(h, 1), stage_iterations(h, 2)) == (3, 7)
+    pinned = {v: (object_pinned(load_config("smoke", v).variant, 1), object_pinned(load_config("smoke", v).variant, 2))
+              for v in ("none", "decoupling", "no_tguid", "full")}
+    assert pinned == {"none": (False, False), "decoupling": (False, False), "no_tguid": (True, False),
+                      "full": (True, False)}
+    with pytest.raises(ValueError, match="stage must be 1 or 2"):
+        object_pinned(load_config("smoke").variant, 3)
+
+
+def test_load_hoi_policy_round_trip(env, tmp_path):
+    """A trained stage folder -> (build args, policy) giving the runner's deterministic actions."""
+    from fullbody_grasp.rl.hoi import load_hoi_policy, policy_env_json, train_hoi
+    from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
+
+    stage_dir = tmp_path / "stage2"
+    torch.manual_seed(0)
+    h_env = HOIHierarchicalEnv(env, *_test_priors(env), 0.9, 0.1, 1e-4)
+    h_env.meta = {"object": "box", "num_obs": int(env.obs_policy.shape[-1])}
+    cfg = load_config("smoke")
+    h = dataclasses.replace(cfg.hoi, actor_hidden=[32], critic_hidden=[32], steps_per_env=4, num_mini_batches=1,
+                            num_learning_epochs=1, save_interval=100)
+    runner = train_hoi(h_env, h, stage_dir, total=1)
+    ck = sorted(stage_dir.glob("model_*.pt"))[-1]
+    (stage_dir / "env.json").write_text(__import__("json").dumps(
+        policy_env_json(h_env, h, cfg.variant, 2, ck.name, tmp_path)))
+    args, policy = load_hoi_policy(stage_dir, "cpu")
+    assert args["stage"] == 2 and args["object_name"] == "box" and args["variant"] == cfg.variant
+    obs = h_env.get_observations()
+    expected = runner.get_inference_policy("cpu")(obs)
+    assert torch.allclose(policy(obs), expected, atol=1e-6)
+    assert policy(obs).shape == (W, h_env.num_actions)
+    with pytest.raises(FileNotFoundError, match="env.json"):
+        load_hoi_policy(tmp_path / "missing")

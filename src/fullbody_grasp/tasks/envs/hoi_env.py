@@ -570,7 +570,7 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
     hand_names = [wrist] + [nm for nm in scene.hand_body_names if nm != wrist]
     seed = cfg.run.seed if seed is None else seed
     refs = references_from_clips(clips, mapping, fk, scene.dof_names, hand_names, top, cfg.sim.policy_hz, dev, seed)
-    pinned = bool(variant.two_stage) and int(stage) == 1
+    pinned = object_pinned(variant, stage)
     c2 = _with_variant(cfg, variant)
     base = HOIEnv(c2, scene, refs, fk.parent_name, cols, pinned=pinned, decoupled=bool(variant.decoupling), seed=seed)
     for what, got, want in (("body prior obs", base.obs_prior_body.shape[-1] + 6, bi["num_obs"]),
@@ -584,6 +584,14 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
                 "dof_order": dof_order, "latent_b": env.latent_b, "latent_h": env.latent_h,
                 "num_obs": int(base.obs_policy.shape[-1]), "num_actions": env.num_actions}
     return env
+
+
+def object_pinned(variant, stage: int) -> bool:
+    """The object is fixed to the table in stage 1 of the two-stage variants only (Sec. 4.2; the
+    one-stage variants train with a free object throughout, docs/decisions.md)."""
+    if int(stage) not in (1, 2):
+        raise ValueError(f"HOI stage must be 1 or 2, got {stage}")
+    return bool(variant.two_stage) and int(stage) == 1
 
 
 def _with_variant(cfg, variant):
