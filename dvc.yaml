@@ -477,6 +477,310 @@ stages:
     metrics:
     - results/smoke/eval/ground_truth/s10_test/metrics.json:
         cache: false
+  evaluate__none__goal_test:
+    cmd: python stages/evaluate.py --profile smoke --variant none --split goal_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/none/stage2
+    - configs/ablations/none.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/none/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/none/goal_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/none/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/none/goal_test/metrics.json:
+        cache: false
+  evaluate__none__s10_test:
+    cmd: python stages/evaluate.py --profile smoke --variant none --split s10_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/none/stage2
+    - configs/ablations/none.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/none/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/none/s10_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/none/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/none/s10_test/metrics.json:
+        cache: false
+  evaluate__decoupling__goal_test:
+    cmd: python stages/evaluate.py --profile smoke --variant decoupling --split goal_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/decoupling/stage2
+    - configs/ablations/decoupling.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/decoupling/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/decoupling/goal_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/decoupling/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/decoupling/goal_test/metrics.json:
+        cache: false
+  evaluate__decoupling__s10_test:
+    cmd: python stages/evaluate.py --profile smoke --variant decoupling --split s10_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/decoupling/stage2
+    - configs/ablations/decoupling.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/decoupling/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/decoupling/s10_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/decoupling/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/decoupling/s10_test/metrics.json:
+        cache: false
+  evaluate__no_tguid__goal_test:
+    cmd: python stages/evaluate.py --profile smoke --variant no_tguid --split goal_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/no_tguid/stage2
+    - configs/ablations/no_tguid.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/no_tguid/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/no_tguid/goal_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/no_tguid/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/no_tguid/goal_test/metrics.json:
+        cache: false
+  evaluate__no_tguid__s10_test:
+    cmd: python stages/evaluate.py --profile smoke --variant no_tguid --split s10_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/no_tguid/stage2
+    - configs/ablations/no_tguid.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/no_tguid/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/no_tguid/s10_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/no_tguid/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/no_tguid/s10_test/metrics.json:
+        cache: false
+  evaluate__full__goal_test:
+    cmd: python stages/evaluate.py --profile smoke --variant full --split goal_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/full/stage2
+    - configs/ablations/full.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/full/goal_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/full/goal_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/full/goal_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/full/goal_test/metrics.json:
+        cache: false
+  evaluate__full__s10_test:
+    cmd: python stages/evaluate.py --profile smoke --variant full --split s10_test
+    deps:
+    - stages/evaluate.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/hoi/full/stage2
+    - configs/ablations/full.yaml
+    params:
+    - configs/base.yaml:
+      - eval
+      - sim
+      - run
+      - hoi
+      - prior_env
+      - humanoid
+      - variant
+    outs:
+    - results/smoke/eval/full/s10_test/per_clip.json:
+        cache: false
+    - results/smoke/eval/full/s10_test/rollouts.npz:
+        cache: false
+    - results/smoke/eval/full/s10_test/provenance.json:
+        cache: false
+    metrics:
+    - results/smoke/eval/full/s10_test/metrics.json:
+        cache: false
   evaluate_baselines__goal_test:
     cmd: python stages/evaluate_baselines.py --profile smoke --split goal_test
     deps:
@@ -534,7 +838,7 @@ stages:
     - results/smoke/eval/baselines/imos/s10_test/metrics.json:
         cache: false
   make_tables:
-    cmd: python stages/make_tables.py --profile smoke --allow-missing
+    cmd: python stages/make_tables.py --profile smoke
     deps:
     - stages/make_tables.py
     - configs/base.yaml
@@ -547,6 +851,14 @@ stages:
     - results/smoke/eval/ground_truth/s10_test/metrics.json
     - results/smoke/eval/baselines/goal/goal_test/metrics.json
     - results/smoke/eval/baselines/imos/s10_test/metrics.json
+    - results/smoke/eval/none/goal_test/metrics.json
+    - results/smoke/eval/none/s10_test/metrics.json
+    - results/smoke/eval/decoupling/goal_test/metrics.json
+    - results/smoke/eval/decoupling/s10_test/metrics.json
+    - results/smoke/eval/no_tguid/goal_test/metrics.json
+    - results/smoke/eval/no_tguid/s10_test/metrics.json
+    - results/smoke/eval/full/goal_test/metrics.json
+    - results/smoke/eval/full/s10_test/metrics.json
     params:
     - configs/base.yaml:
       - eval
@@ -570,6 +882,16 @@ stages:
     - results/smoke/eval/ground_truth/s10_test/metrics.json
     - results/smoke/eval/baselines/goal/goal_test/metrics.json
     - results/smoke/eval/baselines/imos/s10_test/metrics.json
+    - results/smoke/eval/none/goal_test/metrics.json
+    - results/smoke/eval/none/s10_test/metrics.json
+    - results/smoke/eval/decoupling/goal_test/metrics.json
+    - results/smoke/eval/decoupling/s10_test/metrics.json
+    - results/smoke/eval/no_tguid/goal_test/metrics.json
+    - results/smoke/eval/no_tguid/s10_test/metrics.json
+    - results/smoke/eval/full/goal_test/metrics.json
+    - results/smoke/eval/full/s10_test/metrics.json
+    - results/smoke/eval/full/goal_test/rollouts.npz
+    - results/smoke/eval/full/s10_test/rollouts.npz
     - reports/smoke/figures/train_hand_prior.png
     - reports/smoke/figures/train_body_prior.png
     - reports/smoke/figures/train_fullbody_prior.png

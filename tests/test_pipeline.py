@@ -61,7 +61,7 @@ def test_registry_dependencies_are_produced_or_source():
     produced = {o.rstrip("/") for r in rules for o in r.outs + r.metrics + r.plots}
     for r in rules:
         for d in r.deps:
-            if d.startswith("results/"):
+            if d.startswith(("results/", "reports/", "paper_tables/")):
                 assert d.rstrip("/") in produced, f"{r.rule} needs {d}, which no stage produces"
             else:
                 assert (REPO_ROOT / d.rstrip("/")).exists() or d.startswith("src/"), f"{r.rule}: {d} missing"

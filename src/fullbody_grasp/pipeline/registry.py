@@ -194,6 +194,19 @@ STAGES += [
         splits=True,
     ),
     Stage(
+        name="evaluate",
+        doc="our policy per variant x test split: T-pose start, rollout in the sim, SMPL-X + smoothing, Tab. 1/3/4/5 metrics",
+        deps=_EVAL_CODE + ["src/fullbody_grasp/tasks", "src/fullbody_grasp/rl"] + _EVAL_DATA
+        + ["results/{p}/hoi/{v}/stage2/"],
+        outs=["results/{p}/eval/{v}/{s}/per_clip.json", "results/{p}/eval/{v}/{s}/rollouts.npz",
+              "results/{p}/eval/{v}/{s}/provenance.json"],
+        metrics=["results/{p}/eval/{v}/{s}/metrics.json"],
+        config_keys=["eval", "sim", "run", "hoi", "prior_env", "humanoid", "variant"],
+        variants=True,
+        splits=True,
+        resources=Resources(gpu=1, mem_mb=16000, runtime_min=120),
+    ),
+    Stage(
         name="evaluate_baselines",
         doc="Tab. 1 GOAL/IMoS rows: their generated sequences scored like ours, or 'not provided' without files",
         deps=_EVAL_CODE + _EVAL_DATA,
