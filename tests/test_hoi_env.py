@@ -180,6 +180,9 @@ def test_reset_reproduces_the_reference_frame_and_object(env):
     ref = env.refs.ref_object_pose[0, 0]
     assert torch.allclose(s["object_pos"], ref[:3].expand(W, 3), atol=1e-5)
     assert torch.allclose(s["table_pos"], env.refs.table_pose[0, :3].expand(W, 3), atol=1e-5)
+    # the box centre behind x_tab: half a thickness below the top centre
+    assert torch.allclose(env.table_centre, s["table_pos"] - torch.tensor([0.0, 0.0, float(env.table_half[2])]),
+                          atol=1e-5)
     assert (env.tgt_idx == 0).all()
 
 

@@ -230,6 +230,7 @@ class HOIEnv(VecEnv):
         self._full_a = z(W, scene.num_actions)
         self._zero_vel = z(W, 6)
         self._up = torch.tensor([0.0, 0.0, 1.0], device=dev).expand(W, 3)
+        self._table_down = (-self._up * self.table_half[2]).contiguous()   # top centre -> box centre
         self._all = torch.ones(W, dtype=torch.bool, device=dev)
         scene.set_object_pinned(bool(pinned))
         self.pinned = bool(pinned)
@@ -282,8 +283,7 @@ class HOIEnv(VecEnv):
         self.ref_frame.copy_(torch.where(mask, g, self.ref_frame))
         self.obj_start_z.copy_(torch.where(mask, obj[:, 2], self.obj_start_z))
         tq = tab[:, 3:7] / tab[:, 3:7].norm(dim=-1, keepdim=True)
-        down = quat_rotate(tq, torch.zeros(W, 3, device=self.device) - torch.tensor(
-            [0.0, 0.0, float(self.table_half[2])], device=self.device))
+        down = quat_rotate(tq, self._table_down)
         self.table_centre.copy_(torch.where(m1, tab[:, :3] + down, self.table_centre))
         self.table_quat.copy_(torch.where(m1, tq, self.table_quat))
         self.c_prev.masked_fill_(m1, 0.0)
