@@ -147,6 +147,8 @@ def test_evaluate_stand_in_policy_writes_complete_metrics(eval_root):
     assert a["gd"] is not None and a["gd_sim"] is not None and a["fs"] is not None
     assert doc["phases"]["manipulation"]["n_sequences"] == 0       # the hand never touches the box
     assert doc["phases"]["manipulation"]["ttr"] == 0.0             # ... so all 6 targets failed
+    assert doc["phases"]["manipulation"]["success"] == 0.0         # ... and both rollouts failed
+    assert doc["per_object"]["box"]["success"] == 0.0
     assert set(doc["per_object"]) == {"box"}
     ro = res["rollouts"]
     assert ro["joints"].shape == (2, 10, 55, 3) and ro["n_frames"].tolist() == [10, 8]

@@ -74,6 +74,8 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
             out[phase] = None   # the phase did not happen (e.g. never grasped): not scored
             if phase == "manipulation" and seq.targets is not None and len(seq.targets):
                 out["ttr_counts_ungrasped"] = [0, int(len(seq.targets))]   # its targets count as failed
+            if phase == "manipulation" and seq.success.get(phase) is not None:
+                out["success_ungrasped"] = bool(seq.success[phase])        # a rollout that never grasped
             continue
         a, b = r
         body = seq.body_vertices[a:b]
@@ -113,7 +115,8 @@ def aggregate(scored: list[dict], phase: str) -> dict:
     """Mean over the sequences scored on ``phase``, in the paper's units (UNITS). Success is the
     share of successful sequences; TTR pools targets, N_success / N_tot over all trajectories
     (supp. formula); a sequence with targets that never reached the manipulation phase (never
-    grasped) adds its targets as failed. A metric no sequence has is None ("-" in the tables)."""
+    grasped) adds its targets as failed, and a rollout with a simulator success flag that never
+    grasped adds its (failed) success. A metric no sequence has is None ("-" in the tables)."""
     rows = [s[phase] for s in scored if s.get(phase)]
     out: dict = {"n_sequences": len(rows)}
     for k, (_, factor) in UNITS.items():
@@ -125,6 +128,8 @@ def aggregate(scored: list[dict], phase: str) -> dict:
             out[k] = sum(c[0] for c in counts) / tot if tot else None
             continue
         vals = [float(r[k]) for r in rows if r.get(k) is not None]
+        if k == "success" and phase == "manipulation":   # a rollout that never grasped is a failure too
+            vals += [float(s["success_ungrasped"]) for s in scored if not s.get(phase) and "success_ungrasped" in s]
         out[k] = float(np.mean(vals)) * factor if vals else None
     return out
 
