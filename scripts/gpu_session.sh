@@ -23,6 +23,9 @@ OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 P=${P:-gpu}   # scale profile (P=smoke: a CPU rehearsal of the same steps)
 VARIANT=${VARIANT:-full}
 SETS=${SETS:-}
+# a finished training stage (its final folder has summary.json) is not run again; an interrupted one
+# resumes from its last checkpoint when run again
+done_() { [[ -f results/$P/$1/summary.json ]] && echo "=== results/$P/$1 is done: skipped"; }
 t() { local s=$SECONDS; echo "=== $* ($(date +%T))"; "$@"; echo "=== done in $((SECONDS - s)) s: $1 $2"; }
 
 for step in "$@"; do
@@ -50,14 +53,14 @@ for step in "$@"; do
       ;;
     priors)
       it=${ITERS_PRIOR:+--set hand_prior.max_iterations=$ITERS_PRIOR}
-      t python stages/train_hand_prior.py --profile $P $it $SETS
+      done_ priors/hand || t python stages/train_hand_prior.py --profile $P $it $SETS
       it=${ITERS_PRIOR:+--set body_prior.max_iterations=$ITERS_PRIOR}
-      t python stages/train_body_prior.py --profile $P $it $SETS
+      done_ priors/body || t python stages/train_body_prior.py --profile $P $it $SETS
       ;;
     hoi)
       it=${ITERS_HOI:+--set hoi.max_iterations=$ITERS_HOI}
-      t python stages/train_hoi_stage1.py --profile $P --variant "$VARIANT" $it $SETS
-      t python stages/train_hoi_stage2.py --profile $P --variant "$VARIANT" $it $SETS
+      done_ hoi/$VARIANT/stage1 || t python stages/train_hoi_stage1.py --profile $P --variant "$VARIANT" $it $SETS
+      done_ hoi/$VARIANT/stage2 || t python stages/train_hoi_stage2.py --profile $P --variant "$VARIANT" $it $SETS
       ;;
     eval)
       for s in goal_test s10_test; do
