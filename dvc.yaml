@@ -88,6 +88,9 @@ stages:
     outs:
     - results/smoke/humanoid:
         cache: false
+    plots:
+    - reports/smoke/figures/humanoid.png:
+        cache: false
   train_hand_prior:
     cmd: python stages/train_hand_prior.py --profile smoke
     deps:

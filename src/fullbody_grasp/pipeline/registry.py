@@ -106,6 +106,7 @@ STAGES: list[Stage] = [
         doc="SMPL-X -> simulated humanoid: LBS-weight hull bodies, masses, primitives, data-driven limits, PD gains; MJCF + summary.json",
         deps=["src/fullbody_grasp/humanoid", "results/{p}/body_model/", "results/{p}/preprocessed/"],
         outs=["results/{p}/humanoid/"],
+        plots=["reports/{p}/figures/humanoid.png"],
         config_keys=["humanoid"],
     ),
     Stage(
