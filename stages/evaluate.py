@@ -119,7 +119,8 @@ def _rollout_arrays(clips, joints, recs, scored) -> dict:
     T = max(j.shape[0] for j in joints)
     K = max(len(c.target_frames) for c in clips)
     out = {"clip": np.array([c.name for c in clips]), "object": np.array([c.object_name for c in clips]),
-           "n_frames": np.zeros(n, np.int64), "joints": np.zeros((n, T, 55, 3), np.float32),
+           "n_frames": np.zeros(n, np.int64), "clip_frames": np.array([c.transl.shape[0] for c in clips]),
+           "joints": np.zeros((n, T, 55, 3), np.float32),
            "targets": np.full((n, K, 3), np.nan, np.float32), "target_frames": np.full((n, K), -1, np.int64),
            "success": np.array([bool((s.get("approaching") or s.get("manipulation") or {}).get("success")) for s in scored])}
     for key in ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact"):

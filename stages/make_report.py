@@ -67,6 +67,8 @@ def rollout_clips(cfg, root: Path, npz: Path, table_extents) -> list:
         t = int(d["n_frames"][i])
         k = d["target_frames"][i] >= 0
         ok = "success" if bool(d["success"][i]) else "no success"
+        if "clip_frames" in d and t < int(d["clip_frames"][i]):
+            ok += f", terminated at {t / cfg.sim.policy_hz:.1f} s"
         out.append(RenderClip(f"{d['clip'][i]} ({ok})", d["joints"][i, :t], _object_points(root, str(d["object"][i]),
                               cfg.report.video_object_points), d["object_pos"][i, :t], d["object_quat"][i, :t],
                               table_footprint(d["table_pos"][i, 0], d["table_quat"][i, 0], table_extents),

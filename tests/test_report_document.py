@@ -24,7 +24,7 @@ def _rollouts(path: Path, n=2, T=12):
     quat = np.tile([0, 0, 0, 1.0], (n, T, 1))
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, clip=np.array([f"s1/box_{i}@0" for i in range(n)]), object=np.array(["box"] * n),
-                        n_frames=np.full(n, T), joints=joints, success=np.array([True, False][:n]),
+                        n_frames=np.array([T, T - 2][:n]), clip_frames=np.full(n, T), joints=joints, success=np.array([True, False][:n]),
                         object_pos=np.tile([0.8, 0.0, 0.8], (n, T, 1)), object_quat=quat,
                         table_pos=np.tile([0.8, 0.0, 0.75], (n, T, 1)), table_quat=quat,
                         body_pos=np.zeros((n, T, 3, 3)), hand_contact=np.zeros((n, T), bool),
@@ -113,3 +113,14 @@ def test_markdown_tables_carry_the_latex_numbers():
         assert latex_nums, tex.__name__
         md_nums = num.findall(text.split("|---", 1)[1])
         assert sorted(latex_nums) == sorted(md_nums), tex.__name__
+
+
+def test_rollout_clip_labels_say_success_and_termination(stage):
+    from fullbody_grasp.config import load_config
+
+    mod, tmp = stage
+    res = tmp / "results" / "smoke"
+    clips = mod.rollout_clips(load_config("smoke"), res, res / "eval" / "full" / "goal_test" / "rollouts.npz",
+                              [0.6, 1.0, 0.05])
+    assert [c.label for c in clips] == ["s1/box_0@0 (success)", "s1/box_1@0 (no success, terminated at 0.3 s)"]
+    assert clips[1].joints.shape == (10, 55, 3)        # cut at the termination
