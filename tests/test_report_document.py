@@ -79,8 +79,9 @@ def test_report_with_tables_figures_and_gifs(stage):
     rep = tmp / "reports" / "smoke"
     text = (rep / "report.md").read_text()
     gt_g = json.loads((FIXTURE / "ground_truth" / "goal_test" / "metrics.json").read_text())
-    gd = f"{gt_g['phases']['approaching']['gd']:.1f} (5.9)"        # ours (paper), Tab. 1 ground-truth row
+    gd = f"| {gt_g['phases']['approaching']['gd']:.1f} | 5.9 |"    # GD ours | GD paper, Tab. 1 ground-truth row
     assert gd in text
+    assert 'columns labelled "paper"' in text and "parenthes" not in text
     for title in ("Tab. 1", "Tab. 2", "Tab. 3", "Tab. 4", "Tab. 5"):
         assert f"### {title}" in text
     assert "`no_tguid` [not provided]" in text                    # the fixture lacks that variant
@@ -124,3 +125,49 @@ def test_rollout_clip_labels_say_success_and_termination(stage):
                               [0.6, 1.0, 0.05])
     assert [c.label for c in clips] == ["s1/box_0@0 (success)", "s1/box_1@0 (no success, terminated at 0.3 s)"]
     assert clips[1].joints.shape == (10, 55, 3)        # cut at the termination
+
+
+def _md_rows(text: str) -> tuple[list, list]:
+    """(header cells, body rows as cell lists) of the one Markdown table in ``text``."""
+    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+    split = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines]
+    assert set(lines[1]) <= set("|-"), lines[1]
+    return split[0], split[2:]
+
+
+def test_markdown_ours_and_paper_in_separate_labelled_columns():
+    """No cell mixes ours and the paper's; each metric has an "ours" and a "paper" column, cell for cell
+    equal (bold included) to the LaTeX *_vs_paper table's; the captions say which columns are the paper's."""
+    import re
+
+    from fullbody_grasp.report import markdown, tables
+
+    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]])
+    paper = tables.load_paper_reported(REPO_ROOT / "configs" / "paper_reported.yaml")
+    num = re.compile(r"(?<![\w.])\d+\.\d+(?:/\d+\.\d+\*)?")
+    n_bold = 0
+    for tex, md, cols in ((tables.tab_evaluation, markdown.md_evaluation, tables.EVAL_COLUMNS),
+                          (tables.tab_ablation, markdown.md_ablation, tables.SUCCESS_TTR),
+                          (tables.tab_no_smoothing, markdown.md_no_smoothing, tables.NOSMOOTH_COLUMNS),
+                          (tables.tab_trajectory_per_object, markdown.md_per_object, tables.SUCCESS_TTR)):
+        text = md(ms, paper)
+        assert "parenthes" not in text and 'Columns "… paper": the numbers printed in Braun et al.' in text
+        assert "on GRAB; not comparable with ours, computed on synthetic data" in text
+        header, rows = _md_rows(text)
+        metric_heads = header[-2 * len(cols):]
+        assert metric_heads[0::2] == [f"{markdown._HEAD[c.key]} ours" for c in cols], tex.__name__
+        assert metric_heads[1::2] == [f"{markdown._HEAD[c.key]} paper" for c in cols], tex.__name__
+        body = tex(ms, paper, with_paper=True).split(r"\midrule\midrule")[1].split(r"\bottomrule")[0]
+        latex_rows = [ln.strip()[:-2].strip().split(" & ") for ln in body.splitlines()
+                      if ln.strip().endswith("\\\\") and "multicolumn" not in ln]
+        assert len(rows) == len(latex_rows) > 0, tex.__name__
+        for r, lr in zip(rows, latex_rows):
+            assert len(r) == len(header), r
+            for cell in r:
+                assert not re.search(r"\d \(\d", cell) and len(num.findall(cell)) <= 1, (tex.__name__, cell)
+            ours_md = r[-2 * len(cols)::2]
+            ours_tex = [re.sub(r"\\textbf\{(.*)\}", r"**\1**", c) for c in lr[-2 * len(cols)::2]]
+            assert ours_md == ours_tex, (tex.__name__, r, lr)          # same numbers, same bold
+            assert r[-2 * len(cols) + 1::2] == lr[-2 * len(cols) + 1::2], (tex.__name__, r, lr)
+            n_bold += sum(c.startswith("**") for c in ours_md)
+    assert n_bold > 0                                                  # the fixture has best-of-block cells

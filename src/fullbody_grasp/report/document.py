@@ -29,8 +29,10 @@ def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_sou
     p = ms.profile
     out = [f"# Full-body hand-object interaction synthesis: reproduction report (profile `{p}`)", "",
            f"Profile **{p}**, data: **{data_source}**. Numbers are ours, computed by this pipeline from "
-           f"`results/{p}/eval/**/metrics.json`; the paper's (Braun et al., 3DV 2024, on GRAB) appear in "
-           "parentheses only. The LaTeX versions of the same tables: "
+           f"`results/{p}/eval/**/metrics.json`, in the columns labelled \"ours\"; the paper's (Braun et al., "
+           "3DV 2024, on GRAB) only in the columns labelled \"paper\""
+           + ("; they are not comparable with ours, which are computed on synthetic data" if data_source == "synthetic" else "")
+           + ". The LaTeX versions of the same tables: "
            f"[`paper_tables/{p}/`]({_rel(Path(ms.eval_root).parents[2] / 'paper_tables' / p, report_dir)}/).", ""]
     if notes:
         out += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]

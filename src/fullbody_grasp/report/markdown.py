@@ -1,17 +1,21 @@
 """The paper's tables as Markdown for ``reports/<p>/report.md``: the same rows and numbers as the
-LaTeX tables (``report.tables``; same row builders, same decimals), each cell "ours (paper)" with
-the paper's printed number in parentheses, "--" where a metric does not apply or was not
-computed; a row whose metrics file is absent or has no outputs is labelled "[not provided]". Bold is left
-to the LaTeX tables; here every caption names the profile and the data source of the files."""
+LaTeX ``*_vs_paper`` tables (``report.tables``; same row builders, same decimals, same bold). Every
+metric is a pair of columns, "<metric> ours" and "<metric> paper" (the paper's printed number, GRAB
+data): a number from the paper appears only in a column labelled "paper", never in a cell of ours.
+"--" where a metric does not apply or was not computed; a row whose metrics file is absent or has no
+outputs is labelled "[not provided]". Bold: the best of ours per block, as in the LaTeX tables
+(``latex.render``: groups of two or more rows, compared on the printed values; CR and Tab. 5 never).
+Every caption names the profile and the data source of the files and which columns are the paper's."""
 from __future__ import annotations
 
 from typing import Optional
 
 from . import tables as T
-from .latex import MISSING, NOT_PROVIDED, fmt
+from .latex import MISSING, NOT_PROVIDED, Row, _best, fmt
 
 _HEAD = {"success": "Success ↑", "gd": "GD [mm] ↓", "fs": "FS [%] ↓", "iv": "IV [cm³] ↓", "id": "ID [mm] ↓",
          "ttr": "TTR ↑", "cr": "CR"}
+OURS_LABEL, PAPER_LABEL = "ours", "paper"
 
 
 def _num(values: Optional[dict], col) -> Optional[str]:
@@ -21,13 +25,29 @@ def _num(values: Optional[dict], col) -> Optional[str]:
     return col.cell(values, col.decimals) if col.cell is not None else fmt(values.get(col.key), col.decimals)
 
 
-def _cell(ours: Optional[dict], paper: Optional[dict], col, provided: bool) -> str:
-    """'ours (paper)'; ours is '--' when not applicable/computed or when the row is not provided
-    (the row label then says so)."""
-    o = _num(ours, col) if provided else None
-    text = o if o is not None else MISSING
-    p = _num(paper, col) if paper is not None else None
-    return f"{text} ({p})" if p is not None else text
+def _cells(ours: Optional[dict], paper: Optional[dict], cols: list, provided: bool, best: dict) -> list:
+    """Per column two cells, [ours, paper]; ours is '--' when not applicable/computed or when the row
+    is not provided (the row label then says so), bold when it equals the block's best printed value."""
+    out = []
+    for c in cols:
+        o = _num(ours, c) if provided else None
+        if o is not None:
+            v, b = ours.get(c.key), best.get(c.key)
+            if b is not None and v is not None and float(fmt(v, c.decimals)) == b:
+                o = f"**{o}**"
+        p = _num(paper, c) if paper is not None else None
+        out += [o if o is not None else MISSING, p if p is not None else MISSING]
+    return out
+
+
+def _block_best(cols: list, block: list) -> dict:
+    """Best printed value of ours per column over a block of (values | None) rows, as the LaTeX bolds."""
+    rows = [Row([], v) for v in block]
+    return {c.key: _best(c, rows) for c in cols}
+
+
+def _header(lead: list, cols: list) -> list:
+    return lead + [f"{_HEAD[c.key]} {w}" for c in cols for w in (OURS_LABEL, PAPER_LABEL)]
 
 
 def _label(text: str, provided: bool) -> str:
@@ -40,9 +60,13 @@ def _table(header: list, rows: list) -> str:
     return "\n".join(out) + "\n"
 
 
-def _caption(title: str, ms: T.MetricsSet, docs: list, note: str = "") -> str:
-    return (f"**{title}** Profile `{ms.profile}`; data: {T._sources(docs)}; metrics: `results/{ms.profile}/eval`. "
-            "In parentheses: the paper's number (GRAB). " + note).strip() + "\n\n"
+def _caption(title: str, ms: T.MetricsSet, docs: list, paper_table: str, note: str = "", bold: bool = True) -> str:
+    src = T._sources(docs)
+    paper = (f'Columns "… {PAPER_LABEL}": the numbers printed in Braun et al., 3DV 2024, {paper_table}, on GRAB'
+             + ("; not comparable with ours, computed on synthetic data" if "synthetic" in src else "")
+             + f'. Columns "… {OURS_LABEL}": this pipeline\'s' + ("; bold: the best of ours per block. " if bold else ". "))
+    return (f"**{title}** Profile `{ms.profile}`; data: {src}; metrics: `results/{ms.profile}/eval`. "
+            + paper + note).strip() + "\n\n"
 
 
 def _provided(doc) -> bool:
@@ -51,50 +75,60 @@ def _provided(doc) -> bool:
 
 def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     cols = T.EVAL_COLUMNS
-    rows, docs = [], []
-    for sec, _g, name, doc, values, pv in T.evaluation_rows(ms, paper):
-        docs.append(doc)
-        rows.append([_label(f"{sec}: {name}", _provided(doc))] + [_cell(values, pv, c, _provided(doc)) for c in cols])
+    spec = T.evaluation_rows(ms, paper)
+    blocks: dict = {}
+    for sec, g, _name, doc, values, _pv in spec:
+        blocks.setdefault((sec, g), []).append(values if _provided(doc) else None)
+    best = {k: _block_best(cols, b) for k, b in blocks.items()}
+    rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc), best[(sec, g)])
+            for sec, g, name, doc, values, pv in spec]
     note = ("Ours = variant full. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
             "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
-    return _caption("Tab. 1, evaluation.", ms, docs, note) + _table(["Method"] + [_HEAD[c.key] for c in cols], rows)
+    return (_caption("Tab. 1, evaluation.", ms, [d for _s, _g, _n, d, _v, _p in spec], "Tab. 1", note)
+            + _table(_header(["Method"], cols), rows))
 
 
 def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
-    rows, docs = [], []
-    for v, p in zip(T.VARIANTS, paper["tab_ablation"]):
-        doc = ms.ours.get((v, T.ABLATION_SPLIT))
-        docs.append(doc)
+    docs = [ms.ours.get((v, T.ABLATION_SPLIT)) for v in T.VARIANTS]
+    vals = [T._values(d, "manipulation") for d in docs]
+    best = _block_best(T.SUCCESS_TTR, vals)
+    rows = []
+    for v, p, doc, val in zip(T.VARIANTS, paper["tab_ablation"], docs, vals):
         flags = ["✓" if p[k] else "✗" for k in ("decoupling", "two_stage", "target_guidance")]
-        vals = T._values(doc, "manipulation")
-        rows.append([_label(f"`{v}`", _provided(doc))] + flags + [_cell(vals, p, c, _provided(doc)) for c in T.SUCCESS_TTR])
-    return (_caption("Tab. 3, ablations.", ms, docs, f"{T.ABLATION_SPLIT}, manipulation phase.")
-            + _table(["Variant", "decoupling", "two-stage", "t-guid.", "Success ↑", "TTR ↑"], rows))
+        rows.append([_label(f"`{v}`", _provided(doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
+    return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.")
+            + _table(_header(["Variant", "decoupling", "two-stage", "t-guid."], T.SUCCESS_TTR), rows))
 
 
 def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_no_smoothing"]
+    cols = T.NOSMOOTH_COLUMNS
     our_g, our_s = ms.ours.get((T.OURS, "goal_test")), ms.ours.get((T.OURS, "s10_test"))
     rows = []
     for label, doc, phase, key in (("Approaching", our_g, "approaching", "approaching"),
                                    ("Manipulation (S10 test set)", our_s, "manipulation", "manipulation_s10"),
                                    ("Manipulation (GOAL test set)", our_g, "manipulation", "manipulation_goal")):
-        for suffix, group, pk in ((" w/o smoothing", "phases_unsmoothed", "ours_without_smoothing"), ("", "phases", "ours")):
-            vals = T._values(doc, phase, group)
-            rows.append([_label(f"{label}: Ours{suffix}", _provided(doc))] + [_cell(vals, P[key][pk], c, _provided(doc))
-                                                      for c in T.NOSMOOTH_COLUMNS])
-    return (_caption("Tab. 4 (supp.), without smoothing.", ms, [our_g, our_s])
-            + _table(["Method"] + [_HEAD[c.key] for c in T.NOSMOOTH_COLUMNS], rows))
+        pair = [(suffix, T._values(doc, phase, group), P[key][pk])                 # a block: w/o, with smoothing
+                for suffix, group, pk in ((" w/o smoothing", "phases_unsmoothed", "ours_without_smoothing"),
+                                          ("", "phases", "ours"))]
+        best = _block_best(cols, [v for _s, v, _p in pair])
+        rows += [[_label(f"{label}: Ours{suffix}", _provided(doc))] + _cells(vals, pv, cols, _provided(doc), best)
+                 for suffix, vals, pv in pair]
+    note = "Success and TTR are measured in the simulator and do not depend on the smoothing."
+    return (_caption("Tab. 4 (supp.), without smoothing.", ms, [our_g, our_s], "supp. Tab. 4", note)
+            + _table(_header(["Method"], cols), rows))
 
 
 def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_trajectory_per_object"]
     doc = ms.ours.get((T.OURS, T.PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if _provided(doc) else {}
-    rows = [[_label(o, _provided(doc) and o in ours)] + [_cell(ours.get(o), P.get(o), c, _provided(doc) and o in ours) for c in T.SUCCESS_TTR]
+    rows = [[_label(o, _provided(doc) and o in ours)]
+            + _cells(ours.get(o), P.get(o), T.SUCCESS_TTR, _provided(doc) and o in ours, {})   # the paper bolds none
             for o in sorted(set(P) | set(ours))]
-    return (_caption("Tab. 5 (supp.), per object.", ms, [doc], f"Ours: variant full, {T.PER_OBJECT_SPLIT}.")
-            + _table(["Object", "Success ↑", "TTR ↑"], rows))
+    return (_caption("Tab. 5 (supp.), per object.", ms, [doc], "supp. Tab. 5",
+                     f"Ours: variant full, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
+            + _table(_header(["Object"], T.SUCCESS_TTR), rows))
 
 
 def md_related(paper: dict) -> str:
