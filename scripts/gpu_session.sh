@@ -8,7 +8,8 @@
 #   data     use the upstream outputs carried in results/smoke (body model, dataset, preprocessed,
 #            objects, humanoid) as results/gpu's data, with a DATA_NOTE.txt saying so (the gpu
 #            profile's own data stages need CPU time a 30-minute device session does not have)
-#   bench    stages/bench.py at 2048/4096/8192 worlds + the learner benchmark -> reports/bench.json
+#   bench    stages/bench.py at 2048/4096/8192 worlds (+ the learner benchmark) -> results/<p>/bench.json
+#            (git-ignored on purpose: merge its sim.cuda section into reports/bench.json at home)
 #   priors   train_hand_prior, train_body_prior (gpu profile; ITERS_PRIOR overrides max_iterations)
 #   hoi      train_hoi_stage1, train_hoi_stage2 for VARIANT (default full; ITERS_HOI overrides)
 #   eval     evaluate VARIANT on both test splits, evaluate_ground_truth, make_tables, make_report
@@ -28,6 +29,18 @@ SETS=${SETS:-}
 done_() { [[ -f results/$P/$1/summary.json ]] && echo "=== results/$P/$1 is done: skipped"; }
 t() { local s=$SECONDS; echo "=== $* ($(date +%T))"; "$@"; echo "=== done in $((SECONDS - s)) s: $1 $2"; }
 
+# what should come back, packed into $OUT/gpu_session.tgz: also when a call is cut by its time limit
+# (the machine re-syncs the working tree at every call and drops untracked files under tracked
+# folders such as reports/<p>/, so every call must take its outputs home)
+pack_() {
+  local files
+  files=$(ls -d reports/$P paper_tables/$P results/$P/bench.json results/$P/DATA_NOTE.txt \
+             results/$P/priors/*/summary.json results/$P/priors/*/provenance.json \
+             results/$P/hoi/*/*/summary.json results/$P/eval 2>/dev/null || true)
+  [[ -n "$files" ]] && tar czf "$OUT/gpu_session.tgz" --exclude='*.pt' $files && ls -la "$OUT"
+}
+trap pack_ EXIT
+
 for step in "$@"; do
   case "$step" in
     data)
@@ -45,10 +58,10 @@ for step in "$@"; do
     bench)
       nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/gpu.txt"
       t python stages/bench.py --profile $P --device cuda --worlds 2048 4096 8192 --steps ${BENCH_STEPS:-200} \
-          --humanoid results/$P/humanoid --out reports/bench.json
+          --humanoid results/$P/humanoid --out results/$P/bench.json
       if [[ -n "${BENCH_LEARNER:-}" ]]; then
         t python -m fullbody_grasp.rl.bench_learner --profile $P --num-envs 4096 8192 --iterations 3 \
-            --out reports/bench.json
+            --out results/$P/bench.json
       fi
       ;;
     priors)
@@ -70,13 +83,7 @@ for step in "$@"; do
       t python stages/make_tables.py --profile $P --allow-missing
       t python stages/make_report.py --profile $P
       ;;
-    pack)
-      files=$(ls -d reports/bench.json reports/$P paper_tables/$P results/$P/DATA_NOTE.txt \
-                 results/$P/priors/*/summary.json results/$P/priors/*/provenance.json \
-                 results/$P/hoi/*/*/summary.json results/$P/eval 2>/dev/null || true)
-      tar czf "$OUT/gpu_session.tgz" --exclude='*.npz' --exclude='*.pt' $files
-      ls -la "$OUT"
-      ;;
+    pack) pack_ ;;
     *) echo "unknown step '$step' (data bench priors hoi eval pack)" >&2; exit 2 ;;
   esac
 done
