@@ -54,8 +54,8 @@ def align(profile: str = DVC_PROFILE, targets: list[str] | None = None) -> None:
     Never run while either tool is running.
     """
     run = lambda cmd: subprocess.run(cmd, cwd=REPO_ROOT, check=True)  # noqa: E731
-    snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet",
-           "--config", f"profile={profile}"]
-    run(snk + (targets or ["all"]))
+    # targets before --config: --config takes every following word as a key=value pair
+    snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet"] + (targets or ["all"])
+    run(snk + ["--config", f"profile={profile}"])
     if profile == DVC_PROFILE:
         run(["dvc", "commit", "--force", "--quiet"])
