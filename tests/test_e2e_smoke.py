@@ -48,6 +48,14 @@ def test_smoke_dag_end_to_end(fresh_copy):
     _run([str(BIN / "snakemake"), "all", "--cores", "2"], d)
     for out in all_outputs("smoke"):
         assert (d / out.rstrip("/")).exists(), f"snakemake all did not produce {out}"
+    report = (d / "reports/smoke/report.md").read_text()
+    assert "data: **synthetic**" in report and ".gif" in report, report[:2000]
+    if shutil.which("pdflatex") or os.environ.get("FBG_REQUIRE_PDFLATEX"):   # the generated tables compile
+        assert shutil.which("pdflatex"), "pdflatex missing: apt-get install texlive-latex-base texlive-latex-recommended"
+        texdir = shutil.copytree(d / "paper_tables/smoke", d.parent / "tex_check")   # outputs stay untouched
+        tex = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "tables.tex"],
+                             cwd=texdir, capture_output=True, text=True, timeout=300)
+        assert tex.returncode == 0, tex.stdout[-3000:]
     _run([str(BIN / "fbg"), "align"], d)
     status = _run([str(BIN / "dvc"), "status"], d)
     assert "up to date" in status.lower() or "changed" not in status.lower(), status
