@@ -46,14 +46,26 @@ def write_dvc_yaml(path: Path | None = None, profile: str = DVC_PROFILE) -> Path
     return path
 
 
-def align(profile: str = DVC_PROFILE, targets: list[str] | None = None) -> None:
+def workflow_root(start: Path | None = None) -> Path:
+    """The checkout to act on: the current directory (or a parent) holding a Snakefile and dvc.yaml,
+    else the one this package was imported from. (An installed package may come from another
+    checkout than the one the user stands in, e.g. a copy of the repository using the same venv.)"""
+    here = Path(start or Path.cwd()).resolve()
+    for d in [here, *here.parents]:
+        if (d / "Snakefile").is_file() and (d / "dvc.yaml").is_file():
+            return d
+    return REPO_ROOT
+
+
+def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Path | None = None) -> None:
     """After Snakemake or `dvc repro` ran to completion: make each tool see the other's outputs.
 
     1. ``snakemake --touch``: Snakemake marks existing outputs as current (it cannot see DVC runs).
     2. ``dvc commit --force``: DVC records the outputs' hashes in dvc.lock (it cannot see Snakemake runs).
     Never run while either tool is running.
     """
-    run = lambda cmd: subprocess.run(cmd, cwd=REPO_ROOT, check=True)  # noqa: E731
+    root = Path(root) if root else workflow_root()
+    run = lambda cmd: subprocess.run(cmd, cwd=root, check=True)  # noqa: E731
     # targets before --config: --config takes every following word as a key=value pair
     snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet"] + (targets or ["all"])
     run(snk + ["--config", f"profile={profile}"])
