@@ -14,39 +14,26 @@ for the report's videos) and ``provenance.json``. ``--policy tpose`` replaces th
 by a PD hold of the T-pose (a plumbing check, written to ``eval/tpose_hold/<split>/``, never read
 by the tables).
 """
-import argparse
 import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
-from fullbody_grasp.log import get_logger, progress, setup_logging  # noqa: E402
-from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.log import get_logger, progress  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 
 NAME = "evaluate"
 STUB_METHOD = "tpose_hold"
 
 
-def parse(argv=None):
-    setup_logging()
-    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
-                                epilog="Outputs: results/<profile>/eval/<variant>/<split>/")
-    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
-    p.add_argument("--variant", default="full", help=f"ablation variant: {', '.join(available('ablations'))}")
-    p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
+def _own_args(p):
     p.add_argument("--policy", default="trained", choices=["trained", "tpose"],
                    help="'trained': the variant's stage-2 HOI policy; 'tpose': PD hold of the T-pose (check only)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set eval.max_test_clips=4")
-    args = p.parse_args(argv)
-    try:
-        cfg = load_config(args.profile, args.variant, args.overrides)
-    except ConfigError as e:
-        print(f"config error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    return args, cfg
+
+
+def parse(argv=None):
+    return parse_stage_args(NAME, argv, variants=True, splits=True, add_args=_own_args)
 
 
 def env_and_policy(kind: str, cfg, root: Path, object_name: str, n_worlds: int, split: str):

@@ -11,36 +11,24 @@ split (``--split``): writes ``results/<p>/eval/baselines/<name>/<split>/{metrics
 per_clip.json, provenance.json}`` for the baseline of that split (``per_clip.json`` is ``[]``
 when not provided). The split -> baseline map of the stage registry must match ``eval.baselines``.
 """
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
-from fullbody_grasp.log import get_logger, progress, setup_logging  # noqa: E402
-from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.log import get_logger, progress  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 
 NAME = "evaluate_baselines"
 
 
-def parse(argv=None):
-    setup_logging()
-    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
-                                epilog="Outputs: results/<profile>/eval/baselines/")
-    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
-    p.add_argument("--split", required=True, choices=["goal_test", "s10_test"], help="test split")
+def _own_args(p):
     p.add_argument("--no-success", action="store_true", help="skip the simulator PD-hold success test")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set eval.baselines_dir=/data/baselines")
-    args = p.parse_args(argv)
-    try:
-        cfg = load_config(args.profile, None, args.overrides)
-    except ConfigError as e:
-        print(f"config error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    return args, cfg
+
+
+def parse(argv=None):
+    return parse_stage_args(NAME, argv, variants=False, splits=True, add_args=_own_args)
 
 
 def score_baseline(cfg, root: Path, name: str, phase: str, split: str, files: list, with_success: bool,

@@ -10,17 +10,15 @@ test clips (``results/<p>/preprocessed``), labelled as such. Writes ``reports/<p
 ``reports/<p>/figures/eval/{per_object,metrics_vs_paper}.png`` and
 ``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``).
 """
-import argparse
 import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
-from fullbody_grasp.log import get_logger, setup_logging  # noqa: E402
-from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.log import get_logger  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 
 NAME = "make_report"
 SPLITS = ["goal_test", "s10_test"]
@@ -28,19 +26,7 @@ VIDEO_VARIANT = "full"
 
 
 def parse(argv=None):
-    setup_logging()
-    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
-                                epilog="Outputs: reports/<profile>/report.md, figures/eval/, videos/")
-    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set report.video_clips=2")
-    args = p.parse_args(argv)
-    try:
-        cfg = load_config(args.profile, None, args.overrides)
-    except ConfigError as e:
-        print(f"config error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    return args, cfg
+    return parse_stage_args(NAME, argv)
 
 
 def reports_root(cfg) -> Path:

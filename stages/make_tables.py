@@ -11,38 +11,27 @@ Every expected metrics file must exist (the evaluate stages write one even for a
 without outputs, marked not provided); a missing one fails with the list of files and the stage
 that makes each. ``--allow-missing`` renders anyway, the missing rows reading "not provided".
 """
-import argparse
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from fullbody_grasp.config import ConfigError, available, load_config  # noqa: E402
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
 from fullbody_grasp.eval import results  # noqa: E402
-from fullbody_grasp.log import get_logger, setup_logging  # noqa: E402
-from fullbody_grasp.pipeline.stage import atomic_dir, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.log import get_logger  # noqa: E402
+from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 from fullbody_grasp.report import tables  # noqa: E402
 
 NAME = "make_tables"
 
 
-def parse(argv=None):
-    setup_logging()
-    p = argparse.ArgumentParser(prog=f"stages/{NAME}.py", description=__doc__.splitlines()[1],
-                                epilog="Outputs: paper_tables/<profile>/")
-    p.add_argument("--profile", default="smoke", help=f"scale profile: {', '.join(available('profiles'))}")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a config key, e.g. --set eval.paper_reported=/path/reported.yaml")
+def _own_args(p):
     p.add_argument("--allow-missing", action="store_true",
                    help="render even when metrics files are missing (their rows read 'not provided')")
-    args = p.parse_args(argv)
-    try:
-        cfg = load_config(args.profile, None, args.overrides)
-    except ConfigError as e:
-        print(f"config error: {e}", file=sys.stderr)
-        raise SystemExit(2)
-    return args, cfg
+
+
+def parse(argv=None):
+    return parse_stage_args(NAME, argv, variants=False, splits=False, add_args=_own_args)
 
 
 def expected_inputs(eval_root: Path, baselines: list) -> dict:

@@ -21,10 +21,11 @@ from typing import Iterator, Optional
 from ..config import Config, ConfigError, available, dump_config, load_config, to_dict
 from ..config.loader import REPO_ROOT
 from ..log import get_logger, setup_logging
-from .registry import stage_by_name
+from .registry import TEST_SPLITS, stage_by_name
 
 
-def stage_parser(name: str, variants: bool = False, splits: bool = False) -> argparse.ArgumentParser:
+def stage_parser(name: str, variants: bool = False, splits: bool = False, add_args=None) -> argparse.ArgumentParser:
+    """The common command line of a stage; ``add_args(parser)`` adds the stage's own flags."""
     st = stage_by_name(name)
     p = argparse.ArgumentParser(prog=f"stages/{name}.py", description=st.doc,
                                 epilog="Outputs: " + ", ".join(st.outs + st.metrics + st.plots))
@@ -32,16 +33,19 @@ def stage_parser(name: str, variants: bool = False, splits: bool = False) -> arg
     if variants:
         p.add_argument("--variant", default="full", help=f"ablation variant: {', '.join(available('ablations'))}")
     if splits:
-        p.add_argument("--split", required=True, help="test split: goal_test | s10_test")
+        p.add_argument("--split", required=True, choices=TEST_SPLITS, help="test split")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set data.grab_root=/data/GRAB (repeatable)")
+    if add_args is not None:
+        add_args(p)
     return p
 
 
-def parse_stage_args(name: str, argv=None, variants: bool = False, splits: bool = False):
-    """Parse args and load the config; exits with a clear message (code 2) on a config error."""
+def parse_stage_args(name: str, argv=None, variants: bool = False, splits: bool = False, add_args=None):
+    """Parse args and load the config; exits with a clear message (code 2) on a config error.
+    ``add_args(parser)`` adds the stage's own flags (see ``stage_parser``)."""
     setup_logging()
-    args = stage_parser(name, variants, splits).parse_args(argv)
+    args = stage_parser(name, variants, splits, add_args).parse_args(argv)
     try:
         cfg = load_config(args.profile, getattr(args, "variant", "full"), args.overrides)
     except ConfigError as e:
