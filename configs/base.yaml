@@ -246,6 +246,7 @@ body_prior_reward:         # supp. "Body prior" reward
   alpha_h: 3.0
   v_wrist_ref: 0.8         # r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC d.1)
   r_reg_cap: 10.0
+  kernel_as_printed: false # SPEC d.8: false = clamp(d - beta, min=0) (reward decays outside the band); true = the printed min(d, beta) - beta (flat outside beta: no gradient)
 
 prior_env:                 # skill-prior environments (tasks/envs)
   episode_seconds: 10.0    # time-out; ASE max_episode_length 300 steps at 30 Hz (chosen: paper silent)
@@ -311,6 +312,7 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     eta_rise: 0.03         # m; object raised > 3 cm (supp.)
     eta_states: 6          # six states -> 0.0 .. 1.0 (supp.)
     style_eps: 1.0e-4      # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
+    kernel_as_printed: false   # SPEC d.8: false = clamp(d - beta, min=0); true = the printed min(d, beta) - beta (flat outside beta)
 
 eval:                      # supp. Metric details
   success_hold_seconds: 0.5

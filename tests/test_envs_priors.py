@@ -130,13 +130,13 @@ def test_body_reward_at_target_is_the_hand_computed_maximum(body_env):
     env.target_root.copy_(pos[:, env.bspec.root])
     env.target_wrist.copy_(pos[:, env.bspec.wrist])
     r, fell, log = env._task(pos, quat, pos, quat)         # at the targets, wrist at rest
-    # exp(2.0 * 0.2) + exp(3.0 * 0.005) + 1 - exp(0 - 0.8)
-    expected = math.exp(0.4) + math.exp(0.015) + 1 - math.exp(-0.8)
+    # on target: 1 + 1 (SPEC d.8, band kernel) + r_reg = 1 - exp(0 - 0.8)
+    expected = 2.0 + 1 - math.exp(-0.8)
     assert torch.allclose(r, torch.full((W,), expected), atol=1e-5)
-    # a target 1 m away: its term drops to exp(0) = 1
+    # a root target 1 m away: its term drops to exp(-2.0 (1 - 0.2))
     env.target_root.add_(torch.tensor([1.0, 0.0, 0.0]))
     r2, _, _ = env._task(pos, quat, pos, quat)
-    assert torch.allclose(r - r2, torch.full((W,), math.exp(0.4) - 1.0), atol=1e-5)
+    assert torch.allclose(r - r2, torch.full((W,), 1.0 - math.exp(-1.6)), atol=1e-5)
 
 
 def test_fall_terminates(body_env):

@@ -48,12 +48,17 @@ def test_phi_b_layout():
 
 def test_r_xi_b_hand_computed():
     z = torch.zeros(2, 3)
-    # world 0 on target: Delta = -beta -> exp(2*0.2) + exp(3*0.005); world 1 far: 1 + 1
+    # world 0 on target: 1 + 1; world 1 root and wrist 5 m away: exp(-2 (5 - 0.2)) + exp(-3 (5 - 0.005))
     tb = torch.tensor([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]])
     r = B.r_xi_b(tb, z, tb, z, beta_b=0.2, beta_h=0.005, alpha_b=2.0, alpha_h=3.0)
-    assert torch.allclose(r, torch.tensor([math.exp(-2.0 * -0.2) + math.exp(-3.0 * -0.005), 2.0]))
-    # inside beta: d = 0.1 for the root -> Delta = -0.1
+    assert torch.allclose(r, torch.tensor([2.0, math.exp(-2.0 * 4.8) + math.exp(-3.0 * 4.995)]))
+    # inside beta: d = 0.1 for the root -> full reward
     r = B.r_xi_b(torch.tensor([[0.1, 0.0, 0.0]]), z[:1], z[:1], z[:1], 0.2, 0.005, 2.0, 3.0)
+    assert abs(r.item() - 2.0) < 1e-6
+    # the printed form: on target exp(2*0.2) + exp(3*0.005); far 1 + 1; d = 0.1 -> Delta = -0.1
+    r = B.r_xi_b(tb, z, tb, z, 0.2, 0.005, 2.0, 3.0, as_printed=True)
+    assert torch.allclose(r, torch.tensor([math.exp(0.4) + math.exp(0.015), 2.0]))
+    r = B.r_xi_b(torch.tensor([[0.1, 0.0, 0.0]]), z[:1], z[:1], z[:1], 0.2, 0.005, 2.0, 3.0, as_printed=True)
     assert abs(r.item() - (math.exp(0.2) + math.exp(0.015))) < 1e-6
 
 

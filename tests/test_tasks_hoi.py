@@ -11,25 +11,31 @@ torch.set_num_threads(1)
 def test_r_x_hand_computed():
     x = torch.zeros(2, 3, 3)
     x_bar = torch.zeros(2, 3, 3)
-    x_bar[1, 0, 0] = 0.004  # wrist 4 mm off in world 1
-    x_bar[1, 2, 1] = 0.5    # a finger far away (clamped to beta)
+    x_bar[1, 0, 0] = 0.004  # wrist 4 mm off in world 1: inside the 1 cm band
+    x_bar[1, 2, 1] = 0.5    # a finger 0.5 m away: 0.49 m beyond the band
     r = H.r_x(x_bar, x, beta_x=0.01, w_all=0.5, alpha_all=1.25, alpha_wrist=1.5)
-    # world 0: Delta_all = -0.03, Delta_wrist = -0.01
-    r0 = 0.5 * math.exp(1.25 * 0.03) + math.exp(1.5 * 0.01)
-    # world 1: wrist -0.006, joint1 -0.01, joint2 0 -> Delta_all = -0.016
-    r1 = 0.5 * math.exp(1.25 * 0.016) + math.exp(1.5 * 0.006)
-    assert torch.allclose(r, torch.tensor([r0, r1]), atol=1e-6)
+    # world 0 on target: full reward 0.5 + 1; world 1: Delta_all = 0.49, Delta_wrist = 0
+    r1 = 0.5 * math.exp(-1.25 * 0.49) + 1.0
+    assert torch.allclose(r, torch.tensor([1.5, r1]), atol=1e-6)
+    # the printed form (SPEC d.8, as_printed): Delta in [-beta, 0]
+    r = H.r_x(x_bar, x, 0.01, 0.5, 1.25, 1.5, as_printed=True)
+    p0 = 0.5 * math.exp(1.25 * 0.03) + math.exp(1.5 * 0.01)
+    p1 = 0.5 * math.exp(1.25 * 0.016) + math.exp(1.5 * 0.006)
+    assert torch.allclose(r, torch.tensor([p0, p1]), atol=1e-6)
 
 
 def test_r_theta_hand_computed():
     ident = torch.tensor([0.0, 0.0, 0.0, 1.0]).expand(1, 2, 4)
     q = torch.stack([quat_from_axis_angle(torch.tensor([1.0, 0.0, 0.0]), torch.tensor(0.08)),
                      torch.tensor([0.0, 0.0, 0.0, 1.0])]).unsqueeze(0)
-    # mean angle 0.04 -> Delta = -0.06 -> exp(2.5 * 0.06)
-    r = H.r_theta(ident, q, beta_theta=0.1, alpha=2.5)
-    assert abs(r.item() - math.exp(0.15)) < 1e-4
+    # mean angle 0.04 < beta 0.1 -> full reward
+    assert abs(H.r_theta(ident, q, beta_theta=0.1, alpha=2.5).item() - 1.0) < 1e-6
     far = quat_from_axis_angle(torch.tensor([1.0, 0.0, 0.0]), torch.tensor(1.0)).expand(1, 2, 4)
-    assert abs(H.r_theta(ident, far, 0.1, 2.5).item() - 1.0) < 1e-6
+    # mean angle 1.0 -> exp(-2.5 * 0.9)
+    assert abs(H.r_theta(ident, far, 0.1, 2.5).item() - math.exp(-2.25)) < 1e-5
+    # printed: 0.04 -> exp(2.5 * 0.06); 1.0 -> 1 (flat)
+    assert abs(H.r_theta(ident, q, 0.1, 2.5, as_printed=True).item() - math.exp(0.15)) < 1e-4
+    assert abs(H.r_theta(ident, far, 0.1, 2.5, as_printed=True).item() - 1.0) < 1e-6
 
 
 def test_contact_mask_hand_computed_and_no_targets():
@@ -84,6 +90,9 @@ def test_targets_reached_and_next_sampled():
     # r_xi counts successes: on target at both, beta 0.01
     z = torch.zeros(1, 3)
     r = H.r_xi(z, z, z, z, torch.tensor([4.0]), beta_b=0.01, beta_h=0.01, alpha_b=1.25, alpha_h=3.0, alpha_s=0.008)
+    assert abs(r.item() - (2.0 + 0.032)) < 1e-6
+    r = H.r_xi(z, z, z, z, torch.tensor([4.0]), beta_b=0.01, beta_h=0.01, alpha_b=1.25, alpha_h=3.0, alpha_s=0.008,
+               as_printed=True)
     assert abs(r.item() - (math.exp(0.0125) + math.exp(0.03) + 0.032)) < 1e-6
 
 
@@ -139,7 +148,7 @@ def test_task_reward_terms_sum_with_config():
         n_success=torch.tensor([0.0, 2.0]), v_o=torch.zeros(n, 3), t_h_history=torch.zeros(n, 3, 3))
     t = task_reward_terms(inp, cfg, dt=1 / 30)
     assert torch.allclose(t["r_T"], t["r_x"] + t["r_theta"] + t["r_c"] + t["r_xi"] + t["r_reg"])
-    assert torch.allclose(t["r_theta"], torch.full((n,), math.exp(2.5 * 0.1)), atol=1e-4)  # identical rotations
+    assert torch.allclose(t["r_theta"], torch.full((n,), 1.0), atol=1e-4)  # identical rotations: full reward (SPEC d.8)
     assert t["r_c_tab"].tolist() == [1.0, 0.0]   # world 1: no hand force
     assert torch.allclose(t["r_reg"], torch.full((n,), 2.0))
     assert abs(t["r_xi"][1] - t["r_xi"][0] - 2 * 0.008) < 1e-6

@@ -258,6 +258,8 @@ class BodyPriorRewardConfig:
     alpha_h: float = const(3.0, "supp.")
     v_wrist_ref: float = const(0.8, "r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC decision 1)")
     r_reg_cap: float = const(10.0, "")
+    kernel_as_printed: bool = const(False, "distance kernel min(d,beta)-beta as printed (flat outside beta); "
+                                           "default clamp(d-beta,0) (SPEC decision 8)")
 
 
 @dataclass
@@ -286,6 +288,8 @@ class HOIRewardConfig:
     eta_rise: float = const(0.03, "m")
     eta_states: int = const(6, "six states -> 0.0, 0.2, ..., 1.0")
     style_eps: float = const(1e-4, "-log(max(1 - D, eps)) (ASE)")
+    kernel_as_printed: bool = const(False, "distance kernel min(d,beta)-beta as printed (flat outside beta); "
+                                           "default clamp(d-beta,0) (SPEC decision 8)")
 
 
 @dataclass

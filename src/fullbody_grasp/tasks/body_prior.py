@@ -1,24 +1,25 @@
 """Body-prior task reward (supp. "Body-Prior Reward Function"): r_xi^b and r_reg^b.
 
-The printed deltas, Delta t = min(|t^i - t|, beta) - beta, lie in [-beta, 0]: the reward
-exp(-alpha Delta t) is 1 beyond distance beta and rises to exp(alpha beta) at the target. We
-implement them exactly as printed.
+The deltas use the shared band kernel (``tasks.kernels``, SPEC decision 8): Delta t =
+clamp(|t^i - t| - beta, min=0), the printed min(|t^i - t|, beta) - beta with ``as_printed``.
 """
 from __future__ import annotations
 
 import torch
 
+from .kernels import band_excess
 
-def delta_t(target: torch.Tensor, current: torch.Tensor, beta: float) -> torch.Tensor:
-    """Delta t = min(||target - current||, beta) - beta, per world (N,)."""
-    return torch.clamp(torch.linalg.norm(target - current, dim=-1), max=beta) - beta
+
+def delta_t(target: torch.Tensor, current: torch.Tensor, beta: float, as_printed: bool = False) -> torch.Tensor:
+    """Delta t = band_excess(||target - current||, beta), per world (N,)."""
+    return band_excess(torch.linalg.norm(target - current, dim=-1), beta, as_printed)
 
 
 def r_xi_b(t_b_target: torch.Tensor, t_b: torch.Tensor, t_h_target: torch.Tensor, t_h: torch.Tensor,
-           beta_b: float, beta_h: float, alpha_b: float, alpha_h: float) -> torch.Tensor:
+           beta_b: float, beta_h: float, alpha_b: float, alpha_h: float, as_printed: bool = False) -> torch.Tensor:
     """r_xi^b = exp(-alpha_b Delta t_b) + exp(-alpha_h Delta t_h) (root and wrist target tracking)."""
-    return (torch.exp(-alpha_b * delta_t(t_b_target, t_b, beta_b))
-            + torch.exp(-alpha_h * delta_t(t_h_target, t_h, beta_h)))
+    return (torch.exp(-alpha_b * delta_t(t_b_target, t_b, beta_b, as_printed))
+            + torch.exp(-alpha_h * delta_t(t_h_target, t_h, beta_h, as_printed)))
 
 
 def r_reg_b(v_wrist: torch.Tensor, v_ref: float, cap: float) -> torch.Tensor:

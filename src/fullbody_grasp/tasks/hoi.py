@@ -20,6 +20,7 @@ from __future__ import annotations
 import torch
 
 from .body_prior import r_xi_b
+from .kernels import band_excess
 from .rotations import quat_conj, quat_geodesic_angle, quat_mul, quat_to_6d
 
 
@@ -55,29 +56,29 @@ def g_xi(t_b_target: torch.Tensor, t_b: torch.Tensor, t_h_target: torch.Tensor, 
 
 
 # --- static grasp reward ---------------------------------------------------------------------
-def delta_x(x_bar: torch.Tensor, x: torch.Tensor, beta_x: float) -> torch.Tensor:
-    """Delta x_{a:b} = sum_j (min(||x_bar^j - x^j||, beta_x) - beta_x) over the joints given (N,)."""
-    d = torch.linalg.norm(x_bar - x, dim=-1)
-    return (torch.clamp(d, max=beta_x) - beta_x).sum(-1)
+def delta_x(x_bar: torch.Tensor, x: torch.Tensor, beta_x: float, as_printed: bool = False) -> torch.Tensor:
+    """Delta x_{a:b} = sum_j band_excess(||x_bar^j - x^j||, beta_x) over the joints given (N,) (SPEC d.8)."""
+    return band_excess(torch.linalg.norm(x_bar - x, dim=-1), beta_x, as_printed).sum(-1)
 
 
 def r_x(x_bar: torch.Tensor, x: torch.Tensor, beta_x: float, w_all: float, alpha_all: float,
-        alpha_wrist: float) -> torch.Tensor:
+        alpha_wrist: float, as_printed: bool = False) -> torch.Tensor:
     """r_x = w_all exp(-alpha_all Delta x_{1:J}) + exp(-alpha_wrist Delta x_{1:1}); joint 0 = wrist.
 
     Positions in the object frame (the caller transforms them). Paper: w_all 0.5, alpha 1.25, 1.5.
     """
-    return (w_all * torch.exp(-alpha_all * delta_x(x_bar, x, beta_x))
-            + torch.exp(-alpha_wrist * delta_x(x_bar[:, :1], x[:, :1], beta_x)))
+    return (w_all * torch.exp(-alpha_all * delta_x(x_bar, x, beta_x, as_printed))
+            + torch.exp(-alpha_wrist * delta_x(x_bar[:, :1], x[:, :1], beta_x, as_printed)))
 
 
-def r_theta(q_bar: torch.Tensor, q: torch.Tensor, beta_theta: float, alpha: float) -> torch.Tensor:
-    """r_theta = exp(-alpha (min(mean_j angle(q^j, q_bar^j), beta_theta) - beta_theta)); paper alpha 2.5.
+def r_theta(q_bar: torch.Tensor, q: torch.Tensor, beta_theta: float, alpha: float,
+            as_printed: bool = False) -> torch.Tensor:
+    """r_theta = exp(-alpha band_excess(mean_j angle(q^j, q_bar^j), beta_theta)); paper alpha 2.5 (SPEC d.8).
 
     angle = arccos(2 <q, q_bar>^2 - 1), the geodesic angle (SPEC decision 2).
     """
     mean_angle = quat_geodesic_angle(q, q_bar).mean(-1)
-    return torch.exp(-alpha * (torch.clamp(mean_angle, max=beta_theta) - beta_theta))
+    return torch.exp(-alpha * band_excess(mean_angle, beta_theta, as_printed))
 
 
 def c_mask(c_bar: torch.Tensor, c: torch.Tensor, c_prev: torch.Tensor) -> torch.Tensor:
@@ -122,9 +123,10 @@ def r_c(c_bar, c, c_prev, f_h, m_o, f_tab, *, alpha_mask: float, beta_c: float, 
 
 # --- trajectory reward and targets -----------------------------------------------------------
 def r_xi(t_b_target, t_b, t_h_target, t_h, n_success: torch.Tensor, *, beta_b: float, beta_h: float,
-         alpha_b: float, alpha_h: float, alpha_s: float) -> torch.Tensor:
+         alpha_b: float, alpha_h: float, alpha_s: float, as_printed: bool = False) -> torch.Tensor:
     """r_xi = exp(-alpha_b Delta t_b) + exp(-alpha_h Delta t_h) + alpha_s N_success."""
-    return r_xi_b(t_b_target, t_b, t_h_target, t_h, beta_b, beta_h, alpha_b, alpha_h) + alpha_s * n_success
+    return (r_xi_b(t_b_target, t_b, t_h_target, t_h, beta_b, beta_h, alpha_b, alpha_h, as_printed)
+            + alpha_s * n_success)
 
 
 def current_targets(trajectory: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:

@@ -37,13 +37,15 @@ def task_reward_terms(inp: HOIRewardInputs, cfg: HOIRewardConfig, dt: float) -> 
     """Every term of r_T (supp. B) plus their sum under 'r_T'; ``dt`` is the policy step (s)."""
     c = H.contacts(inp.f_h, cfg.contact_force_threshold)
     terms = {
-        "r_x": H.r_x(inp.x_bar, inp.x, cfg.beta_x, cfg.r_x_w_all, cfg.r_x_alpha_all, cfg.r_x_alpha_wrist),
-        "r_theta": H.r_theta(inp.q_bar, inp.q, cfg.beta_theta, cfg.r_theta_alpha),
+        "r_x": H.r_x(inp.x_bar, inp.x, cfg.beta_x, cfg.r_x_w_all, cfg.r_x_alpha_all, cfg.r_x_alpha_wrist,
+                     cfg.kernel_as_printed),
+        "r_theta": H.r_theta(inp.q_bar, inp.q, cfg.beta_theta, cfg.r_theta_alpha, cfg.kernel_as_printed),
         "r_c_mask": H.r_c_mask(inp.c_bar, c, inp.c_prev, cfg.c_mask_alpha),
         "r_c_force": H.r_c_force(inp.f_h, inp.c_bar, c, inp.m_o, cfg.beta_c, cfg.force_alpha),
         "r_c_tab": H.r_c_tab(inp.f_h.sum(-1), inp.f_tab, cfg.contact_force_threshold),
         "r_xi": H.r_xi(inp.t_b_target, inp.t_b, inp.t_h_target, inp.t_h, inp.n_success, beta_b=cfg.beta_b,
-                       beta_h=cfg.beta_h, alpha_b=cfg.alpha_b, alpha_h=cfg.alpha_h, alpha_s=cfg.alpha_s),
+                       beta_h=cfg.beta_h, alpha_b=cfg.alpha_b, alpha_h=cfg.alpha_h, alpha_s=cfg.alpha_s,
+                       as_printed=cfg.kernel_as_printed),
         "r_reg": H.r_reg(inp.v_o, inp.t_h_history, dt, cfg.hand_fd_order),
     }
     terms["r_c"] = terms["r_c_mask"] + terms["r_c_force"] + terms["r_c_tab"]

@@ -78,7 +78,7 @@ class BodyPriorEnv(PriorEnv):
     def _task(self, pos, quat, prev_pos, prev_quat):
         b, w, rw = self.bspec.root, self.bspec.wrist, self.rw
         r_xi = r_xi_b(self.target_root, pos[:, b], self.target_wrist, pos[:, w],
-                      rw.beta_b, rw.beta_h, rw.alpha_b, rw.alpha_h)
+                      rw.beta_b, rw.beta_h, rw.alpha_b, rw.alpha_h, rw.kernel_as_printed)
         r_reg = r_reg_b((pos[:, w] - prev_pos[:, w]) / self.dt, rw.v_wrist_ref, rw.r_reg_cap)
         fell = pos[:, b, 2] < self.fall_height
         log = {"/body/r_xi": r_xi.mean(), "/body/r_reg": r_reg.mean(),
