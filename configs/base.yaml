@@ -179,6 +179,9 @@ sim:
   armature: 0.0            # minimum armature per actuated DoF (chosen; MJCF may set its own)
   solver_iterations: 20    # MuJoCo Newton solver iterations (chosen: converges well before 20 here)
   ls_iterations: 10        # MuJoCo line-search iterations (chosen)
+  tolerance: 1.0e-8        # MuJoCo solver tolerance (MuJoCo default); the solver loop runs until every world converges or hits solver_iterations
+  ls_tolerance: 0.01       # MuJoCo line-search tolerance (MuJoCo default)
+  body_self_collision: true   # collisions between non-adjacent humanoid body parts (outside the right hand); false = one negative group
   cone: elliptic           # MuJoCo friction cone: elliptic (true Coulomb cone); needed for impratio > 1 (MuJoCo XML reference, option/impratio: high impratio not recommended with pyramidal). Newton default pyramidal let a grasped cylinder creep out of the hand (tests/test_sim_grasp.py)
   impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/test_sim_grasp.py)
   integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)

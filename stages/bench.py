@@ -103,6 +103,15 @@ def measure(cfg, hum, obj, worlds: int, device: str, steps: int, warmup: int) ->
     _sync(sc.wp_device)
     env_s = time.perf_counter() - t0
     nan, ovf = sc.nan_count, sc.check_overflow()
+    import mujoco_warp as mjw
+
+    bits = sc.overflow_t
+    iter_bits = {k: int(((bits & int(getattr(mjw.OverflowType, k))) != 0).sum().item())
+                 for k in ("ITERATIONS", "LS_ITERATIONS", "CCD", "EPA_HORIZON")}
+    try:
+        contacts_per_world = float(sc.solver.mjw_data.nacon.numpy()[0]) / worlds
+    except Exception:  # noqa: BLE001 - diagnostic only
+        contacts_per_world = None
 
     # raw solver: the same model, solver and states, substeps x solver.step, nothing else
     def raw_substeps():
@@ -137,7 +146,8 @@ def measure(cfg, hum, obj, worlds: int, device: str, steps: int, warmup: int) ->
             "ratio_env_to_raw": round(env_rate / raw_rate, 4),
             "physics_steps_per_s_raw": round(raw_rate * sc.substeps, 1), "timed_policy_steps": steps,
             "build_s": round(build_s, 2), "cuda_graph": sc.graph is not None, "nan_resets": nan,
-            "overflow_worlds": ovf, "iteration_limit_worlds": sc.iteration_limit_count, "njmax": sc.njmax, "nconmax": sc.nconmax,
+            "overflow_worlds": ovf, "iteration_limit_worlds": sc.iteration_limit_count,
+            "accuracy_limit_worlds_by_kind": iter_bits, "contacts_per_world_last_step": contacts_per_world, "njmax": sc.njmax, "nconmax": sc.nconmax,
             "num_actions": sc.num_actions, "bodies_per_world": sc.B_local}
 
 

@@ -142,12 +142,12 @@ class ASE(PPO):
         """New z on reset and when the per-env timer runs out; timers redrawn from randint(min, max)."""
         self.latent_timer -= 1
         resample = (self.latent_timer <= 0) | dones.bool().reshape(-1)
-        n = int(resample.sum())
-        if n:
-            idx = resample.nonzero().squeeze(-1)
-            self.latents[idx] = L.sample_latents(n, self.latents.shape[1], self.device)
-            self.latent_timer[idx] = torch.randint(self.c["latent_steps_min"], self.c["latent_steps_max"] + 1,
-                                                   (n,), device=self.device)
+        # whole-batch draws selected by torch.where: no host synchronisation (issue 19)
+        n = resample.shape[0]
+        fresh = L.sample_latents(n, self.latents.shape[1], self.device)
+        self.latents.copy_(torch.where(resample[:, None], fresh, self.latents))
+        timers = torch.randint(self.c["latent_steps_min"], self.c["latent_steps_max"] + 1, (n,), device=self.device)
+        self.latent_timer.copy_(torch.where(resample, timers.to(self.latent_timer.dtype), self.latent_timer))
 
     # ---- update --------------------------------------------------------------------------
     def _capture_minibatch(self, module, args, kwargs):
@@ -161,7 +161,7 @@ class ASE(PPO):
         mu = self.actor(obs)
         mu_new = self.actor(with_latent(obs, z_new))
         loss = L.diversity_loss(mu, mu_new, z, z_new, self.c["diversity_target"])
-        self._div_sum += loss.item()
+        self._div_sum = self._div_sum + loss.detach()     # a device tensor: read once after the update
         self._div_n += 1
         return self.c["diversity_bonus"] * loss
 
@@ -175,7 +175,7 @@ class ASE(PPO):
             self.optimizer.aux_loss_fn = None
             self._mb_obs = None
         loss_dict.update(self.update_disc_encoder())
-        loss_dict["diversity"] = self._div_sum / max(self._div_n, 1)
+        loss_dict["diversity"] = float(self._div_sum) / max(self._div_n, 1)
         loss_dict["style_reward"] = self.stat_buf[:, 0].mean().item()
         loss_dict["encoder_reward"] = self.stat_buf[:, 1].mean().item()
         return loss_dict
@@ -188,7 +188,8 @@ class ASE(PPO):
         total = agent.shape[0]
         mb = total // self.num_mini_batches
         have_replay = self.replay_buffer.size > 0
-        stats = dict(disc_loss=0.0, grad_penalty=0.0, enc_loss=0.0, disc_acc_demo=0.0, disc_acc_policy=0.0)
+        keys = ("disc_loss", "grad_penalty", "enc_loss", "disc_acc_demo", "disc_acc_policy")
+        acc = torch.zeros(len(keys), device=self.device)   # summed on the device, read once at the end
         n_updates = 0
         self.disc.update_normalization(torch.cat([agent, self.demo_buffer.sample(total)]))
         for _ in range(self.num_learning_epochs):
@@ -214,16 +215,12 @@ class ASE(PPO):
                 if self.is_multi_gpu:
                     reduce_gradients_in_buckets(self.disc.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb)
                 self.disc_optimizer.step()
-                acc_d, acc_p = L.disc_accuracy(logit_demo.detach(), logit_pol.detach())
-                stats["disc_loss"] += bce.item()
-                stats["grad_penalty"] += gp.item()
-                stats["enc_loss"] += enc_loss.item()
-                stats["disc_acc_demo"] += acc_d
-                stats["disc_acc_policy"] += acc_p
+                acc_d, acc_p = L.disc_accuracy_t(logit_demo.detach(), logit_pol.detach())
+                acc += torch.stack([bce.detach(), gp.detach(), enc_loss.detach(), acc_d, acc_p])
                 n_updates += 1
         self.replay_buffer.push(agent)
         self._refresh_demos(total)
-        return {k: v / max(n_updates, 1) for k, v in stats.items()}
+        return dict(zip(keys, (acc / max(n_updates, 1)).tolist()))
 
     # ---- bookkeeping ---------------------------------------------------------------------
     def train_mode(self) -> None:

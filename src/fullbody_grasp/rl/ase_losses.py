@@ -46,9 +46,15 @@ def sum_of_squares(weights: list[torch.Tensor]) -> torch.Tensor:
     return sum(w.pow(2).sum() for w in weights)
 
 
+def disc_accuracy_t(logits_demo: torch.Tensor, logits_policy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Share of demo samples classified demo (logit > 0) and of policy samples classified policy (tensors)."""
+    return (logits_demo > 0).float().mean(), (logits_policy < 0).float().mean()
+
+
 def disc_accuracy(logits_demo: torch.Tensor, logits_policy: torch.Tensor) -> tuple[float, float]:
-    """Share of demo samples classified demo (logit > 0) and of policy samples classified policy."""
-    return (logits_demo > 0).float().mean().item(), (logits_policy < 0).float().mean().item()
+    """``disc_accuracy_t`` as Python floats."""
+    a, b = disc_accuracy_t(logits_demo, logits_policy)
+    return a.item(), b.item()
 
 
 def diversity_loss(mu: torch.Tensor, mu_new: torch.Tensor, z: torch.Tensor, z_new: torch.Tensor,

@@ -168,7 +168,7 @@ class HOIPPO(PPO):
         obs = self._mb_obs
         start, stop = self.tg["target_slice"]
         loss = target_guidance_loss(self.actor(obs)[:, start:stop], obs["targets_gt"], obs["tguid_active"])
-        self._tg_sum += loss.item()
+        self._tg_sum = self._tg_sum + loss.detach()      # a device tensor: read once after the update
         self._tg_n += 1
         return self.tg["weight"] * loss
 
@@ -181,5 +181,5 @@ class HOIPPO(PPO):
         finally:
             self.optimizer.aux_loss_fn = None
             self._mb_obs = None
-        out["target_guidance"] = self._tg_sum / max(self._tg_n, 1)
+        out["target_guidance"] = float(self._tg_sum) / max(self._tg_n, 1)
         return out

@@ -8,6 +8,7 @@ written before training), tensorboard event files (``Loss/style_reward``, ``Loss
 """
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import asdict
 from pathlib import Path
@@ -117,5 +118,13 @@ def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = 
         log.info("already trained to iteration %d of %d", start, total)
         return runner
     runner.current_learning_iteration = start
+    prof_dir = os.environ.get("FBG_PROFILE_DIR")
+    if prof_dir and total - start >= 2:      # issue 19: trace one iteration (after one warm-up)
+        from .profiling import profile_iteration
+
+        profile_iteration(runner, Path(prof_dir), device)
+        start = runner.current_learning_iteration
+        if start >= total:
+            return runner
     runner.learn(total - start)
     return runner

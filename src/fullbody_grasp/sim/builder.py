@@ -36,6 +36,7 @@ log = get_logger("sim.builder")
 # collides with everything except itself (Newton's test_group_pair)
 _GROUP_DEFAULT = 1
 _GROUP_HAND_NO_SELF = -2
+_GROUP_BODY_NO_SELF = -3
 
 
 def short_name(label: str) -> str:
@@ -239,6 +240,12 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
         for s in hand_shapes:
             if b.shape_collision_group[s] != 0:
                 b.shape_collision_group[s] = _GROUP_HAND_NO_SELF
+
+    if not cfg.sim.body_self_collision:     # body parts skip each other; hand vs body and vs object stay on
+        hand_set = set(hand_shapes)
+        for s in humanoid_shapes:
+            if s not in hand_set and b.shape_collision_group[s] != 0:
+                b.shape_collision_group[s] = _GROUP_BODY_NO_SELF
 
     # table: a box on a body welded to the world (mocap body in MuJoCo)
     hx, hy, hz = table_half_extents(cfg, Path(object_dir))

@@ -92,6 +92,7 @@ class Scene:
             self.solver = newton.solvers.SolverMuJoCo(
                 m, njmax=self.njmax, nconmax=self.nconmax, iterations=cfg.sim.solver_iterations,
                 ls_iterations=cfg.sim.ls_iterations, cone=cfg.sim.cone, impratio=cfg.sim.impratio,
+                tolerance=cfg.sim.tolerance, ls_tolerance=cfg.sim.ls_tolerance,
                 integrator=cfg.sim.integrator,
                 enable_multiccd=cfg.sim.enable_multiccd)
             self.state_0, self.state_1 = m.state(), m.state()
@@ -345,8 +346,8 @@ class Scene:
         q.copy_(torch.where(bad[:, None], self.snap_q, q))
         qd.copy_(torch.where(bad[:, None], self.snap_qd, qd))
         self.target_q.copy_(torch.where(bad[:, None], self.snap_q, self.target_q))
-        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):
-            f.mul_((~bad).view(-1, *([1] * (f.dim() - 1))).to(f.dtype))
+        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):   # where, not mul: NaN * 0
+            f.copy_(torch.where(bad.view(-1, *([1] * (f.dim() - 1))), torch.zeros((), device=f.device), f))
         self._solver_reset(bad)
         self._fk(bad)
 
@@ -365,38 +366,26 @@ class Scene:
 
     def reset(self, mask: Optional[torch.Tensor] = None, root_pose=None, joint_q=None, joint_qd=None,
               object_pose=None, table_pose=None, root_vel=None, object_vel=None) -> None:
-        """Reset the masked worlds (None = all); unspecified quantities go to the model defaults."""
+        """Reset the masked worlds (None = all); unspecified quantities go to the model defaults.
+
+        Inputs given per world (W rows) or once (1-D) take a path without host synchronisation
+        (whole-batch ``torch.where``); inputs of M = masked-count rows select the masked rows first.
+        """
         if mask is None:
             mask = torch.ones(self.W, dtype=torch.bool, device=self.device)
         mask = torch.as_tensor(mask, device=self.device).bool()
+        given = dict(root_pose=root_pose, joint_q=joint_q, joint_qd=joint_qd, object_pose=object_pose,
+                     table_pose=table_pose, root_vel=root_vel, object_vel=object_vel)
+        if all(v is None or torch.as_tensor(v).dim() == 1 or torch.as_tensor(v).shape[0] == self.W
+               for v in given.values()):
+            self._reset_where(mask, **given)
+            return
         idx = mask.nonzero().squeeze(1)
         q = self.default_q[idx].clone()
         qd = self.default_qd[idx].clone()
-        A = self.num_actions
-        if root_pose is not None:
-            if self.root_q is None:
-                raise ValueError("hand_only scene has a fixed hand: root_pose is not settable")
-            q[:, self.root_q:self.root_q + 7] = self._select(root_pose, mask, idx, 7)
-        if joint_q is not None:
-            q[:, self.act_q] = self._select(joint_q, mask, idx, A)
-        if joint_qd is not None:
-            qd[:, self.act_d] = self._select(joint_qd, mask, idx, A)
-        if root_vel is not None and self.root_q is not None:
-            qd[:, 0:6] = self._select(root_vel, mask, idx, 6)
-        if object_pose is not None:
-            q[:, self.obj_q:self.obj_q + 7] = self._select(object_pose, mask, idx, 7)
-        if object_vel is not None:
-            qd[:, self.obj_d:self.obj_d + 6] = self._select(object_vel, mask, idx, 6)
-        # normalise quaternions
-        for s in ([self.root_q] if self.root_q is not None else []) + [self.obj_q]:
-            qq = q[:, s + 3:s + 7]
-            q[:, s + 3:s + 7] = qq / qq.norm(dim=1, keepdim=True).clamp_min(1e-12)
+        self._fill(q, qd, lambda x, w: self._select(x, mask, idx, w), **given)
         if table_pose is not None:
-            tp = self._select(table_pose, mask, idx, 7)
-            hz = self.info.table_half_extents[2]
-            quat = tp[:, 3:7] / tp[:, 3:7].norm(dim=1, keepdim=True)
-            down = _quat_rotate(quat, torch.tensor([0.0, 0.0, -hz], device=self.device).expand(len(idx), 3))
-            self.joint_X_p[idx, self.info.table_joint] = torch.cat([tp[:, :3] + down, quat], 1)
+            self.joint_X_p[idx, self.info.table_joint] = self._table_X(self._select(table_pose, mask, idx, 7))
         self.jq[idx] = q
         self.jqd[idx] = qd
         self.target_q[idx] = q
@@ -405,6 +394,62 @@ class Scene:
         for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):
             f[idx] = 0.0
         self.last_reset_by_guard[idx] = False
+        self._solver_reset(mask)
+        self._fk(mask)
+
+    def _fill(self, q, qd, sel, root_pose=None, joint_q=None, joint_qd=None, object_pose=None, table_pose=None,
+              root_vel=None, object_vel=None) -> None:
+        """Write the given quantities into joint-coordinate rows q / qd (``sel(x, width)`` shapes them)."""
+        A = self.num_actions
+        if root_pose is not None:
+            if self.root_q is None:
+                raise ValueError("hand_only scene has a fixed hand: root_pose is not settable")
+            q[:, self.root_q:self.root_q + 7] = sel(root_pose, 7)
+        if joint_q is not None:
+            q[:, self.act_q] = sel(joint_q, A)
+        if joint_qd is not None:
+            qd[:, self.act_d] = sel(joint_qd, A)
+        if root_vel is not None and self.root_q is not None:
+            qd[:, 0:6] = sel(root_vel, 6)
+        if object_pose is not None:
+            q[:, self.obj_q:self.obj_q + 7] = sel(object_pose, 7)
+        if object_vel is not None:
+            qd[:, self.obj_d:self.obj_d + 6] = sel(object_vel, 6)
+        for s in ([self.root_q] if self.root_q is not None else []) + [self.obj_q]:   # normalise quaternions
+            qq = q[:, s + 3:s + 7]
+            q[:, s + 3:s + 7] = qq / qq.norm(dim=1, keepdim=True).clamp_min(1e-12)
+
+    def _table_X(self, tp: torch.Tensor) -> torch.Tensor:
+        """Table-top-centre poses (n, 7) -> the weld joint's parent transforms (box centre below the top)."""
+        hz = self.info.table_half_extents[2]
+        quat = tp[:, 3:7] / tp[:, 3:7].norm(dim=1, keepdim=True)
+        down = _quat_rotate(quat, torch.tensor([0.0, 0.0, -hz], device=self.device).expand(tp.shape[0], 3))
+        return torch.cat([tp[:, :3] + down, quat], 1)
+
+    def _full_rows(self, x, width):
+        x = torch.as_tensor(x, dtype=torch.float32, device=self.device)
+        if x.shape[-1] != width:
+            raise ValueError(f"expected last dimension {width}, got shape {tuple(x.shape)}")
+        return x.expand(self.W, width) if x.dim() == 1 else x
+
+    def _reset_where(self, mask: torch.Tensor, table_pose=None, **given) -> None:
+        """``reset`` without host synchronisation: whole-batch writes selected by ``mask``."""
+        q = self.default_q.clone()
+        qd = self.default_qd.clone()
+        self._fill(q, qd, self._full_rows, **given)
+        m = mask[:, None]
+        if table_pose is not None:
+            tj = self.info.table_joint
+            self.joint_X_p[:, tj] = torch.where(m, self._table_X(self._full_rows(table_pose, 7)), self.joint_X_p[:, tj])
+        self.jq.copy_(torch.where(m, q, self.jq))
+        self.jqd.copy_(torch.where(m, qd, self.jqd))
+        self.target_q.copy_(torch.where(m, q, self.target_q))
+        self.snap_q.copy_(torch.where(m, q, self.snap_q))
+        self.snap_qd.copy_(torch.where(m, qd, self.snap_qd))
+        keep = ~mask
+        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):   # where, not mul: NaN * 0
+            f.copy_(torch.where(keep.view(-1, *([1] * (f.dim() - 1))), f, torch.zeros((), device=f.device)))
+        self.last_reset_by_guard &= keep
         self._solver_reset(mask)
         self._fk(mask)
 
