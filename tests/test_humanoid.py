@@ -9,7 +9,7 @@ from fullbody_grasp.bodymodel.skeleton import JOINT_INDEX as JI
 from fullbody_grasp.config import load_config
 from fullbody_grasp.humanoid.bodies import RigidBody, capsule_radius
 from fullbody_grasp.humanoid.build import build_humanoid
-from fullbody_grasp.humanoid.gains import natural_frequency_gains, subtree_inertia_about
+from fullbody_grasp.humanoid.gains import gravity_gains, natural_frequency_gains, subtree_inertia_about, subtree_load
 from fullbody_grasp.humanoid.limits import euler_from_axis_angle, limits_from_poses
 from fullbody_grasp.humanoid.mapping import PoseMapping
 
@@ -97,6 +97,14 @@ def test_gain_formulas():
     bodies = [mk([0, 0, 0], 5.0, -1), mk([1, 0, 0], 1.0, 0), mk([2, 0, 0], 2.0, 1)]
     I = subtree_inertia_about(bodies, 1, np.zeros(3))
     assert I[1, 1] == pytest.approx(9.0) and I[0, 0] == pytest.approx(0.0)
+    # gravity rule: subtree of body 1 = 3 kg, com at x = 5/3 m, i.e. 2/3 m from body 1's joint
+    m, r = subtree_load(bodies, 1)
+    assert (m, r) == pytest.approx((3.0, 2.0 / 3.0))
+    kp, kd = gravity_gains(9.0, 1.0, m, r, 0.01, 1.0, 1.0)      # M g r / sag = 1962 > I w^2 = 10
+    assert kp == pytest.approx(3.0 * 9.81 * (2.0 / 3.0) / 0.01) and kd == pytest.approx(2.0 * np.sqrt(kp * 10.0))
+    assert gravity_gains(9.0, 1.0, m, r, 0.01, 100.0, 1.0)[0] == pytest.approx(1e5)   # the w floor
+    with pytest.raises(ValueError, match="pd_sag_rad"):
+        gravity_gains(9.0, 1.0, m, r, 0.0, 1.0, 1.0)
 
 
 def test_capsule_radius_inverts_volume():
