@@ -216,6 +216,7 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
 
     # PD gains per actuated DoF
     from newton import JointTargetMode, JointType
+    no_armature = []
     for j in info.humanoid_joints:
         if int(b.joint_type[j]) == int(JointType.FREE):
             continue
@@ -225,14 +226,24 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
         jname = short_name(b.joint_label[j])
         for k in range(ndof):
             d = dstart + k
-            if b.joint_target_ke[d] == 0.0:
+            if b.joint_target_ke[d] == 0.0:   # an MJCF without actuators (test rigs): fixed gains
                 b.joint_target_ke[d] = cfg.humanoid.kp_hand if hand else cfg.humanoid.kp_body
                 b.joint_target_kd[d] = cfg.humanoid.kd_hand if hand else cfg.humanoid.kd_body
+                # ... and the humanoid's armature: gram-light phalanges under a position gain
+                # without armature launch what they touch (docs/decisions.md, "Contact stability")
+                b.joint_armature[d] = max(b.joint_armature[d],
+                                          cfg.humanoid.armature_hand if hand else cfg.humanoid.armature_body)
             b.joint_target_mode[d] = int(JointTargetMode.POSITION)
             b.joint_armature[d] = max(b.joint_armature[d], cfg.sim.armature)
+            if b.joint_target_ke[d] > 0.0 and b.joint_armature[d] <= 0.0:
+                no_armature.append(f"{jname}:{k}")
             info.act_dof_names.append(f"{jname}:{k}")
             info.act_is_hand.append(hand)
 
+    if no_armature:
+        log.warning("%d DoF with a PD gain and no armature (%s, ...): light bodies under a position gain are "
+                    "unstable at %d Hz; set armature in the MJCF, humanoid.armature_* or sim.armature",
+                    len(no_armature), no_armature[0], cfg.sim.sim_hz)
     hand_shapes = [s for s in range(s0, b.shape_count) if b.shape_body[s] in set(info.hand_bodies)]
     humanoid_shapes = list(range(s0, b.shape_count))
     if not (hand_only and cfg.sim.hand_prior_self_collision):

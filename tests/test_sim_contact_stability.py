@@ -1,0 +1,139 @@
+"""Fingers pressing an object with full PD effort create no energy (issue 18, contact instability).
+
+Cause found: hinges of gram-light phalanges (2-10 g, joint-space inertia ~1e-6 kg m^2) under a
+position gain with no armature: h sqrt(kp / I) at 120 Hz is ~40 for kp = 20, far beyond the
+explicit stability bound of the position term; on contact the finger overshoots into the object
+and the solver pushes it out with the excess, which launched a 0.5 kg box at 86 m/s on the stick
+rig of tests/test_hoi_env.py (MJCF without actuators: fixed gains, sim.armature 0). Fix: every
+actuated DoF gets the humanoid's armature (``humanoid.armature_hand/body``; the built humanoid's
+MJCF already carries it). Contact settings (cone, impratio, solver iterations) are unchanged.
+
+Two rigs, root pinned, a free box resting on the table (the humanoid does not collide with the
+table), fingers driven to their upper limits (full effort) for 1 s: the stick rig (fixed gains;
+box overlapping the fingers by 4 mm as in the HOI test; every finger hinge) and the built SMPL-X
+humanoid (every flexion hinge; box 1.5 cm below the fingers, the shoulder driven a further 0.3 rad
+down so the arm presses the hand into it). The box must stay slow and in place
+and the hand must not fly off; the hand must have touched the box (so the test cannot pass by
+missing it). A control run of the stick rig with armature 0 must launch the box (the bug).
+"""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from fullbody_grasp.config import load_config
+from fullbody_grasp.sim.testing import primitive_object
+
+from test_humanoid_hold import REACH, hinge_names, pin_root
+
+torch.set_num_threads(1)
+BOX = 0.1
+STEPS = 30                    # policy steps, 1 s
+FINGERS = ("index", "middle", "ring", "pinky", "thumb")
+
+
+def _is_finger(h):
+    return any(f in h for f in FINGERS)
+
+
+def _closing(sc, hinges, flexion_only):
+    """(A,) bool: the DoF driven to their upper limit (finger hinges, not the wrist; with
+    ``flexion_only`` just the flexion hinges: z closes the right fingers, x turns the thumb in)."""
+    def closes(h):
+        body, axis = h.rsplit("_", 1)
+        digit = body.removeprefix("right_").rstrip("0123456789")
+        if digit not in FINGERS:
+            return False
+        return not flexion_only or axis == ("x" if digit == "thumb" else "z")
+    return torch.tensor([closes(h) for h in hinges])
+
+
+def _press(sc, start, goal, close, overlap=0.004):
+    """Reset to ``start``; box under the fingers (top ``overlap`` above the lowest finger body
+    origin minus 8 mm), the table under the box; PD targets ``goal`` (body) and the flexion
+    limits (fingers)."""
+    sc.reset(joint_q=start)
+    st = sc.state()
+    fing = [i for i, n in enumerate(sc.body_names) if _is_finger(n)]
+    fp = st["body_pos"][0, fing]
+    centre = fp.mean(0).clone()
+    centre[2] = fp[:, 2].min() - 0.008 + overlap - BOX / 2
+    q0 = torch.tensor([0.0, 0.0, 0.0, 1.0])
+    sc.reset(joint_q=start, object_pose=torch.cat([centre, q0]).expand(sc.W, 7),
+             table_pose=torch.cat([centre - torch.tensor([0.0, 0.0, BOX / 2]), q0]).expand(sc.W, 7))
+    hand = [i for i, n in enumerate(sc.body_names) if _is_finger(n) or n == "right_wrist"]
+    p0 = sc.state()["object_pos"].clone()
+    v_obj, v_hand, touched = [], [], 0.0
+    for _ in range(STEPS):
+        theta = sc.state()["joint_q"]
+        full = goal.clone()
+        full[:, close] = sc.limit_upper[close]          # fingers: close all the way
+        a = torch.where(sc.is_hand, full - theta, full - sc.limit_centre) / sc.k_s
+        sc.jq[:, sc.root_q:sc.root_q + 7] = sc.snap_q[:, sc.root_q:sc.root_q + 7]
+        sc.jqd[:, :6] = 0.0
+        sc.step(a)
+        s = sc.state()
+        v_obj.append(float(s["object_lin_vel"].norm(dim=1).max()))
+        v_hand.append(float(s["body_lin_vel"][:, hand].norm(dim=2).max()))
+        touched = max(touched, float(s["contact_hand_object"].norm(dim=2).sum(1).max()))
+    moved = float((sc.state()["object_pos"] - p0).norm(dim=1).max())
+    return dict(v_obj=max(v_obj), v_hand=max(v_hand), moved=moved, touched=touched, nan=int(sc.nan_count))
+
+
+def _stick_scene(tmp_path, cfg):
+    from fullbody_grasp.sim import Scene
+    from fullbody_grasp.tasks.envs.testing import stick_humanoid_mjcf
+
+    primitive_object(tmp_path / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
+    stick = stick_humanoid_mjcf(tmp_path / "stick" / "humanoid.xml")
+    sc = Scene(cfg, stick.parent, tmp_path / "objects" / "box", 1, "cpu")
+    pin_root(sc)
+    return sc
+
+
+def test_stick_rig_press_creates_no_energy(tmp_path):
+    cfg = load_config("smoke")
+    sc = _stick_scene(tmp_path, cfg)
+    q = sc.state()["joint_q"].clone()
+    r = _press(sc, q, q, _closing(sc, hinge_names(sc.dof_names), flexion_only=False))
+    print("stick rig, armature from humanoid config:", r)
+    assert r["nan"] == 0 and r["touched"] > 0.1
+    assert r["v_obj"] < 1.0 and r["v_hand"] < 2.0 and r["moved"] < 0.05, r
+
+
+def test_stick_rig_without_armature_launches_the_box(tmp_path):
+    """Control: the cause reproduced (armature 0) must launch the box."""
+    cfg = load_config("smoke")
+    cfg.humanoid = dataclasses.replace(cfg.humanoid, armature_hand=0.0, armature_body=0.0)
+    sc = _stick_scene(tmp_path, cfg)
+    q = sc.state()["joint_q"].clone()
+    r = _press(sc, q, q, _closing(sc, hinge_names(sc.dof_names), flexion_only=False))
+    print("stick rig, armature 0:", r)
+    assert r["v_obj"] > 5.0 or r["nan"] > 0, r
+
+
+def test_humanoid_hand_press_creates_no_energy(tmp_path):
+    from fullbody_grasp.bodymodel.synthetic import write_synthetic_smplx
+    from fullbody_grasp.humanoid.build import build_humanoid
+    from fullbody_grasp.sim import Scene
+
+    cfg = load_config("smoke")
+    model_file = write_synthetic_smplx(tmp_path / "SMPLX_NEUTRAL.npz", seed=0)
+    summary = build_humanoid(model_file, cfg.humanoid, tmp_path / "humanoid")
+    (tmp_path / "humanoid" / "summary.json").write_text(json.dumps(summary))
+    primitive_object(tmp_path / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
+    sc = Scene(cfg, tmp_path / "humanoid", tmp_path / "objects" / "box", 1, "cpu")
+    pin_root(sc)
+    hinges = hinge_names(sc.dof_names)
+    goal = torch.zeros(1, len(hinges))
+    for k, v in REACH.items():
+        goal[0, hinges.index(k)] = v
+    press = goal.clone()
+    press[0, hinges.index("right_shoulder_z")] += 0.3           # push the hand down into the box
+    press.clamp_(max=torch.tensor([summary["limits"][h][1] for h in hinges]))
+    r = _press(sc, goal, press, _closing(sc, hinges, flexion_only=True), overlap=-0.015)          # no initial overlap: the arm brings the hand down
+    print("SMPL-X humanoid:", r)
+    assert r["nan"] == 0 and r["touched"] > 0.1
+    assert r["v_obj"] < 1.0 and r["v_hand"] < 2.0 and r["moved"] < 0.05, r
