@@ -140,3 +140,41 @@ def test_no_contact_and_nan():
     s.transl[2, 1] = np.nan
     with pytest.raises(ValueError, match="'transl' holds NaN"):
         validate_sequence(s)
+
+
+def test_object_pose_follows_grab_row_vector_convention(tmp_path):
+    """SPEC decision 9: a GRAB file's object vertices are ``v @ R + t`` (row vectors, GRAB's
+    tools/objectmodel.py). The object pose of the file is written here by the test itself (not by
+    our writer); the reader's world vertices must match v @ R + t to < 1 mm, and differ from the
+    column-vector reading R v + t (the old bug) by far more."""
+    from scipy.spatial.transform import Rotation
+
+    s = fake_sequence(T=5, seed=3)
+    p = write_sequence(s, tmp_path)
+    with np.load(p, allow_pickle=True) as z:
+        d = {k: z[k] for k in z.files}
+    r = np.random.default_rng(7)
+    aa = Rotation.random(5, random_state=11).as_rotvec().astype(np.float32)   # large rotations
+    t = r.normal(size=(5, 3)).astype(np.float32)
+    obj = d["object"].item()
+    obj["params"] = {"transl": t, "global_orient": aa}
+    tab = d["table"].item()
+    tab["params"] = {"transl": t[::-1].copy(), "global_orient": aa[::-1].copy()}
+    d["object"], d["table"] = np.array(obj, dtype=object), np.array(tab, dtype=object)
+    np.savez_compressed(p, **d)
+
+    seq = read_sequence(p, tmp_path)
+    v = np.asarray(s.object_vertices, np.float64)
+    R = Rotation.from_rotvec(aa).as_matrix()
+    expect = np.einsum("nj,tjk->tnk", v, R) + t[:, None]                      # v @ R + t
+    got = seq.object_vertices_world()
+    assert np.abs(got - expect).max() < 1e-3
+    wrong = np.einsum("tij,nj->tni", R, v) + t[:, None]                       # R v + t
+    assert np.abs(wrong - expect).max() > 0.02
+    vt = np.asarray(s.table_vertices, np.float64)
+    expect_t = np.einsum("nj,tjk->tnk", vt, R[::-1]) + t[::-1, None]
+    assert np.abs(seq.table_vertices_world() - expect_t).max() < 1e-3
+    # and our writer writes the same convention back
+    p2 = write_sequence(seq, tmp_path / "again")
+    with np.load(p2, allow_pickle=True) as z:
+        np.testing.assert_allclose(z["object"].item()["params"]["global_orient"], aa, atol=1e-6)

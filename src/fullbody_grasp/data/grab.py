@@ -12,8 +12,16 @@ The on-disk layout (GRAB, Taheri et al. 2020; ``docs/data_format.md`` section "d
 Every key of a sequence ``.npz`` is a 0-d object array (``npz[k].item()``): ``gender``,
 ``sbj_id``, ``obj_name``, ``motion_intent``, ``framerate``, ``n_frames``, ``n_comps`` and the
 dicts ``body``, ``lhand``, ``rhand``, ``object``, ``table``, ``contact``. Mesh entries hold paths
-relative to ``grab_root``. World frame: z up, floor at z = 0; an object vertex in the world is
-``v @ R(global_orient)^T + transl``.
+relative to ``grab_root``. World frame: z up, floor at z = 0.
+
+Object and table poses (SPEC decision 9; this is the one place the convention is converted).
+GRAB's files follow GRAB's object model (``tools/objectmodel.py``: ``v_template @ R + transl``
+with row vectors), so a file's ``object.params.global_orient`` R_f places a vertex at
+``v @ R_f + t`` = ``R_f^T v + t`` (column vectors). ``GrabSequence`` holds the column-vector
+rotation R = R_f^T (axis-angle ``-global_orient``), so everything downstream (preprocessing, the
+simulator, the metrics) uses ``R v + t``. ``object_orient_from_file`` (the reader) and
+``object_orient_to_file`` (the writer, also used for the synthetic stand-in) convert; the table
+follows the same convention.
 
 Hand poses. GRAB stores each hand as ``n_comps`` (24) PCA coefficients of the SMPL-X/MANO hand
 space, and ``body.params.fullpose`` (T, 165) with the hand *mean* already added. ``GrabSequence``
@@ -71,7 +79,7 @@ class GrabSequence:
     expression: np.ndarray            # (T, 10)
     vtemp: np.ndarray                 # (10475, 3) subject template (GRAB's body.vtemp)
     object_transl: np.ndarray         # (T, 3)
-    object_global_orient: np.ndarray  # (T, 3) axis-angle
+    object_global_orient: np.ndarray  # (T, 3) axis-angle of R, world = R v + t (the file stores R^T, see above)
     object_vertices: np.ndarray       # (N, 3) object mesh in its own frame
     object_faces: np.ndarray          # (F, 3)
     table_transl: np.ndarray          # (T, 3)
@@ -108,11 +116,22 @@ class GrabSequence:
                 "expression": self.expression}
 
     def object_vertices_world(self, frames=slice(None)) -> np.ndarray:
-        """Object vertices in the world, ``v @ R^T + t`` per frame: (T', N, 3)."""
+        """Object vertices in the world, ``R v + t`` per frame (= GRAB's ``v @ R_f + t``): (T', N, 3)."""
         return rigid_transform(self.object_vertices, self.object_global_orient[frames], self.object_transl[frames])
 
     def table_vertices_world(self, frames=slice(None)) -> np.ndarray:
         return rigid_transform(self.table_vertices, self.table_global_orient[frames], self.table_transl[frames])
+
+
+def object_orient_from_file(aa_file: np.ndarray) -> np.ndarray:
+    """GRAB file ``global_orient`` (row vectors: world = v @ R_f + t) -> axis-angle of the
+    column-vector rotation R = R_f^T (world = R v + t). Axis-angle of R^T is minus that of R."""
+    return (-np.asarray(aa_file)).astype(np.asarray(aa_file).dtype)
+
+
+def object_orient_to_file(aa: np.ndarray) -> np.ndarray:
+    """Inverse of ``object_orient_from_file`` (the writer)."""
+    return object_orient_from_file(aa)
 
 
 def rigid_transform(verts: np.ndarray, aa: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -275,10 +294,10 @@ def read_sequence(npz_path, grab_root, model_path=None) -> GrabSequence:
         body_pose=p["body_pose"], jaw_pose=p["jaw_pose"], leye_pose=p["leye_pose"], reye_pose=p["reye_pose"],
         left_hand_pose=lh, right_hand_pose=rh, expression=expression, vtemp=vt_v,
         object_transl=_arr(op, "transl", f, "object.params.", (3,), T),
-        object_global_orient=_arr(op, "global_orient", f, "object.params.", (3,), T),
+        object_global_orient=object_orient_from_file(_arr(op, "global_orient", f, "object.params.", (3,), T)),
         object_vertices=ov, object_faces=of,
         table_transl=_arr(tp, "transl", f, "table.params.", (3,), T),
-        table_global_orient=_arr(tp, "global_orient", f, "table.params.", (3,), T),
+        table_global_orient=object_orient_from_file(_arr(tp, "global_orient", f, "table.params.", (3,), T)),
         table_vertices=tv, table_faces=tf, contact_body=cb, contact_object=co, betas=betas,
         name=f.stem, path=f, n_comps=n_comps, left_hand_pca=pca_l, right_hand_pca=pca_r, vtemp_faces=vt_f,
         extras={k: d[k] for k in ("lhand", "rhand") if k in d})
@@ -390,9 +409,10 @@ def write_sequence(seq: GrabSequence, grab_root, model_path=None, hand_faces=Non
         motion_intent=_obj(seq.intent), framerate=_obj(float(seq.framerate)), n_frames=_obj(int(T)),
         n_comps=_obj(int(seq.n_comps)), body=_obj(body), lhand=_obj(hands["lhand"]), rhand=_obj(hands["rhand"]),
         object=_obj({"params": {"transl": f32(seq.object_transl),
-                                                 "global_orient": f32(seq.object_global_orient)},
+                                                 "global_orient": f32(object_orient_to_file(seq.object_global_orient))},
                                       "object_mesh": obj_rel}),
-        table=_obj({"params": {"transl": f32(seq.table_transl), "global_orient": f32(seq.table_global_orient)},
+        table=_obj({"params": {"transl": f32(seq.table_transl),
+                               "global_orient": f32(object_orient_to_file(seq.table_global_orient))},
                     "table_mesh": table_rel}),
         contact=_obj({"body": np.asarray(seq.contact_body, np.int32),
                       "object": np.asarray(seq.contact_object, np.int32)}))

@@ -377,6 +377,8 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
         body_pose=fullpose[:, 3:66].astype(np.float32), jaw_pose=jid, leye_pose=jid.copy(), reye_pose=jid.copy(),
         left_hand_pose=fullpose[:, 75:120].astype(np.float32), right_hand_pose=fullpose[:, 120:165].astype(np.float32),
         expression=np.zeros((T, 10), np.float32), vtemp=subj.vtemp, vtemp_faces=buf["faces"],
+        # object pose: obj_R is the column-vector rotation (world = obj_R v + t), GrabSequence's
+        # convention; grab.write_sequence stores GRAB's row-vector R^T in the file (SPEC decision 9)
         object_transl=obj_t.astype(np.float32), object_global_orient=_rotvec(obj_R).astype(np.float32),
         object_vertices=np.asarray(ov, np.float32), object_faces=np.asarray(mesh.faces, np.int64),
         table_transl=np.repeat(scene.table_pos[None], T, 0).astype(np.float32),
