@@ -164,3 +164,18 @@ def test_face_index_out_of_range(tmp_path):
     np.savez(tmp_path / "m.npz", **_fake(f=f))
     with pytest.raises(ValueError, match="key 'f'"):
         validate_model_file(tmp_path / "m.npz")
+
+
+def test_constructor_builds_absolute_hands_by_default(model_dir, arrays):
+    """Issue 18: the one constructor adds no hand mean (poses are absolute everywhere); smplx's
+    own default would put the file's mean on top of a zero (flat) hand pose."""
+    import torch
+
+    assert np.abs(arrays["hands_meanr"]).max() > 0.05          # the file has a hand mean to add
+    default = create_body_model(model_dir)
+    z = dict(right_hand_pose=torch.zeros(1, 45), left_hand_pose=torch.zeros(1, 45))
+    flat = create_body_model(model_dir, flat_hand_mean=True)(**z).joints[0, 40:55]
+    with_mean = create_body_model(model_dir, flat_hand_mean=False)(**z).joints[0, 40:55]
+    got = default(**z).joints[0, 40:55]
+    assert torch.allclose(got, flat, atol=1e-6)
+    assert (with_mean - flat).norm(dim=1).max() > 0.005         # > 5 mm: the error it avoids

@@ -4,7 +4,11 @@
 "SMPL-X model file"): every required key, its shape and that the file is a readable npz, and
 raises an error that names the file, the key and the fix. ``create_body_model`` is the one place
 the project builds an ``smplx.SMPLX`` (``use_pca=False``: hand poses are 45 axis-angle values per
-hand; ``flat_hand_mean`` as smplx, default False: smplx adds the file's hand mean to the pose).
+hand; ``flat_hand_mean=True`` by default: every hand pose in this project is absolute (GRAB's
+``fullpose``, ``GrabSequence``, ``data.Clip``, the simulator's joint mapping, the baseline format),
+and smplx's own default (False) would add the file's hand mean, ~0.15 rad per finger joint, on top:
+hand joints 15 mm off and penetration inflated (issue 18). Pass ``flat_hand_mean=False`` only for
+poses stored relative to the mean).
 """
 from __future__ import annotations
 
@@ -90,12 +94,13 @@ def resolve_model_dir(cfg, synthetic_dir: Optional[Path] = None) -> tuple[Path, 
 def create_body_model(model_dir: Path | str, batch_size: int = 1, device: str = "cpu", **kw):
     """An ``smplx.SMPLX`` from a model folder or file (validated first), on ``device``.
 
-    Extra keyword arguments go to ``smplx.create`` (e.g. ``num_betas``, ``flat_hand_mean``,
-    ``v_template``); ``use_pca`` defaults to False."""
+    Extra keyword arguments go to ``smplx.create`` (e.g. ``num_betas``, ``v_template``);
+    ``use_pca`` defaults to False and ``flat_hand_mean`` to True (absolute hand poses, see above)."""
     import smplx
 
     path = validate_model_file(model_dir)
     kw.setdefault("use_pca", False)
+    kw.setdefault("flat_hand_mean", True)
     kw.setdefault("num_betas", 10)
     model = smplx.create(str(path), model_type="smplx", ext="npz", gender="neutral",
                          batch_size=batch_size, **kw)

@@ -46,11 +46,12 @@ def fk_joints(local_R: torch.Tensor, J_rest: torch.Tensor, parents, transl: torc
 
 @lru_cache(maxsize=2)
 def load_smplx_buffers(model_file: str) -> dict:
-    """The arrays smplx's ``lbs`` needs, read once through ``smplx.create`` (flat hand mean)."""
-    import smplx
+    """The arrays smplx's ``lbs`` needs, read once through the project's constructor
+    (``bodymodel.model.create_body_model``: absolute hands, flat hand mean)."""
+    from ..bodymodel.model import create_body_model
 
-    m = smplx.create(str(model_file), model_type="smplx", ext="npz", use_pca=False, flat_hand_mean=True,
-                     num_betas=10, num_expression_coeffs=10, batch_size=1)
+    m = create_body_model(model_file, batch_size=1, use_pca=False, flat_hand_mean=True,
+                          num_betas=10, num_expression_coeffs=10)
     return {"v_template": m.v_template.detach().clone(), "shapedirs": m.shapedirs.detach().clone(),
             "expr_dirs": m.expr_dirs.detach().clone(), "posedirs": m.posedirs.detach().clone(),
             "J_regressor": m.J_regressor.detach().clone(), "parents": m.parents.detach().clone(),

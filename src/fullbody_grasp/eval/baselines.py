@@ -8,7 +8,7 @@ code, and never print a number we did not compute. Their outputs go in (docs/bas
 one file per test clip, plain arrays (``np.savez``; no pickles), T frames:
 
     transl (T,3)  global_orient (T,3)  body_pose (T,63)  right_hand_pose (T,45)   SMPL-X, axis-angle,
-    left_hand_pose (T,45)                                                           full (not PCA) hands
+    left_hand_pose (T,45)                                                           full (not PCA) hands, absolute (no hand mean added: flat_hand_mean=True)
     object_transl (T,3)  object_global_orient (T,3)    object pose: world = v @ R^T + t
     object_name ()  str        the object's name in our dataset (its mesh comes from there)
     fps ()  float              frame rate of the sequence
