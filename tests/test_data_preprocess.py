@@ -151,3 +151,38 @@ def test_refinement_pushes_finger_out_of_box():
     assert after["contact_distance_m"] < 0.005 + 0.002     # the tip stays at the surface
     assert trace[-1] < trace[0]
     assert 0.1 < float(pose) < 0.4                         # moved up, not flung away
+
+
+def test_refinement_never_returns_a_worse_reference():
+    """Issue 18: a grasp that starts in contact (target vertex 1.6 mm above the box, the tip 3 mm
+    inside) and weights that only push out: the raw refinement lifts the finger and moves the
+    target away from the surface; the guard keeps the input pose and its metrics."""
+    from fullbody_grasp.data.preprocess_refine import keep_if_not_better, no_worse
+
+    box = _box()
+    pts, nrm = sample_surface(box.vertices, box.faces, 4000, seed=0)
+    pose0 = torch.tensor([[0.232]])
+    target = torch.zeros(1, 11)
+    target[0, 8] = 1
+    w = RefineWeights(contact=0.0, penetration=30.0, pose=0.0, threshold_m=0.005, iterations=50, lr=0.03)
+    m = lambda p: surface_metrics(_finger(p)[0].numpy(), box.vertices, box.faces, [8], 0.005)  # noqa: E731
+    before = m(pose0)
+    assert before["contact_ratio"] == 1.0 and before["contact_distance_m"] < 0.002   # starts in contact
+    raw, _ = refine_hand_pose(_finger, pose0, pts[None], nrm[None], target, w)
+    after = m(raw)
+    assert after["contact_distance_m"] > before["contact_distance_m"] + 0.001         # the raw result is worse
+    assert not no_worse(before, after)
+    pose, metrics, kept = keep_if_not_better(pose0.numpy(), raw.numpy(), [before], [after])
+    assert kept.tolist() == [True]
+    np.testing.assert_array_equal(pose, pose0.numpy())
+    assert metrics[0] == before
+    # a refinement that helps is kept (the penetrating tip of test_refinement_pushes_finger_out_of_box)
+    good0 = torch.tensor([[0.4]])
+    t2 = torch.zeros(1, 11)
+    t2[0, -1] = 1
+    w2 = RefineWeights(contact=10, penetration=10, pose=1, threshold_m=0.005, iterations=60, lr=0.01)
+    good, _ = refine_hand_pose(_finger, good0, pts[None], nrm[None], t2, w2)
+    b2 = surface_metrics(_finger(good0)[0].numpy(), box.vertices, box.faces, [10], 0.005)
+    a2 = surface_metrics(_finger(good)[0].numpy(), box.vertices, box.faces, [10], 0.005)
+    pose2, _, kept2 = keep_if_not_better(good0.numpy(), good.numpy(), [b2], [a2])
+    assert kept2.tolist() == [False] and np.allclose(pose2, good.numpy())

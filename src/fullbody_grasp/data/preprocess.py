@@ -26,8 +26,8 @@ from ..log import get_logger
 from .preprocess_align import (PELVIS, POSE_KEYS, R_FINGERTIP_VERTS, R_HAND_JOINTS, R_WRIST, SmplxPoser,
                                fullpose_matrix, global_rotations, ground_offsets, hand_vertex_ids,
                                neutral_transl, thumb_offset)
-from .preprocess_refine import (RefineWeights, mesh_signed_distance, refine_hand_pose, sample_surface,
-                                surface_metrics)
+from .preprocess_refine import (RefineWeights, keep_if_not_better, mesh_signed_distance, refine_hand_pose,
+                                sample_surface, surface_metrics)
 from .preprocess_refs import (eval_clip_start, first_contact_frame, frames_per, hand_contact_counts,
                               neighbour_references, object_frame, reference_frame, relative_rotation,
                               target_frames, window_starts)
@@ -131,13 +131,17 @@ def refine_references(neutral: SmplxPoser, params: dict, refs: np.ndarray, seq, 
     pose, _ = refine_hand_pose(hand_fn, pose0, pts_w, nrm_w, masks.astype(np.float32),
                                RefineWeights.from_config(pc))
     with torch.no_grad():
-        v_all, j_all = neutral.forward_torch({**fixed, "right_hand_pose": pose}, R)
-    v1 = v_all[:, hid].numpy()
+        v1 = hand_fn(pose).numpy()
     before = [surface_metrics(v0[r], obj_world[r], seq.object_faces, np.flatnonzero(masks[r]),
                               pc.contact_threshold_m) for r in range(R)]
     after = [surface_metrics(v1[r], obj_world[r], seq.object_faces, np.flatnonzero(masks[r]),
                              pc.contact_threshold_m) for r in range(R)]
-    return pose.numpy(), masks, before, after, v1, v_all.numpy(), j_all.numpy(), obj_world
+    # never worse than the input: keep the captured pose where the refinement did not help
+    pose, after, _ = keep_if_not_better(pose0.numpy(), pose.numpy(), before, after)
+    with torch.no_grad():
+        v_all, j_all = neutral.forward_torch({**fixed, "right_hand_pose": torch.as_tensor(pose)}, R)
+    v1 = v_all[:, hid].numpy()
+    return pose, masks, before, after, v1, v_all.numpy(), j_all.numpy(), obj_world
 
 
 def contact_joints(hand_verts: np.ndarray, obj_world: np.ndarray, faces: np.ndarray, vert_joint: np.ndarray,

@@ -20,6 +20,12 @@ constant for the gradient). Adam, ``refine_iterations`` steps of size ``refine_l
 Before/after metrics use the mesh itself (``trimesh`` closest points near the surface, sign from
 the closest face's normal; see ``mesh_signed_distance``): penetration depth (max over hand vertices inside), contact distance (mean over
 target vertices), contact ratio (share of targets within tau).
+
+The refinement never makes a reference worse (issue 18: on a GRAB-format sequence it moved the
+contact distance from 2.2 to 9.1 mm and the ratio from 1.0 to 0.32): ``keep_if_not_better``
+returns the input pose of every reference whose refined contact distance is larger or whose
+contact ratio is lower than before (exact-mesh metrics), so the output is never worse than the
+input on either.
 """
 from __future__ import annotations
 
@@ -137,3 +143,22 @@ def surface_metrics(verts: np.ndarray, vertices: np.ndarray, faces: np.ndarray, 
     cd = float(dist[t].mean()) if t.size else float("nan")
     cr = float((dist[t] < threshold_m).mean()) if t.size else float("nan")
     return {"penetration_depth_m": depth, "contact_distance_m": cd, "contact_ratio": cr}
+
+
+def no_worse(before: dict, after: dict, tol: float = 1e-6) -> bool:
+    """True when ``after`` has no larger contact distance and no lower contact ratio than
+    ``before`` (``surface_metrics`` dicts). Without targets (NaN) the penetration depth decides."""
+    cd0, cd1 = before["contact_distance_m"], after["contact_distance_m"]
+    if np.isnan(cd0) or np.isnan(cd1):
+        return bool(after["penetration_depth_m"] <= before["penetration_depth_m"] + tol)
+    return bool(cd1 <= cd0 + tol and after["contact_ratio"] >= before["contact_ratio"] - tol)
+
+
+def keep_if_not_better(pose0, pose, before: list, after: list):
+    """Per reference: the refined pose when ``no_worse(before, after)``, else the input pose.
+    Returns (poses (R, P) numpy, metrics after (the input's where kept), kept (R,) bool)."""
+    p0, p1 = np.asarray(pose0, np.float32), np.asarray(pose, np.float32)
+    kept = np.array([not no_worse(b, a) for b, a in zip(before, after)], bool)
+    out = np.where(kept[:, None], p0, p1)
+    metrics = [dict(b) if k else dict(a) for b, a, k in zip(before, after, kept)]
+    return out, metrics, kept
