@@ -155,7 +155,8 @@ humanoid:
     pinky: [[-15, 15], [-10, 10], [-110, 10]]
     ring: [[-15, 15], [-10, 10], [-110, 10]]
     thumb: [[-90, 90], [-90, 90], [-90, 90]]
-  limit_stat: minmax       # the data's min/max hinge angles (+ margin); 'percentile' uses pose_stats' 1/99 %
+  limit_stat: minmax       # the data's min/max hinge angles (+ margin) over the whole dataset; 'percentile' uses pose_stats' 1/99 %
+  limits_include_anatomical: true   # join the data's limits with default_limits_deg: a few clips never clip a human range (issue 18; chosen)
   pd_gain_mode: gravity    # k_p, k_d not given (SPEC d.3): kp = max(I w^2, M g r / pd_sag_rad), kd = 2 zeta sqrt(kp I) (humanoid/gains.py; issue 18: inertia-only gains let the arm sag 8-28 cm)
   pd_sag_rad: 0.005        # rad, static sag of a hinge under its subtree's weight (chosen: the reaching wrist holds within 2 cm, tests/test_humanoid_hold.py)
   pd_omega_body: 25.0      # rad/s; natural_frequency rule, and the floor of the gravity rule (chosen)

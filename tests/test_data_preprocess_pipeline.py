@@ -31,7 +31,7 @@ def cfg():
 
 
 def make_sequence(model_file, T=240, f0=120, scale=1.06, subject="s2", name="sphere_lift", contact=True,
-                  seed=0) -> GrabSequence:
+                  seed=0, thumb=0.0) -> GrabSequence:
     """A standing subject (template = neutral x ``scale``, floating 5 cm too high) raising the right
     arm; a sphere overlapping the right fingertips is touched from frame ``f0`` on. Contacts are
     labelled from geometry (vertices within 2 cm), as GRAB's are."""
@@ -48,6 +48,7 @@ def make_sequence(model_file, T=240, f0=120, scale=1.06, subject="s2", name="sph
     transl = np.stack([0.2 * t, np.zeros(T), 1.0 + 0.01 * np.sin(4 * t)], 1).astype(np.float32)
     rh = np.zeros((T, 45), np.float32)
     rh[:, 2::3] = -0.3 * np.minimum(t / t[f0], 1.0)[:, None]                  # fingers curl a little
+    rh[:, 36:45] += thumb * np.minimum(t / t[f0], 1.0)[:, None]               # right thumb (joints 52-54)
     z3 = np.zeros((T, 3), np.float32)
     params = dict(transl=transl, global_orient=go, body_pose=body_pose, jaw_pose=z3, leye_pose=z3,
                   reye_pose=z3, left_hand_pose=np.zeros((T, 45), np.float32), right_hand_pose=rh)
@@ -200,7 +201,7 @@ def test_dataset_files_and_loader(model, cfg, tmp_path):
     """Two sequences (one train, one goal_test) + one without contact -> files, index, summary, Clips."""
     root = tmp_path / "grab"
     p1 = write_sequence(make_sequence(model, T=240, name="cylinder_lift", subject="s1"), root)
-    p2 = write_sequence(make_sequence(model, T=240, name="mug_lift", subject="s2", scale=0.95), root)
+    p2 = write_sequence(make_sequence(model, T=240, name="mug_lift", subject="s2", scale=0.95, thumb=0.6), root)
     p3 = write_sequence(make_sequence(model, T=160, name="cube_pass", subject="s2", contact=False), root)
     out = tmp_path / "pre"
     out.mkdir()
@@ -223,5 +224,20 @@ def test_dataset_files_and_loader(model, cfg, tmp_path):
     assert load_clips(out, "s10_test") == []
     stats = np.load(out / "pose_stats.npz")
     assert stats["euler_xyz_min"].shape == (55, 3) and np.all(stats["euler_xyz_min"] <= stats["euler_xyz_max"])
+    # issue 18: the humanoid's limits (whole dataset + margin, joined with the anatomical ranges)
+    # contain every pose of the test clip, whose thumb goes 0.6 rad beyond anything in train
+    from scipy.spatial.transform import Rotation
+
+    from fullbody_grasp.bodymodel.skeleton import JOINT_NAMES
+    from fullbody_grasp.humanoid.limits import humanoid_limits
+
+    assert summary["pose_stats_from"] == "all sequences (every split)"
+    lim, src = humanoid_limits(list(JOINT_NAMES), cfg.humanoid, out / "pose_stats.npz")
+    assert "joined with the anatomical" in src
+    fp = np.concatenate([c.global_orient, c.body_pose, c.jaw_pose, c.leye_pose, c.reye_pose, c.left_hand_pose,
+                         c.right_hand_pose], 1).reshape(c.n_frames, 55, 3)
+    eul = Rotation.from_rotvec(fp.reshape(-1, 3)).as_euler("XYZ").reshape(fp.shape)[:, 1:]   # hinged joints
+    assert np.abs(c.right_hand_pose[:, 36:45]).max() > 0.3            # the thumb really moves beyond train
+    assert np.all(eul >= lim[1:, :, 0] - 1e-6) and np.all(eul <= lim[1:, :, 1] + 1e-6)
     with pytest.raises(ValueError, match="unknown split"):
         load_clips(out, "test")

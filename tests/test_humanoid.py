@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from fullbody_grasp.bodymodel.skeleton import JOINT_INDEX as JI
+from fullbody_grasp.bodymodel.skeleton import JOINT_NAMES
 from fullbody_grasp.config import load_config
 from fullbody_grasp.humanoid.bodies import RigidBody, capsule_radius
 from fullbody_grasp.humanoid.build import build_humanoid
@@ -68,12 +69,23 @@ def test_dof_count_and_names(built):
     assert shapes["left_ankle"] == shapes["right_foot"] == "hull" and shapes["right_index2"] == "capsule"
 
 
-def test_limits_from_data(built, cfg):
-    _, s = built
+def test_limits_from_data(built, cfg, tmp_path):
+    import dataclasses
+
+    from fullbody_grasp.humanoid.limits import humanoid_limits
+
+    out, s = built
     m = cfg.humanoid.limit_margin_rad
-    np.testing.assert_allclose(s["limits"]["left_knee_x"], [KNEE_DATA[0] - m if KNEE_DATA[0] - m < 0 else 0.0,
-                                                           KNEE_DATA[1] + m], atol=1e-9)
-    assert s["limit_source"].startswith("data")
+    data = [KNEE_DATA[0] - m if KNEE_DATA[0] - m < 0 else 0.0, KNEE_DATA[1] + m]
+    anat = np.deg2rad(cfg.humanoid.default_limits_deg["knee"][0])
+    # default: the data's box joined with the anatomical range (issue 18)
+    np.testing.assert_allclose(s["limits"]["left_knee_x"], [min(data[0], anat[0]), max(data[1], anat[1])], atol=1e-9)
+    assert s["limit_source"].startswith("data") and "anatomical" in s["limit_source"]
+    # data alone when asked
+    hc = dataclasses.replace(cfg.humanoid, limits_include_anatomical=False)
+    lim, src = humanoid_limits(list(JOINT_NAMES), hc, out.parent / "pose_stats.npz")
+    np.testing.assert_allclose(lim[JI["left_knee"], 0], data, atol=1e-9)
+    assert "anatomical" not in src
 
 
 def test_limits_from_poses_function():

@@ -147,6 +147,7 @@ class HumanoidConfig:
     collision_shapes: dict = const({}, "collision primitive per body kind (paper supp.: hulls only for ankles/feet)")
     default_limits_deg: dict = const({}, "anatomical limits (left side, x/y/z hinge) used without data")
     limit_stat: str = const("minmax", "'minmax' or 'percentile' of the data's hinge angles")
+    limits_include_anatomical: bool = const(True, "join the data's limits with default_limits_deg (issue 18)")
     pd_gain_mode: str = const("gravity", "'gravity' (kp = max(I w^2, M g r / sag)), 'natural_frequency' (kp = I w^2) or 'fixed'")
     pd_sag_rad: float = const(0.005, "gravity gains: static sag of a hinge under its subtree's weight (rad)")
     pd_omega_body: float = const(25.0, "natural frequency of body hinges (rad/s)")

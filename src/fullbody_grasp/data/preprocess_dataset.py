@@ -92,8 +92,10 @@ def preprocess_dataset(entries: list, grab_root, model_file, cfg, out_dir: Path,
         write_split(out_dir / f"{split}.npz", [results[i] for i in ids], clips)
         index["splits"][split] = {"sequences": seq_meta, "clips": clip_meta}
     (out_dir / "index.json").write_text(json.dumps(index, indent=1) + "\n")
+    # joint-limit statistics over the whole dataset (every split): limits from a few training
+    # clips clipped the test poses (issue 18; the paper: "based on the distribution of GRAB")
     train = [results[i] for i in by_split["train"]]
-    np.savez(out_dir / "pose_stats.npz", **pose_stats(train or results, pc.pose_stats_percentiles))
+    np.savez(out_dir / "pose_stats.npz", **pose_stats(results, pc.pose_stats_percentiles))
     summary = _summary(results, index, skipped, data_source, cfg, time.time() - t0, bool(train))
     summary["excluded_not_right_handed"] = int(excluded)
     return summary
@@ -123,6 +125,6 @@ def _summary(results, index, skipped, data_source, cfg, seconds, has_train) -> d
             "penetration_improvement_mm": 1000 * (m(b, "penetration_depth_m") - m(a, "penetration_depth_m")),
             "contact_distance_improvement_mm": 1000 * (m(b, "contact_distance_m") - m(a, "contact_distance_m")),
         },
-        "pose_stats_from": "train" if has_train else "all (no train sequences)",
+        "pose_stats_from": "all sequences (every split)",
         "seconds": round(seconds, 2),
     }

@@ -4,7 +4,7 @@ Layout (``docs/data_format.md`` section "preprocessed")::
 
     results/<p>/preprocessed/index.json        sequences and clips of every split, units, conventions
     results/<p>/preprocessed/{split}.npz       split in train | goal_test | s10_test
-    results/<p>/preprocessed/pose_stats.npz    per-joint angle ranges over the train split
+    results/<p>/preprocessed/pose_stats.npz    per-joint angle ranges over every sequence (all splits)
     results/<p>/preprocessed/provenance.json
 
 ``{split}.npz`` holds, per sequence i, ``seq{i:04d}/<field>`` (full-length neutral motion at the
@@ -199,13 +199,13 @@ REF_KEYS = ("right_hand_pose", "right_hand_pose_captured", "wrist_pos_obj", "wri
 
 
 def pose_stats(results: list, percentiles=(1.0, 99.0)) -> dict:
-    """Per SMPL-X joint (55) angle statistics over all frames of ``results`` (the train split):
+    """Per SMPL-X joint (55) angle statistics over all frames of ``results`` (the whole dataset):
     axis-angle components and intrinsic XYZ Euler angles (scipy 'XYZ': R = Rx(a) Ry(b) Rz(c), the
     order of three successive hinges x, y, z), min / max / mean / std and the given percentiles."""
     from .preprocess_align import fullpose_matrix
 
     if not results:
-        raise ValueError("pose_stats: no training sequences to take joint statistics from")
+        raise ValueError("pose_stats: no sequences to take joint statistics from")
     aa = np.concatenate([fullpose_matrix(r.params) for r in results])        # (N, 55, 3)
     eul = Rotation.from_rotvec(aa.reshape(-1, 3)).as_euler("XYZ").reshape(aa.shape)
     lo, hi = percentiles

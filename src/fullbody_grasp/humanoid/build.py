@@ -10,7 +10,7 @@ from ..bodymodel.skeleton import JOINT_NAMES
 from ..log import get_logger
 from .bodies import build_bodies
 from .gains import hinge_gains
-from .limits import default_limits, limits_from_pose_stats
+from .limits import humanoid_limits
 from .mjcf import AXES, root_pose, write_mjcf
 
 log = get_logger("humanoid")
@@ -46,11 +46,7 @@ def build_humanoid(model_file: Path, hc, out_dir: Path, pose_stats: Optional[Pat
     bodies = build_bodies(rest["v_template"], rest["weights"], rest["joints"], names, rest["parents"], dropped,
                           hc.density, hc.collision_shapes)
     actuated = [b.parent >= 0 and b.name not in hc.welded_joints for b in bodies]
-    if pose_stats is not None:
-        lim55, limit_source = limits_from_pose_stats(pose_stats, hc.limit_margin_rad, hc.limit_stat), \
-            f"data ({Path(pose_stats).name}, {hc.limit_stat}, margin {hc.limit_margin_rad} rad)"
-    else:
-        lim55, limit_source = default_limits(names, hc.default_limits_deg), "anatomical defaults (no data)"
+    lim55, limit_source = humanoid_limits(names, hc, pose_stats)
     hinge_names, limits, gains, groups = [], {}, {}, {"body": [], "hand": []}
     for i, b in enumerate(bodies):
         if not actuated[i]:

@@ -1,14 +1,19 @@
-"""Joint limits of the hinges: from the training data's pose distribution, with a margin.
+"""Joint limits of the hinges: the whole dataset's pose range with a margin, joined with wide
+anatomical ranges (issue 18: limits from a few training clips clipped the test poses, e.g. thumb
+limits +-0.1 rad against test thumbs at 0.26 rad, a wrist at 2.88 rad against 2.565).
 
 Each actuated SMPL-X joint is three hinges about the parent-aligned x, y, z axes applied in that
 order, i.e. the joint's local rotation R = Rx(a) Ry(b) Rz(c) (scipy's intrinsic 'XYZ' Euler
 angles); a box in (a, b, c) is the limit. The paper limits the joints "based on the distribution
-of the GRAB dataset"; we take the training split's per-angle minimum and maximum (or the
-percentiles the preprocess stage stores, ``humanoid.limit_stat``), widen both sides by
-``humanoid.limit_margin_rad``, always include 0 (evaluation starts in the T-pose), and clip to
-the Euler chart (a, c in [-pi, pi], b in [-pi/2, pi/2]). Without data, wide anatomical defaults
-(``humanoid.default_limits_deg``, written for the left side; the right side mirrors them: under
-the x -> -x reflection a rotation about x keeps its sign and rotations about y and z flip).
+of the GRAB dataset"; we take the per-angle minimum and maximum over every sequence of the
+dataset, all splits (``pose_stats.npz`` of the preprocess stage; or its percentiles,
+``humanoid.limit_stat``), widen both sides by ``humanoid.limit_margin_rad``, always include 0
+(evaluation starts in the T-pose), and clip to the Euler chart (a, c in [-pi, pi], b in
+[-pi/2, pi/2]). With ``humanoid.limits_include_anatomical`` (default) the box is then joined
+with the wide anatomical defaults (``humanoid.default_limits_deg``), so a small dataset cannot
+make a joint stiffer than a human's range; without data those defaults alone are used (written
+for the left side; the right side mirrors them: under the x -> -x reflection a rotation about x
+keeps its sign and rotations about y and z flip).
 """
 from __future__ import annotations
 
@@ -92,3 +97,22 @@ def default_limits(names: list, table: dict) -> np.ndarray:
             lim[1:] = -lim[1:, ::-1]
         out[j] = lim
     return out
+
+
+def join_limits(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(J, 3, 2) the smallest boxes containing both ``a`` and ``b``."""
+    return np.stack([np.minimum(a[..., 0], b[..., 0]), np.maximum(a[..., 1], b[..., 1])], axis=-1)
+
+
+def humanoid_limits(names: list, hc, pose_stats=None) -> tuple[np.ndarray, str]:
+    """(55, 3, 2) limits of config ``hc`` (``cfg.humanoid``) and a description of their source:
+    the data's range (``pose_stats``) + margin, joined with the anatomical defaults when
+    ``hc.limits_include_anatomical``; the anatomical defaults alone without data."""
+    anat = default_limits(names, hc.default_limits_deg)
+    if pose_stats is None:
+        return anat, "anatomical defaults (no data)"
+    lim = limits_from_pose_stats(pose_stats, hc.limit_margin_rad, hc.limit_stat)
+    src = f"data ({Path(pose_stats).name}, {hc.limit_stat}, margin {hc.limit_margin_rad} rad)"
+    if hc.limits_include_anatomical:
+        lim, src = join_limits(lim, anat), src + " joined with the anatomical defaults"
+    return lim, src
