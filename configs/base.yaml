@@ -160,7 +160,7 @@ humanoid:
   pd_gain_mode: gravity    # k_p, k_d not given (SPEC d.3): kp = max(I w^2, M g r / pd_sag_rad), kd = 2 zeta sqrt(kp I) (humanoid/gains.py; issue 18: inertia-only gains let the arm sag 8-28 cm)
   pd_sag_rad: 0.005        # rad, static sag of a hinge under its subtree's weight (chosen: the reaching wrist holds within 2 cm, tests/test_humanoid_hold.py)
   pd_omega_body: 25.0      # rad/s; natural_frequency rule, and the floor of the gravity rule (chosen)
-  pd_omega_hand: 25.0      # rad/s, fingers (chosen)
+  pd_omega_hand: 40.0      # rad/s, fingers: kp ~1.6 N m/rad, a 0.1 rad closing offset presses ~4 N at 4 cm, enough for a 0.5 kg pinch at mu = 1 (chosen; 25 gave 0.63)
   pd_zeta: 1.0             # critical damping (chosen)
   armature_body: 0.01      # kg m^2, stabilises light distal joints at 120 Hz (chosen)
   armature_hand: 0.001     # kg m^2, fingers: ~0.65 N m/rad per finger joint at w = 25 (chosen)

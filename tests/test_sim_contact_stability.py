@@ -12,9 +12,11 @@ Two rigs, root pinned, a free box resting on the table (the humanoid does not co
 table), fingers driven to their upper limits (full effort) for 1 s: the stick rig (fixed gains;
 box overlapping the fingers by 4 mm as in the HOI test; every finger hinge) and the built SMPL-X
 humanoid (every flexion hinge; box 1.5 cm below the fingers, the shoulder driven a further 0.3 rad
-down so the arm presses the hand into it). The box must stay slow and in place
-and the hand must not fly off; the hand must have touched the box (so the test cannot pass by
-missing it). A control run of the stick rig with armature 0 must launch the box (the bug).
+down so the arm presses the hand into it). A second world runs the same commands with the box far
+away. No energy may come from the contact: the pressing hand is never faster than the free one
+(+10 %), the box is not thrown (< 0.5 m/s, < 3 cm) and everything is at rest in the last third;
+the hand must have touched the box (so the test cannot pass by missing it). A control run of the
+stick rig with armature 0 must launch the box (the bug).
 """
 import dataclasses
 import json
@@ -51,9 +53,12 @@ def _closing(sc, hinges, flexion_only):
 
 
 def _press(sc, start, goal, close, overlap=0.004):
-    """Reset to ``start``; box under the fingers (top ``overlap`` above the lowest finger body
-    origin minus 8 mm), the table under the box; PD targets ``goal`` (body) and the flexion
-    limits (fingers)."""
+    """Two worlds with the same commands: world 0 with the box under the fingers (top ``overlap``
+    above the lowest finger body origin minus 8 mm, the table under it), world 1 with box and
+    table 50 m away (the free motion). Reset to ``start``; PD targets ``goal``, the ``close``
+    DoF at their upper limits. Returns speeds (m/s) of both worlds, box displacement, contact."""
+    assert sc.W == 2
+    start = start.expand(2, -1).clone()
     sc.reset(joint_q=start)
     st = sc.state()
     fing = [i for i, n in enumerate(sc.body_names) if _is_finger(n)]
@@ -61,25 +66,40 @@ def _press(sc, start, goal, close, overlap=0.004):
     centre = fp.mean(0).clone()
     centre[2] = fp[:, 2].min() - 0.008 + overlap - BOX / 2
     q0 = torch.tensor([0.0, 0.0, 0.0, 1.0])
-    sc.reset(joint_q=start, object_pose=torch.cat([centre, q0]).expand(sc.W, 7),
-             table_pose=torch.cat([centre - torch.tensor([0.0, 0.0, BOX / 2]), q0]).expand(sc.W, 7))
+    far = torch.tensor([50.0, 0.0, 0.0])
+    obj = torch.stack([torch.cat([centre, q0]), torch.cat([centre + far, q0])])
+    table = torch.stack([torch.cat([centre - torch.tensor([0.0, 0.0, BOX / 2]), q0]),
+                         torch.cat([centre - torch.tensor([0.0, 0.0, BOX / 2]) + far, q0])])
+    sc.reset(joint_q=start, object_pose=obj, table_pose=table)
     hand = [i for i, n in enumerate(sc.body_names) if _is_finger(n) or n == "right_wrist"]
     p0 = sc.state()["object_pos"].clone()
     v_obj, v_hand, touched = [], [], 0.0
     for _ in range(STEPS):
         theta = sc.state()["joint_q"]
-        full = goal.clone()
+        full = goal.expand(sc.W, -1).clone()
         full[:, close] = sc.limit_upper[close]          # fingers: close all the way
         a = torch.where(sc.is_hand, full - theta, full - sc.limit_centre) / sc.k_s
         sc.jq[:, sc.root_q:sc.root_q + 7] = sc.snap_q[:, sc.root_q:sc.root_q + 7]
         sc.jqd[:, :6] = 0.0
         sc.step(a)
         s = sc.state()
-        v_obj.append(float(s["object_lin_vel"].norm(dim=1).max()))
-        v_hand.append(float(s["body_lin_vel"][:, hand].norm(dim=2).max()))
-        touched = max(touched, float(s["contact_hand_object"].norm(dim=2).sum(1).max()))
-    moved = float((sc.state()["object_pos"] - p0).norm(dim=1).max())
-    return dict(v_obj=max(v_obj), v_hand=max(v_hand), moved=moved, touched=touched, nan=int(sc.nan_count))
+        v_obj.append(float(s["object_lin_vel"][0].norm()))
+        v_hand.append(s["body_lin_vel"][:, hand].norm(dim=2).amax(1))
+        touched = max(touched, float(s["contact_hand_object"][0].norm(dim=1).sum()))
+    v_hand = torch.stack(v_hand)
+    moved = float((sc.state()["object_pos"][0] - p0[0]).norm())
+    return dict(v_obj=max(v_obj), v_obj_end=max(v_obj[-10:]), v_hand=float(v_hand[:, 0].max()),
+                v_hand_free=float(v_hand[:, 1].max()), v_hand_end=float(v_hand[-10:, 0].max()),
+                moved=moved, touched=touched, nan=int(sc.nan_count))
+
+
+def _check(r):
+    """No energy from the contact: the pressing hand is no faster than the same command in free
+    air, the box is not thrown, and everything comes to rest (no pumping)."""
+    assert r["nan"] == 0 and r["touched"] > 0.1, r                  # it did press on the box
+    assert r["v_hand"] <= 1.1 * r["v_hand_free"] + 0.1, r
+    assert r["v_obj"] < 0.5 and r["moved"] < 0.03, r
+    assert r["v_hand_end"] < 0.1 and r["v_obj_end"] < 0.05, r
 
 
 def _stick_scene(tmp_path, cfg):
@@ -88,7 +108,7 @@ def _stick_scene(tmp_path, cfg):
 
     primitive_object(tmp_path / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
     stick = stick_humanoid_mjcf(tmp_path / "stick" / "humanoid.xml")
-    sc = Scene(cfg, stick.parent, tmp_path / "objects" / "box", 1, "cpu")
+    sc = Scene(cfg, stick.parent, tmp_path / "objects" / "box", 2, "cpu")
     pin_root(sc)
     return sc
 
@@ -96,11 +116,10 @@ def _stick_scene(tmp_path, cfg):
 def test_stick_rig_press_creates_no_energy(tmp_path):
     cfg = load_config("smoke")
     sc = _stick_scene(tmp_path, cfg)
-    q = sc.state()["joint_q"].clone()
+    q = sc.state()["joint_q"][:1].clone()
     r = _press(sc, q, q, _closing(sc, hinge_names(sc.dof_names), flexion_only=False))
     print("stick rig, armature from humanoid config:", r)
-    assert r["nan"] == 0 and r["touched"] > 0.1
-    assert r["v_obj"] < 1.0 and r["v_hand"] < 2.0 and r["moved"] < 0.05, r
+    _check(r)
 
 
 def test_stick_rig_without_armature_launches_the_box(tmp_path):
@@ -108,10 +127,12 @@ def test_stick_rig_without_armature_launches_the_box(tmp_path):
     cfg = load_config("smoke")
     cfg.humanoid = dataclasses.replace(cfg.humanoid, armature_hand=0.0, armature_body=0.0)
     sc = _stick_scene(tmp_path, cfg)
-    q = sc.state()["joint_q"].clone()
+    q = sc.state()["joint_q"][:1].clone()
     r = _press(sc, q, q, _closing(sc, hinge_names(sc.dof_names), flexion_only=False))
     print("stick rig, armature 0:", r)
     assert r["v_obj"] > 5.0 or r["nan"] > 0, r
+    with pytest.raises(AssertionError):
+        _check(r)
 
 
 def test_humanoid_hand_press_creates_no_energy(tmp_path):
@@ -124,7 +145,7 @@ def test_humanoid_hand_press_creates_no_energy(tmp_path):
     summary = build_humanoid(model_file, cfg.humanoid, tmp_path / "humanoid")
     (tmp_path / "humanoid" / "summary.json").write_text(json.dumps(summary))
     primitive_object(tmp_path / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
-    sc = Scene(cfg, tmp_path / "humanoid", tmp_path / "objects" / "box", 1, "cpu")
+    sc = Scene(cfg, tmp_path / "humanoid", tmp_path / "objects" / "box", 2, "cpu")
     pin_root(sc)
     hinges = hinge_names(sc.dof_names)
     goal = torch.zeros(1, len(hinges))
@@ -135,5 +156,4 @@ def test_humanoid_hand_press_creates_no_energy(tmp_path):
     press.clamp_(max=torch.tensor([summary["limits"][h][1] for h in hinges]))
     r = _press(sc, goal, press, _closing(sc, hinges, flexion_only=True), overlap=-0.015)          # no initial overlap: the arm brings the hand down
     print("SMPL-X humanoid:", r)
-    assert r["nan"] == 0 and r["touched"] > 0.1
-    assert r["v_obj"] < 1.0 and r["v_hand"] < 2.0 and r["moved"] < 0.05, r
+    _check(r)

@@ -151,7 +151,7 @@ class HumanoidConfig:
     pd_gain_mode: str = const("gravity", "'gravity' (kp = max(I w^2, M g r / sag)), 'natural_frequency' (kp = I w^2) or 'fixed'")
     pd_sag_rad: float = const(0.005, "gravity gains: static sag of a hinge under its subtree's weight (rad)")
     pd_omega_body: float = const(25.0, "natural frequency of body hinges (rad/s)")
-    pd_omega_hand: float = const(25.0, "natural frequency of finger hinges (rad/s)")
+    pd_omega_hand: float = const(40.0, "natural frequency of finger hinges (rad/s): their grip sets it")
     pd_zeta: float = const(1.0, "damping ratio (1 = critical)")
     armature_body: float = const(0.01, "joint armature of body hinges (kg m^2)")
     armature_hand: float = const(0.001, "joint armature of finger hinges (kg m^2)")
