@@ -257,6 +257,13 @@ prior_env:                 # skill-prior environments (tasks/envs)
   hand_tip_bodies: [right_thumb3, right_index3, right_middle3, right_ring3, right_pinky3]   # supp. A.1 fingertip joints
   body_key_bodies: [left_elbow, right_elbow, left_wrist, right_wrist, left_knee, right_knee, left_ankle, right_ankle, left_foot, right_foot]   # supp. A.1
   min_segment_frames: 3    # a reference segment needs a previous and a next frame for (s, s') pairs
+  target_source: random    # body-prior targets: random (supp. "randomly sampled") | reference (lookahead along the clip); docs/decisions.md "Priors"
+  target_root_min_m: 0.0   # random root target at U(min, max) m from the root, uniform direction (chosen)
+  target_root_max_m: 2.0   # chosen: the approach clips start 1-2 m away (data.synthetic.walk_distance_range, GRAB)
+  target_wrist_center_body: right_shoulder   # random wrist target: ball around the shoulder's rest offset from the root target (chosen)
+  target_wrist_reach_m: 0.6   # ball radius: arm's reach of the 1.70 m neutral adult (shoulder-wrist ~0.55 m; chosen)
+  target_resample_min_s: 1.0  # targets resampled after U(1, 3) s and at every reset (chosen; paper silent)
+  target_resample_max_s: 3.0
 
 hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   num_envs: 2048           # scale; Sec. 5.1

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Stage train_hand_prior: the hand skill prior (paper Sec. 4.1) with ASE on rsl-rl; see stages/_train_prior.py.
+"""Stage train_hand_prior: the hand skill prior (paper Sec. 4.1) with ASE on rsl-rl; see fullbody_grasp.pipeline.training.
 
 Reads results/<p>/{humanoid,preprocessed,objects}/; writes results/<p>/priors/hand/ (checkpoints
 model_<it>.pt, config.yaml, tensorboard events, env.json, summary.json, provenance.json) and
@@ -9,17 +9,15 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _train_prior import run_prior_stage  # noqa: E402
 
 from fullbody_grasp.pipeline.stage import run_stage  # noqa: E402
+from fullbody_grasp.pipeline.training import run_prior_training  # noqa: E402
 
 NAME = "train_hand_prior"
 
 
 def main(argv=None) -> None:
-    run_prior_stage(NAME, "hand", argv)
+    run_prior_training(NAME, "hand", argv)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Stage train_hoi_stage2: the hand-object policy (paper Sec. 4.2), stage 2 of 2, per ablation variant; see stages/_train_hoi.py.
+"""Stage train_hoi_stage2: the hand-object policy (paper Sec. 4.2), stage 2 of 2, per ablation variant; see fullbody_grasp.pipeline.training.
 
 Stage 2: object free, initialised from stage 1's policy.pt (results/<p>/hoi/<v>/stage1/).
 Reads results/<p>/{humanoid,preprocessed,objects,priors}/; writes results/<p>/hoi/<v>/stage2/
@@ -10,17 +10,15 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from _train_hoi import run_hoi_stage  # noqa: E402
 
 from fullbody_grasp.pipeline.stage import run_stage  # noqa: E402
+from fullbody_grasp.pipeline.training import run_hoi_training  # noqa: E402
 
 NAME = "train_hoi_stage2"
 
 
 def main(argv=None) -> None:
-    run_hoi_stage(NAME, 2, argv)
+    run_hoi_training(NAME, 2, argv)
 
 
 if __name__ == "__main__":

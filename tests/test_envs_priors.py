@@ -1,7 +1,9 @@
 """Prior environments on the warp CPU scene with small stand-in assets (4 worlds):
 FK = simulator body poses, reference-state init reproduces the reference frame (joint angles,
 body poses, features = the demo features), step shapes and finite values, body-prior reward at
-its target = the hand-computed maximum, fall termination, demo pairs."""
+its target = the hand-computed maximum, fall termination, demo pairs; the hand prior observes
+the wrist (theta_h over 16 joints); the body prior's default targets are random, not the
+reference motion's; every env logs exactly its declared LOG_KEYS."""
 import math
 
 import pytest
@@ -103,8 +105,9 @@ def test_step_shapes_finite_and_extras(which, hand_env, body_env):
     assert env.sample_demo_pairs(7).shape == (7, env.disc_obs_dim)
     if which == "hand":
         n = env.scene.num_actions
-        # phi_h: 15 finger joints x (6 + 6 + 3); phi_h^D: 15 x 12 + 5 fingertips x 3
-        assert env.num_actions == n and env.obs_buf.shape[1] == 15 * 15 and env.disc_feat_dim == 15 * 12 + 15
+        # phi_h: the paper's 16 hand joints (wrist + 15 finger joints) x (6 + 6 + 3);
+        # phi_h^D: 16 x 12 + 5 fingertips x 3
+        assert env.num_actions == n and env.obs_buf.shape[1] == 16 * 15 and env.disc_feat_dim == 16 * 12 + 15
         assert (rew == 0).all()                 # no task reward: ASE rewards only
     else:
         J = env.bspec.joints.numel()              # 21 stick bodies below the root incl. the right wrist
@@ -166,3 +169,83 @@ def test_cuda_requested_without_cuda_fails_clearly():
     with pytest.raises(RuntimeError, match="CUDA is not available"):
         check_device("cuda")
     assert check_device("cpu") == "cpu"
+
+
+def test_hand_prior_observes_the_wrist(hand_env):
+    """theta_h starts with the wrist's parent-relative rotation: turning only the wrist's hinges
+    (fingers unchanged) changes phi_h's first 6D block and phi_h^D, and the theta_h joints are
+    the wrist + the 15 finger bodies."""
+    env = hand_env
+    sc = env.scene
+    names = sc.body_names
+    joints = [names[i] for i in env.spec.joints.tolist()]
+    assert joints[0] == env.cfg_full.sim.hand_root_body and len(joints) == 16
+    assert set(joints) == set(sc.hand_body_names)
+    wrist_dofs = [i for i, d in enumerate(sc.dof_names) if d.startswith(env.cfg_full.sim.hand_root_body)]
+    assert len(wrist_dofs) == 3, sc.dof_names
+    q = torch.zeros(W, sc.num_actions)
+    sc.reset(joint_q=q)
+    s0 = sc.state()
+    phi0, d0 = env.features(s0["body_pos"], s0["body_quat"], s0["body_pos"], s0["body_quat"])
+    q[:, wrist_dofs] = torch.tensor([0.4, -0.3, 0.2])
+    sc.reset(joint_q=q)
+    s1 = sc.state()
+    phi1, d1 = env.features(s1["body_pos"], s1["body_quat"], s1["body_pos"], s1["body_quat"])
+    assert (phi1[:, :6] - phi0[:, :6]).abs().max() > 0.1            # the wrist's theta_h block moved
+    assert torch.allclose(phi1[:, 6:16 * 6], phi0[:, 6:16 * 6], atol=1e-4)   # fingers' local rotations did not
+    assert (d1 - d0).abs().max() > 0.1
+    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+
+
+def test_body_prior_targets_are_random_by_default(body_env):
+    """Under the default config the targets are not the reference motion's: their distance from
+    the root spans the configured 0-2 m, they differ from the lookahead reference positions, and
+    they are resampled within the configured interval."""
+    env = body_env
+    pe = env.cfg_full.prior_env
+    assert pe.target_source == "random" and env.target_source == "random"
+    b, w = env.bspec.root, env.bspec.wrist
+    dists, ref_gap, changes = [], [], 0
+    prev = env.target_root.clone()
+    a = torch.zeros(W, env.num_actions)
+    steps = int(pe.target_resample_max_s * env.cfg_full.sim.policy_hz) + 2
+    for _ in range(steps):
+        env.step(a)
+        s = env.scene.state()
+        tp, _ = env.motion.bodies(env.motion.offset(env.ref_frame, env.lookahead))
+        ref_gap.append((env.target_root - tp[:, b]).norm(dim=-1))
+        new = (env.target_root - prev).norm(dim=-1) > 1e-6
+        changes += int(new.sum())
+        # a fresh target lies at U(min, max) horizontal distance from the root it was drawn from
+        dists.append((env.target_root[new, :2] - s["body_pos"][new, b, :2]).norm(dim=-1))
+        prev = env.target_root.clone()
+        # wrist target within reach of the shoulder's place at the root target
+        assert ((env.target_wrist - env.target_root).norm(dim=-1) < 1.5).all()
+    d = torch.cat(dists)
+    assert d.numel() >= W and (d >= pe.target_root_min_m - 1e-4).all() and (d <= pe.target_root_max_m + 1e-4).all()
+    assert torch.cat(ref_gap).median() > 0.2                            # not the reference lookahead
+    assert changes >= W                                                 # every world resampled at least once
+    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+
+
+def test_body_prior_reference_targets_remain_an_option(assets):
+    import dataclasses
+
+    from fullbody_grasp.sim import Scene
+
+    cfg, d, _, stick = assets
+    c2 = dataclasses.replace(cfg, prior_env=dataclasses.replace(cfg.prior_env, target_source="reference"))
+    sc = Scene(c2, stick.parent, d / "objects" / "box", 2, "cpu")
+    env = env_from_segments("body", c2, sc, stick, sine_segments(sc.num_actions, frames=30, amplitude=0.1, seed=2))
+    tp, _ = env.motion.bodies(env.motion.offset(env.ref_frame, env.lookahead))
+    assert torch.allclose(env.target_root, tp[:, env.bspec.root])
+    with pytest.raises(ValueError, match="target_source"):
+        bad = dataclasses.replace(cfg, prior_env=dataclasses.replace(cfg.prior_env, target_source="lookahead"))
+        env_from_segments("body", bad, sc, stick, sine_segments(sc.num_actions, frames=30, amplitude=0.1, seed=2))
+
+
+@pytest.mark.parametrize("which", ["hand", "body"])
+def test_env_logs_exactly_its_declared_log_keys(which, hand_env, body_env):
+    env = hand_env if which == "hand" else body_env
+    _, _, _, ex = env.step(torch.zeros(W, env.num_actions))
+    assert tuple(ex["log"]) == type(env).LOG_KEYS

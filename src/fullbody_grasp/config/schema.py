@@ -248,6 +248,16 @@ class PriorEnvConfig:
                                    "right_knee", "left_ankle", "right_ankle", "left_foot", "right_foot"],
                                   "x_b^D key joints (supp. A.1)")
     min_segment_frames: int = const(3, "reference segments shorter than this (policy-rate frames) are dropped")
+    # body-prior targets (issue 13, docs/decisions.md "Priors")
+    target_source: str = const("random", "body prior targets: 'random' (supp. 'randomly sampled') or 'reference' "
+                                         "(the reference root/wrist target_lookahead_s ahead)")
+    target_root_min_m: float = const(0.0, "random root target: distance from the root ~ U(min, max) (m)")
+    target_root_max_m: float = const(2.0, "covers the 1-2 m approach distances (data.synthetic.walk_distance_range)")
+    target_wrist_center_body: str = const("right_shoulder", "random wrist target: ball centred at this body's "
+                                                            "rest offset from the root target")
+    target_wrist_reach_m: float = const(0.6, "random wrist target: ball radius (arm's reach, m)")
+    target_resample_min_s: float = const(1.0, "random targets resampled after U(min, max) s")
+    target_resample_max_s: float = const(3.0, "")
 
 
 @dataclass

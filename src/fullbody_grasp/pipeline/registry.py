@@ -112,7 +112,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hand_prior",
         doc="hand skill prior (Sec. 4.1): ASE on the detached, fixed right hand; checkpoints, resume, curves",
-        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/hand/"],
         plots=["reports/{p}/figures/train_hand_prior.png"],
@@ -122,7 +122,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_body_prior",
         doc="goal-conditioned body skill prior (Sec. 4.1, supp.): ASE + r_xi^b + r_reg^b on the full humanoid",
-        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/body/"],
         plots=["reports/{p}/figures/train_body_prior.png"],
@@ -132,7 +132,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_fullbody_prior",
         doc="one full-body prior over body and hand DoF (no-decoupling ablation, Tab. 3 row 1)",
-        deps=["stages/_train_prior.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/fullbody/"],
         plots=["reports/{p}/figures/train_fullbody_prior.png"],
@@ -142,7 +142,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hoi_stage1",
         doc="hand-object policy (Sec. 4.2), stage 1: object fixed to the table (free for one-stage variants), over the frozen priors",
-        deps=["stages/_train_hoi.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/hoi/{v}/stage1/"],
         plots=["reports/{p}/figures/train_hoi_stage1_{v}.png"],
@@ -154,7 +154,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hoi_stage2",
         doc="hand-object policy (Sec. 4.2), stage 2: object free, initialised from stage 1's weights",
-        deps=["stages/_train_hoi.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/",
               "results/{p}/hoi/{v}/stage1/"],
         outs=["results/{p}/hoi/{v}/stage2/"],

@@ -2,8 +2,9 @@
 
 Scene: ``Scene(..., hand_only=True)`` (the wrist's subtree welded to the world at its rest pose,
 finger self-collision on, ``sim.hand_prior_self_collision``). Action: every actuated finger DoF
-(residual on the current finger pose, ``sim.pd``). Observation: phi_h = (theta_h, theta_h_dot,
-x_h). Discriminator / encoder input: (phi_h^D(s), phi_h^D(s')). Task reward: none (the prior is
+(residual on the current finger pose, ``sim.pd``), the wrist's three hinges included. Observation:
+phi_h = (theta_h, theta_h_dot, x_h) over the paper's 16 hand joints, the wrist included
+(``observations.hand_features``). Discriminator / encoder input: (phi_h^D(s), phi_h^D(s')). Task reward: none (the prior is
 trained with the ASE style and encoder rewards only, Eq. 1). Episodes start from reference
 finger states (joint angles and rates of a random training frame) and end by time-out or when
 the simulator's NaN guard had to reset the world.
@@ -17,6 +18,8 @@ from .observations import HandSpec, hand_features
 
 
 class HandPriorEnv(PriorEnv):
+    LOG_KEYS = ("/hand_prior/terminated",)   # the exact extras["log"] keys (base.step adds the termination)
+
     def __init__(self, cfg, scene, motion, parent_of):
         if not scene.hand_only:
             raise ValueError("HandPriorEnv needs Scene(..., hand_only=True): the detached, fixed hand")

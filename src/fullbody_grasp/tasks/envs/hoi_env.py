@@ -573,8 +573,12 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
     pinned = object_pinned(variant, stage)
     c2 = _with_variant(cfg, variant)
     base = HOIEnv(c2, scene, refs, fk.parent_name, cols, pinned=pinned, decoupled=bool(variant.decoupling), seed=seed)
-    for what, got, want in (("body prior obs", base.obs_prior_body.shape[-1] + 6, bi["num_obs"]),
-                            ("body disc", base.disc_b_dim, bi["disc_obs_dim"])):
+    dims = [("body prior obs", base.obs_prior_body.shape[-1] + 6, bi["num_obs"]),
+            ("body disc", base.disc_b_dim, bi["disc_obs_dim"])]
+    if variant.decoupling:   # hand prior: phi_h over the 16 hand joints incl. the wrist (issue 13)
+        dims += [("hand prior obs", base.obs_prior_hand.shape[-1], hi["num_obs"]),
+                 ("hand disc", base.disc_h_dim, hi["disc_obs_dim"])]
+    for what, got, want in dims:
         if got != want:
             raise ValueError(f"{what}: the HOI env gives {got} features, the trained prior expects {want}; "
                              "retrain the priors with this humanoid/config")

@@ -7,10 +7,14 @@ backward differences over one policy step, ``tasks.features.sixd_rate``), so a d
 by exactly the same functions.
 
 Body sets (names from the scene / MJCF; indices into the body axis):
-* hand: the wrist (``cfg.sim.hand_root_body``) and every body below it ("finger joints");
-  theta_h = the finger joints' parent-relative rotations (the wrist's own rotation is the "global
-  wrist orientation" the paper excludes; the hand prior's wrist is fixed anyway), x_h = their
-  wrist-frame positions, x_h^D = the fingertip joints' (``prior_env.hand_tip_bodies``).
+* hand: the paper's 16 hand joints, the wrist (``cfg.sim.hand_root_body``) and the 15 finger
+  bodies below it; theta_h (16 x 6) = their parent-relative rotations (the wrist's relative to its
+  parent, the forearm/elbow or, in the detached hand, the fixed anchor at the forearm's rest frame:
+  the same quantity, body rest quats being identity; what the paper excludes is the *global* wrist
+  orientation), theta_h_dot their rates, x_h (16 x 3) the joints' wrist-frame positions (the
+  wrist's own is 0, kept for the paper's 16 x 3 layout), x_h^D = the fingertip joints'
+  (``prior_env.hand_tip_bodies``). The wrist's hinges are in the hand prior's action space, so its
+  observation must include them (docs/decisions.md, "Priors").
 * body: every non-root body that is not a finger (SMPL-X joints 1-21, both wrists included);
   theta_b root(heading)-relative rotations, x_b / x_b_dot root-relative positions / velocities,
   h_b root height, t_b_dot root velocity in the heading frame; the discriminator uses
@@ -36,18 +40,27 @@ def _idx(names: list[str], wanted: list[str], what: str) -> torch.Tensor:
 @dataclass
 class HandSpec:
     wrist: int
-    fingers: torch.Tensor         # (J,)
-    finger_parents: torch.Tensor  # (J,)
+    fingers: torch.Tensor         # (15,) finger bodies
+    finger_parents: torch.Tensor  # (15,)
     tips: torch.Tensor            # (5,)
+    joints: torch.Tensor          # (16,) theta_h / x_h joints: the wrist, then the fingers
+    joint_parents: torch.Tensor   # (16,)
 
     @staticmethod
     def build(body_names: list[str], hand_names: list[str], parent_of, wrist: str, tips: list[str], device):
         if wrist not in body_names:
             raise ValueError(f"hand root body '{wrist}' (sim.hand_root_body) not among {body_names}")
         fingers = [n for n in hand_names if n != wrist]
+        wp = parent_of(wrist)
+        if wp is None or wp not in body_names:
+            raise ValueError(f"hand root body '{wrist}' has no parent body in the scene (got {wp!r}): theta_h "
+                             "needs the wrist's parent-relative rotation; build the hand-only scene with its anchor")
+        joints = [wrist] + fingers
         return HandSpec(body_names.index(wrist), _idx(body_names, fingers, "hand fingers").to(device),
                         _idx(body_names, [parent_of(n) for n in fingers], "finger parents").to(device),
-                        _idx(body_names, tips, "prior_env.hand_tip_bodies").to(device))
+                        _idx(body_names, tips, "prior_env.hand_tip_bodies").to(device),
+                        _idx(body_names, joints, "hand joints").to(device),
+                        _idx(body_names, [parent_of(n) for n in joints], "hand joint parents").to(device))
 
 
 @dataclass
@@ -72,11 +85,11 @@ class BodySpec:
 
 def hand_features(pos, quat, prev_pos, prev_quat, spec: HandSpec, dt: float):
     """(phi_h (N, D), phi_h^D (N, D_D)) of states (pos, quat) with predecessors (prev_pos, prev_quat)."""
-    th = F.local_rotations(quat[:, spec.fingers], quat[:, spec.finger_parents])
-    th_prev = F.local_rotations(prev_quat[:, spec.fingers], prev_quat[:, spec.finger_parents])
+    th = F.local_rotations(quat[:, spec.joints], quat[:, spec.joint_parents])
+    th_prev = F.local_rotations(prev_quat[:, spec.joints], prev_quat[:, spec.joint_parents])
     th_dot = F.sixd_rate(th, th_prev, dt)
     wp, wq = pos[:, spec.wrist], quat[:, spec.wrist]
-    x_h = F.wrist_relative(pos[:, spec.fingers], wp, wq)
+    x_h = F.wrist_relative(pos[:, spec.joints], wp, wq)
     x_tips = F.wrist_relative(pos[:, spec.tips], wp, wq)
     return F.phi_h(th, th_dot, x_h), F.phi_h_D(th, th_dot, x_tips)
 
