@@ -379,6 +379,20 @@ class VariantConfig:
 
 
 @dataclass
+class PriorEvalConfig:
+    """Skill evaluation of the frozen priors (stage evaluate_priors, issue 13)."""
+    num_envs: int = scale(64, "worlds per evaluation (each a random latent z)")
+    episodes: int = scale(2, "evaluation episodes per world (body: episodes of prior_env.episode_seconds)")
+    seed_offset: int = const(1000, "held-out seed = run.seed + this (targets, latents: not the training draws)")
+    heldout_split: str = const("goal_test", "hand: held-out reference clips (style) and probe objects/poses")
+    target_hold_s: float = const(2.5, "body: each held-out random target is held this long; its error is read at the end")
+    within_m: list = const([0.1, 0.2], "body: fractions of targets reached within these distances (m)")
+    style_steps: int = const(60, "hand: rollout steps whose (s, s') pairs the discriminator scores")
+    grasp_seconds: float = const(2.0, "hand grasp probe: rollout length from the open hand next to the object")
+    grasp_min_contacts: int = const(3, "hand grasp probe: a latent closes on the object with >= this many finger-object contacts")
+
+
+@dataclass
 class Config:
     profile: str = scale("smoke", "name of the scale profile")
     run: RunConfig = field(default_factory=RunConfig)
@@ -395,4 +409,5 @@ class Config:
     hoi: HOIConfig = field(default_factory=HOIConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    prior_eval: PriorEvalConfig = field(default_factory=PriorEvalConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)

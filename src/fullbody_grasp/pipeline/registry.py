@@ -219,6 +219,24 @@ STAGES += [
 ]
 
 
+# the priors' own skill (issue 13): the first rung before any hand-object training is spent
+PRIOR_SKILL_METRICS = "results/{p}/eval/priors/metrics.json"
+PRIOR_SKILL_PLOT = "reports/{p}/figures/eval/priors.png"
+STAGES += [
+    Stage(
+        name="evaluate_priors",
+        doc="skill of the frozen priors: body target errors on held-out random targets, fall rate; hand style (D) and grasp-closure probe",
+        deps=["src/fullbody_grasp/eval/priors.py", "src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks",
+              "src/fullbody_grasp/rl", "src/fullbody_grasp/sim", "results/{p}/humanoid/", "results/{p}/objects/",
+              "results/{p}/preprocessed/", "results/{p}/priors/body/", "results/{p}/priors/hand/"],
+        outs=["results/{p}/eval/priors/provenance.json"],
+        metrics=[PRIOR_SKILL_METRICS],
+        plots=[PRIOR_SKILL_PLOT],
+        config_keys=["prior_eval", "prior_env", "body_prior", "hand_prior", "body_prior_reward", "sim", "humanoid",
+                     "hoi", "run"],
+    ),
+]
+
 # the tables and the report read every metrics file; before `evaluate` is registered the policy
 # rows read "not provided" (--allow-missing)
 _HAS_EVALUATE = any(st.name == "evaluate" for st in STAGES)
@@ -240,7 +258,8 @@ STAGES += [
         + _eval_metrics()
         + ([f"results/{{p}}/eval/full/{s}/rollouts.npz" for s in TEST_SPLITS] if _HAS_EVALUATE else [])
         + [pl.replace("{v}", v) for st in STAGES if st.name.startswith("train_") for pl in st.plots
-           for v in (VARIANTS if "{v}" in pl else [""])],
+           for v in (VARIANTS if "{v}" in pl else [""])]
+        + [PRIOR_SKILL_METRICS, PRIOR_SKILL_PLOT],
         outs=["reports/{p}/report.md", "reports/{p}/videos/"],
         plots=["reports/{p}/figures/eval/per_object.png", "reports/{p}/figures/eval/metrics_vs_paper.png"],
         config_keys=["eval", "report", "sim"],

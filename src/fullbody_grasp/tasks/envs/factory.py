@@ -35,17 +35,18 @@ def env_from_segments(kind: str, cfg, scene, mjcf: Path, segments, seed: int = 0
 
 
 def build_prior_env(kind: str, cfg, humanoid_dir: Path, object_dir: Path, preprocessed_dir: Path, device: str,
-                    num_envs: int):
-    """Scene + motion library from the train clips + env (see module docstring)."""
+                    num_envs: int, split: str = "train"):
+    """Scene + motion library from the ``split`` clips (training: train; the skill evaluation's
+    held-out references: a test split) + env (see module docstring)."""
     from ...data.preprocess_io import load_clips
     from ...humanoid.mapping import PoseMapping
     from ...sim import Scene
     from ...sim.builder import find_mjcf
 
     cls = _kind(kind)
-    clips = load_clips(preprocessed_dir, "train")
+    clips = load_clips(preprocessed_dir, split)
     if not clips:
-        raise ValueError(f"{preprocessed_dir}/train.npz holds no clips; rerun the preprocess stage")
+        raise ValueError(f"{preprocessed_dir}/{split}.npz holds no clips; rerun the preprocess stage")
     ratio = clips[0].fps / cfg.sim.policy_hz
     step = int(round(ratio))
     if abs(ratio - step) > 1e-6 or step < 1:

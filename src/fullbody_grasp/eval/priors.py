@@ -1,0 +1,268 @@
+"""Skill of the frozen priors (stage ``evaluate_priors``, issue 13): the first rung of the ladder,
+whether the priors can do what the hand-object policy will ask before any HOI training is spent.
+
+Body prior (``body_skill``): rollouts of the frozen body prior (its actor's mean, one random latent
+z ~ uniform on the hypersphere per world and episode) on *held-out* random targets (the training
+distribution, ``prior_env.target_*``, drawn from another seed: ``run.seed + prior_eval.seed_offset``),
+each target held ``prior_eval.target_hold_s``; the root and wrist errors are read at the end of
+each hold (3D distances, as r_xi^b): median, 90th percentile, fractions within
+``prior_eval.within_m``; beside them the same statistics of the distance when each target was
+drawn (what a prior that stands still would score). Fall rate: episodes ended by a fall (or the
+NaN guard) / episodes.
+
+Hand prior (``hand_style`` and ``grasp_probe``), on the held-out split ``prior_eval.heldout_split``:
+* style: the frozen discriminator's D = sigmoid(logit) on reference transition pairs of the held-out
+  clips vs on pairs of the prior's own rollouts (reference-state starts from those clips, random z);
+  a prior whose motion the discriminator cannot tell from the data scores alike on both;
+* grasp-closure probe: the detached hand, open (all hinges 0), with the object pinned where a
+  held-out hand-object reference puts it relative to the wrist (``references_from_clips``: the
+  reference hand pose's wrist in the object frame), one random latent per world; the fraction of
+  latents whose rollout of ``prior_eval.grasp_seconds`` ends with >= ``prior_eval.grasp_min_contacts``
+  finger bodies touching the object, beside the same fraction for the open hand held still
+  (zero residual action: what contact the placement alone gives).
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..log import get_logger
+from ..rl.ase_losses import sample_latents
+
+log = get_logger("eval.priors")
+
+
+def _stats(d: torch.Tensor, within: list) -> dict:
+    d = d.double()
+    if d.numel() == 0:
+        return {"n": 0, "median_m": None, "p90_m": None, **{f"within_{int(round(w * 100))}cm": None for w in within}}
+    return {"n": int(d.numel()), "median_m": float(d.median()), "p90_m": float(torch.quantile(d, 0.9)),
+            **{f"within_{int(round(w * 100))}cm": float((d <= w).double().mean()) for w in within}}
+
+
+def heldout_cfg(cfg):
+    """The config the evaluation builds its envs with: the held-out seed and, for the body prior,
+    targets held a fixed ``prior_eval.target_hold_s``."""
+    pe, ev = cfg.prior_env, cfg.prior_eval
+    return dataclasses.replace(
+        cfg, run=dataclasses.replace(cfg.run, seed=int(cfg.run.seed) + int(ev.seed_offset)),
+        prior_env=dataclasses.replace(pe, target_source="random", target_resample_min_s=ev.target_hold_s,
+                                      target_resample_max_s=ev.target_hold_s))
+
+
+@torch.no_grad()
+def body_skill(env, prior, episodes: int, within: list, seed: int) -> tuple[dict, dict]:
+    """(metrics, raw arrays for the figure) of the body prior on ``env`` (a ``BodyPriorEnv`` built
+    with ``heldout_cfg``)."""
+    W, dev = env.num_envs, env.device
+    gen = torch.Generator(device=dev).manual_seed(int(seed))
+    z = sample_latents(W, prior.latent_dim, dev, gen)
+    hold = env.resample_steps[0]
+    b, w = env.bspec.root, env.bspec.wrist
+    root_err, wrist_err, root_d0, wrist_d0 = [], [], [], []
+    falls = ends = 0
+    for _ in range(int(episodes) * env.max_episode_length):
+        s = env.scene.state()
+        tr, tw, timer = env.target_root.clone(), env.target_wrist.clone(), env.target_timer.clone()
+        fresh = timer == hold - 1
+        root_d0.append((s["body_pos"][fresh, b] - tr[fresh]).norm(dim=-1))
+        wrist_d0.append((s["body_pos"][fresh, w] - tw[fresh]).norm(dim=-1))
+        _, _, dones, ex = env.step(prior.decode(env.get_observations()["policy"], z))
+        done = dones.bool()
+        s = env.scene.state()
+        end = (timer == 0) & ~done           # the hold's last step (reset worlds excluded)
+        root_err.append((s["body_pos"][end, b] - tr[end]).norm(dim=-1))
+        wrist_err.append((s["body_pos"][end, w] - tw[end]).norm(dim=-1))
+        fell = done & ~ex["time_outs"]
+        falls += int(fell.sum())
+        ends += int(done.sum())
+        if bool(done.any()):
+            z = torch.where(done[:, None], sample_latents(W, prior.latent_dim, dev, gen), z)
+    running = W                               # episodes still running at the end count as episodes
+    cat = lambda xs: torch.cat(xs).cpu()  # noqa: E731
+    re, we, r0, w0 = cat(root_err), cat(wrist_err), cat(root_d0), cat(wrist_d0)
+    m = {"root_error": _stats(re, within), "wrist_error": _stats(we, within),
+         "root_distance_at_draw": _stats(r0, within), "wrist_distance_at_draw": _stats(w0, within),
+         "fall_rate": falls / max(ends + running, 1), "falls": falls, "episodes": ends + running,
+         "target_hold_s": hold / env.cfg_full.sim.policy_hz, "nan_resets": int(env.scene.nan_count)}
+    return m, {"root_error": re.numpy(), "wrist_error": we.numpy(), "root_d0": r0.numpy(), "wrist_d0": w0.numpy()}
+
+
+@torch.no_grad()
+def hand_style(env, prior, disc, steps: int, seed: int) -> tuple[dict, dict]:
+    """Discriminator D on held-out reference pairs vs the prior's own rollout pairs."""
+    W, dev = env.num_envs, env.device
+    gen = torch.Generator(device=dev).manual_seed(int(seed))
+    z = sample_latents(W, prior.latent_dim, dev, gen)   # env: freshly built, worlds on held-out reference states
+    pairs = []
+    for _ in range(int(steps)):
+        _, _, dones, ex = env.step(prior.decode(env.get_observations()["policy"], z))
+        pairs.append(ex["ase"]["disc_obs"])
+        if bool(dones.any()):
+            z = torch.where(dones.bool()[:, None], sample_latents(W, prior.latent_dim, dev, gen), z)
+    pol = torch.cat(pairs)
+    ref = env.sample_demo_pairs(pol.shape[0])
+    d_ref = torch.sigmoid(disc.net.disc_logits(ref)).cpu()
+    d_pol = torch.sigmoid(disc.net.disc_logits(pol)).cpu()
+    m = {"disc_reference_mean": float(d_ref.mean()), "disc_rollout_mean": float(d_pol.mean()),
+         "disc_gap": float(d_ref.mean() - d_pol.mean()), "pairs": int(pol.shape[0]),
+         "reference_segments": len(env.motion.names)}
+    return m, {"d_ref": d_ref.numpy(), "d_pol": d_pol.numpy()}
+
+
+def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, device) -> torch.Tensor:
+    """(N, 7) object poses in the simulator wrist frame (xyz + xyzw) of every hand-object reference
+    of ``clips`` (one object), through the full humanoid's mapping and FK."""
+    from ..humanoid.mapping import PoseMapping
+    from ..sim import Scene
+    from ..sim.builder import find_mjcf
+    from ..tasks.envs.hoi_env import references_from_clips
+    from ..tasks.envs.kinematics import ChainFK
+    from ..tasks.rotations import quat_conj, quat_mul, quat_rotate
+
+    hum = Path(humanoid_dir)
+    full = Scene(cfg, hum, object_dir, 1, "cpu")
+    fk = ChainFK(find_mjcf(hum), full.dof_names, full.body_names)
+    wrist = cfg.sim.hand_root_body
+    hand = [wrist] + [n for n in full.hand_body_names if n != wrist]
+    refs = references_from_clips(clips, PoseMapping.from_summary(hum), fk, full.dof_names, hand, [0.0, 0.0, 0.0],
+                                 cfg.sim.policy_hz, "cpu", cfg.run.seed)
+    out = []
+    for c in range(refs.num_clips):
+        for r in range(int(refs.n_refs[c])):
+            xw, qw = refs.ref_x[c, r, 0], refs.ref_q[c, r, 0]       # wrist in the object frame
+            q_ow = quat_conj(qw)                                    # object in the wrist frame
+            out.append(torch.cat([-quat_rotate(q_ow, xw), q_ow]))
+    del full
+    return torch.stack(out).to(device)
+
+
+@torch.no_grad()
+def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts: int, threshold: float,
+                seed: int) -> tuple[dict, dict]:
+    """The grasp-closure probe on a hand-only ``HandPriorEnv`` whose scene holds the references' object."""
+    from ..tasks.rotations import quat_mul, quat_rotate
+
+    sc, W, dev = env.scene, env.num_envs, env.device
+    gen = torch.Generator(device=dev).manual_seed(int(seed))
+    wrist = env.cfg_full.sim.hand_root_body
+    fingers = torch.tensor([i for i, n in enumerate(sc.hand_body_names) if n != wrist], device=dev)
+    steps = max(1, int(round(seconds * env.cfg_full.sim.policy_hz)))
+    off = offsets[torch.arange(W, device=dev) % offsets.shape[0]]
+    result = {}
+    for mode in ("prior", "open_hand"):
+        q0 = torch.zeros(W, sc.num_actions, device=dev)
+        sc.reset(None, joint_q=q0, joint_qd=q0, table_pose=env._park_table)
+        s = sc.state()
+        wp, wq = s["body_pos"][:, env.spec.wrist], s["body_quat"][:, env.spec.wrist]
+        obj = torch.cat([wp + quat_rotate(wq, off[:, :3]), quat_mul(wq, off[:, 3:])], -1)
+        sc.reset(None, joint_q=q0, joint_qd=q0, object_pose=obj, table_pose=env._park_table)
+        s = sc.state()
+        pp, pq = s["body_pos"].clone(), s["body_quat"].clone()
+        z = sample_latents(W, prior.latent_dim, dev, gen)
+        for _ in range(steps):
+            phi, _ = env.features(s["body_pos"], s["body_quat"], pp, pq)
+            a = prior.decode(phi, z) if mode == "prior" else torch.zeros(W, sc.num_actions, device=dev)
+            pp, pq = s["body_pos"].clone(), s["body_quat"].clone()
+            sc.step(a)
+            s = sc.state()
+        n = (s["contact_hand_object"][:, fingers].norm(dim=-1) > threshold).sum(-1).cpu()
+        result[mode] = n
+    m = {"closure_rate": float((result["prior"] >= min_contacts).double().mean()),
+         "closure_rate_open_hand": float((result["open_hand"] >= min_contacts).double().mean()),
+         "mean_finger_contacts": float(result["prior"].double().mean()),
+         "mean_finger_contacts_open_hand": float(result["open_hand"].double().mean()),
+         "latents": W, "references": int(offsets.shape[0]), "min_contacts": int(min_contacts), "seconds": seconds}
+    env._reset_worlds(torch.ones(W, dtype=torch.bool, device=dev))
+    return m, {"contacts": result["prior"].numpy(), "contacts_open": result["open_hand"].numpy()}
+
+
+def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, within: list) -> Path:
+    """reports/<p>/figures/eval/priors.png: body target errors (CDF, with the distances at draw),
+    hand discriminator scores (reference vs rollout), grasp-probe finger-contact counts."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.6))
+    for key, lab, ls in (("root_error", "root error", "-"), ("wrist_error", "wrist error", "-"),
+                         ("root_d0", "root dist. at draw", ":"), ("wrist_d0", "wrist dist. at draw", ":")):
+        v = np.sort(np.asarray(body_raw.get(key, []), float))
+        if v.size:
+            ax[0].plot(v, np.arange(1, v.size + 1) / v.size, ls, label=lab)
+    for w in within:
+        ax[0].axvline(w, color="grey", lw=0.6)
+    ax[0].set(xlabel="distance to target (m)", ylabel="fraction of targets", title="body prior: held-out targets")
+    ax[0].legend(fontsize=7)
+    bins = np.linspace(0, 1, 21)
+    ax[1].hist(hand_raw.get("d_ref", []), bins, alpha=0.6, label="held-out reference", density=True)
+    ax[1].hist(hand_raw.get("d_pol", []), bins, alpha=0.6, label="prior rollouts", density=True)
+    ax[1].set(xlabel="discriminator D", title="hand prior: style")
+    ax[1].legend(fontsize=7)
+    cb = np.arange(-0.5, 16.5, 1)
+    ax[2].hist(hand_raw.get("contacts", []), cb, alpha=0.6, label="prior (random z)")
+    ax[2].hist(hand_raw.get("contacts_open", []), cb, alpha=0.6, label="open hand held")
+    ax[2].set(xlabel="finger bodies touching the object", ylabel="latents", title="hand prior: grasp probe")
+    ax[2].legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
+    """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
+    from ..data.preprocess_io import load_clips
+    from ..pipeline.training import data_source, pick_object_dir
+    from ..tasks.envs import build_prior_env
+    from ..tasks.envs.hoi_env import load_frozen_prior, pick_train_object
+
+    res = Path(results_dir)
+    hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"
+    for d, st in ((hum, "build_humanoid"), (pre, "preprocess"), (objs, "prepare_objects"),
+                  (res / "priors" / "body", "train_body_prior"), (res / "priors" / "hand", "train_hand_prior")):
+        if not d.is_dir():
+            raise FileNotFoundError(f"{d} missing; run the {st} stage first (snakemake {d})")
+    ev = cfg.prior_eval
+    c2 = heldout_cfg(cfg)
+    seed = c2.run.seed
+    dev = torch.device(device)
+    # body prior
+    bi, body, _ = load_frozen_prior(res / "priors" / "body", cfg.body_prior, dev)
+    benv = build_prior_env("body", c2, hum, pick_object_dir(objs), pre, device, ev.num_envs)
+    for what, got, want in (("obs", benv.obs_buf.shape[-1], bi["num_obs"]), ("disc", benv.disc_obs_dim, bi["disc_obs_dim"])):
+        if got != want:
+            raise ValueError(f"body prior {what}: the env gives {got} features, {res}/priors/body/env.json says {want}; "
+                             "retrain the body prior (snakemake -R train_body_prior)")
+    bm, braw = body_skill(benv, body, ev.episodes, list(ev.within_m), seed)
+    del benv
+    # hand prior: held-out references of the split's most frequent object
+    hi, hand, hdisc = load_frozen_prior(res / "priors" / "hand", cfg.hand_prior, dev)
+    clips = load_clips(pre, ev.heldout_split)
+    if not clips:
+        raise ValueError(f"{pre}/{ev.heldout_split}.npz holds no clips (prior_eval.heldout_split); rerun preprocess")
+    obj = pick_train_object(clips)
+    hclips = [c for c in clips if c.object_name == obj]
+    obj_dir = objs / obj
+    if not (obj_dir / "info.json").is_file():
+        raise FileNotFoundError(f"{obj_dir}/info.json missing: run the prepare_objects stage")
+    henv = build_prior_env("hand", c2, hum, obj_dir, pre, device, ev.num_envs, split=ev.heldout_split)
+    for what, got, want in (("obs", henv.obs_buf.shape[-1], hi["num_obs"]), ("disc", henv.disc_obs_dim, hi["disc_obs_dim"])):
+        if got != want:
+            raise ValueError(f"hand prior {what}: the env gives {got} features (16 hand joints incl. the wrist), "
+                             f"{res}/priors/hand/env.json says {want}; retrain the hand prior (snakemake -R train_hand_prior)")
+    sm, sraw = hand_style(henv, hand, hdisc, ev.style_steps, seed)
+    offsets = wrist_object_offsets(c2, hum, obj_dir, hclips, dev)
+    gm, graw = grasp_probe(henv, hand, offsets, ev.grasp_seconds, ev.grasp_min_contacts,
+                           cfg.hoi.reward.contact_force_threshold, seed + 1)
+    gm["object"] = obj
+    metrics = {"profile": cfg.profile, "data_source": data_source(pre), "heldout_seed": seed,
+               "body": bm, "hand": {"style": sm, "grasp": gm, "heldout_split": ev.heldout_split}}
+    return metrics, braw, {**sraw, **graw}
