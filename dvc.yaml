@@ -98,7 +98,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_prior.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -125,7 +125,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_prior.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -153,7 +153,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_prior.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -181,7 +181,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -211,7 +211,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -242,7 +242,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -273,7 +273,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -304,7 +304,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -335,7 +335,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -367,7 +367,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -399,7 +399,7 @@ stages:
     - configs/base.yaml
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
-    - stages/_train_hoi.py
+    - src/fullbody_grasp/pipeline/training.py
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -840,6 +840,43 @@ stages:
     metrics:
     - results/smoke/eval/baselines/imos/s10_test/metrics.json:
         cache: false
+  evaluate_priors:
+    cmd: python stages/evaluate_priors.py --profile smoke
+    deps:
+    - stages/evaluate_priors.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/eval/priors.py
+    - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/tasks
+    - src/fullbody_grasp/rl
+    - src/fullbody_grasp/sim
+    - results/smoke/humanoid
+    - results/smoke/objects
+    - results/smoke/preprocessed
+    - results/smoke/priors/body
+    - results/smoke/priors/hand
+    params:
+    - configs/base.yaml:
+      - prior_eval
+      - prior_env
+      - body_prior
+      - hand_prior
+      - body_prior_reward
+      - sim
+      - humanoid
+      - hoi
+      - run
+    outs:
+    - reports/smoke/priors/provenance.json:
+        cache: false
+    metrics:
+    - reports/smoke/priors/metrics.json:
+        cache: false
+    plots:
+    - reports/smoke/priors/skill.png:
+        cache: false
   make_tables:
     cmd: python stages/make_tables.py --profile smoke
     deps:
@@ -906,6 +943,8 @@ stages:
     - reports/smoke/figures/train_hoi_stage2_decoupling.png
     - reports/smoke/figures/train_hoi_stage2_no_tguid.png
     - reports/smoke/figures/train_hoi_stage2_full.png
+    - reports/smoke/priors/metrics.json
+    - reports/smoke/priors/skill.png
     params:
     - configs/base.yaml:
       - eval

@@ -353,12 +353,12 @@ report:                    # reports/<p>/report.md (presentation only: no effect
 
 prior_eval:                # skill of the frozen priors (stage evaluate_priors; issue 13; docs/decisions.md "Priors")
   num_envs: 64             # scale; worlds per evaluation, each with its own random latent z
-  episodes: 2              # scale; episodes per world
+  body_seconds: 20.0       # scale; body rollout per world: 8 held-out targets of 2.5 s (2 episodes of 10 s)
   seed_offset: 1000        # chosen: held-out targets/latents use run.seed + 1000
   heldout_split: goal_test # chosen: hand style references and grasp-probe poses from the unseen-object test split
   target_hold_s: 2.5       # chosen: each held-out random target held 2.5 s, its error read at the end
   within_m: [0.1, 0.2]     # chosen (issue 13): fractions of targets reached within 10 / 20 cm
-  style_steps: 60          # chosen: 2 s of rollout pairs scored by the hand discriminator
+  style_steps: 60          # scale; 2 s of rollout pairs scored by the hand discriminator
   grasp_seconds: 2.0       # chosen: grasp-probe rollout length
   grasp_min_contacts: 3    # issue 13: a closed grasp = >= 3 finger-object contacts at the end
 

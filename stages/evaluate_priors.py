@@ -2,9 +2,9 @@
 """Stage evaluate_priors: the skill of the frozen body and hand priors (issue 13; fullbody_grasp.eval.priors).
 
 Reads ``results/<p>/{humanoid,preprocessed,objects,priors/body,priors/hand}/``; writes
-``results/<p>/eval/priors/metrics.json`` (DVC metrics: body target errors on held-out random
-targets, fall rate; hand discriminator scores on held-out references vs rollouts, grasp-closure
-probe), ``results/<p>/eval/priors/provenance.json`` and ``reports/<p>/figures/eval/priors.png``.
+``reports/<p>/priors/metrics.json`` (DVC metrics: body target errors on held-out random targets,
+fall rate; hand discriminator scores on held-out references vs rollouts, grasp-closure probe),
+``reports/<p>/priors/provenance.json`` and the figure ``reports/<p>/priors/skill.png``.
 """
 import sys
 from pathlib import Path
@@ -32,10 +32,10 @@ def main(argv=None) -> None:
     torch.manual_seed(cfg.run.seed)
     res = results_dir(cfg)
     metrics, braw, hraw = evaluate_priors(cfg, res, device)
-    fig = reports_dir(cfg) / "figures" / "eval" / "priors.png"
-    plot_prior_skill(braw, hraw, fig, f"prior skill ({cfg.profile}, {metrics['data_source']} data)",
-                     list(cfg.prior_eval.within_m))
-    with atomic_dir(res / "eval" / "priors") as out:
+    final = reports_dir(cfg) / "priors"
+    with atomic_dir(final) as out:
+        plot_prior_skill(braw, hraw, out / "skill.png", f"prior skill ({cfg.profile}, {metrics['data_source']} data)",
+                         list(cfg.prior_eval.within_m))
         write_json(out / "metrics.json", metrics)
         write_json(out / "provenance.json", provenance(cfg, NAME, metrics["data_source"]))
     b, g = metrics["body"], metrics["hand"]["grasp"]
@@ -43,7 +43,7 @@ def main(argv=None) -> None:
              "closure %.2f (open hand %.2f) -> %s, %s", b["root_error"]["median_m"], b["wrist_error"]["median_m"],
              b["fall_rate"], metrics["hand"]["style"]["disc_reference_mean"],
              metrics["hand"]["style"]["disc_rollout_mean"], g["closure_rate"], g["closure_rate_open_hand"],
-             res / "eval" / "priors", fig)
+             final / "metrics.json", final / "skill.png")
 
 
 if __name__ == "__main__":

@@ -114,6 +114,21 @@ def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> 
     return figs
 
 
+def prior_skill_section(rep: Path) -> str:
+    """## Prior skill: the evaluate_priors metrics (issue 13) and their figure."""
+    from fullbody_grasp.report.markdown import md_prior_skill
+
+    mp = rep / "priors" / "metrics.json"
+    m = json.loads(mp.read_text()) if mp.is_file() else None
+    out = ["## Prior skill", "", "What the frozen priors can do before any hand-object training "
+           "(`reports/<p>/priors/metrics.json`, stage evaluate_priors).", "", md_prior_skill(m)]
+    fig = rep / "priors" / "skill.png"
+    if m and fig.is_file():
+        cap = f"Prior skill (profile {m['profile']}, data {m['data_source']})"
+        out += [f"![{cap}](priors/skill.png)", "", f"*{cap}*", ""]
+    return "\n".join(out)
+
+
 def main(argv=None) -> None:
     import torch
 
@@ -155,6 +170,7 @@ def main(argv=None) -> None:
     notes.append("Hand pose references are refined by a contact/penetration optimisation instead of ContactOpt "
                  "(a learned model not available offline; SPEC decision 5).")
     text = render_report(ms, paper, rep, source, training, evaluation, videos, notes)
+    text = text.rstrip() + "\n\n" + prior_skill_section(rep).rstrip() + "\n"
     rep.mkdir(parents=True, exist_ok=True)
     tmp = rep / ".report.md.tmp"
     tmp.write_text(text)

@@ -382,12 +382,12 @@ class VariantConfig:
 class PriorEvalConfig:
     """Skill evaluation of the frozen priors (stage evaluate_priors, issue 13)."""
     num_envs: int = scale(64, "worlds per evaluation (each a random latent z)")
-    episodes: int = scale(2, "evaluation episodes per world (body: episodes of prior_env.episode_seconds)")
+    body_seconds: float = scale(20.0, "body: rollout length per world (episodes of prior_env.episode_seconds restart inside)")
     seed_offset: int = const(1000, "held-out seed = run.seed + this (targets, latents: not the training draws)")
     heldout_split: str = const("goal_test", "hand: held-out reference clips (style) and probe objects/poses")
     target_hold_s: float = const(2.5, "body: each held-out random target is held this long; its error is read at the end")
     within_m: list = const([0.1, 0.2], "body: fractions of targets reached within these distances (m)")
-    style_steps: int = const(60, "hand: rollout steps whose (s, s') pairs the discriminator scores")
+    style_steps: int = scale(60, "hand: rollout steps whose (s, s') pairs the discriminator scores")
     grasp_seconds: float = const(2.0, "hand grasp probe: rollout length from the open hand next to the object")
     grasp_min_contacts: int = const(3, "hand grasp probe: a latent closes on the object with >= this many finger-object contacts")
 

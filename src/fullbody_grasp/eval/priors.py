@@ -54,7 +54,7 @@ def heldout_cfg(cfg):
 
 
 @torch.no_grad()
-def body_skill(env, prior, episodes: int, within: list, seed: int) -> tuple[dict, dict]:
+def body_skill(env, prior, seconds: float, within: list, seed: int) -> tuple[dict, dict]:
     """(metrics, raw arrays for the figure) of the body prior on ``env`` (a ``BodyPriorEnv`` built
     with ``heldout_cfg``)."""
     W, dev = env.num_envs, env.device
@@ -64,7 +64,7 @@ def body_skill(env, prior, episodes: int, within: list, seed: int) -> tuple[dict
     b, w = env.bspec.root, env.bspec.wrist
     root_err, wrist_err, root_d0, wrist_d0 = [], [], [], []
     falls = ends = 0
-    for _ in range(int(episodes) * env.max_episode_length):
+    for _ in range(max(1, int(round(seconds * env.cfg_full.sim.policy_hz)))):
         s = env.scene.state()
         tr, tw, timer = env.target_root.clone(), env.target_wrist.clone(), env.target_timer.clone()
         fresh = timer == hold - 1
@@ -241,7 +241,7 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
         if got != want:
             raise ValueError(f"body prior {what}: the env gives {got} features, {res}/priors/body/env.json says {want}; "
                              "retrain the body prior (snakemake -R train_body_prior)")
-    bm, braw = body_skill(benv, body, ev.episodes, list(ev.within_m), seed)
+    bm, braw = body_skill(benv, body, ev.body_seconds, list(ev.within_m), seed)
     del benv
     # hand prior: held-out references of the split's most frequent object
     hi, hand, hdisc = load_frozen_prior(res / "priors" / "hand", cfg.hand_prior, dev)

@@ -220,8 +220,8 @@ STAGES += [
 
 
 # the priors' own skill (issue 13): the first rung before any hand-object training is spent
-PRIOR_SKILL_METRICS = "results/{p}/eval/priors/metrics.json"
-PRIOR_SKILL_PLOT = "reports/{p}/figures/eval/priors.png"
+PRIOR_SKILL_METRICS = "reports/{p}/priors/metrics.json"
+PRIOR_SKILL_PLOT = "reports/{p}/priors/skill.png"
 STAGES += [
     Stage(
         name="evaluate_priors",
@@ -229,7 +229,7 @@ STAGES += [
         deps=["src/fullbody_grasp/eval/priors.py", "src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks",
               "src/fullbody_grasp/rl", "src/fullbody_grasp/sim", "results/{p}/humanoid/", "results/{p}/objects/",
               "results/{p}/preprocessed/", "results/{p}/priors/body/", "results/{p}/priors/hand/"],
-        outs=["results/{p}/eval/priors/provenance.json"],
+        outs=["reports/{p}/priors/provenance.json"],
         metrics=[PRIOR_SKILL_METRICS],
         plots=[PRIOR_SKILL_PLOT],
         config_keys=["prior_eval", "prior_env", "body_prior", "hand_prior", "body_prior_reward", "sim", "humanoid",

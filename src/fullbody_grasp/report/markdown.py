@@ -141,3 +141,36 @@ def all_tables(ms: T.MetricsSet, paper: dict) -> list[tuple[str, str]]:
     return [("Tab. 1: evaluation", md_evaluation(ms, paper)), ("Tab. 2: method comparison", md_related(paper)),
             ("Tab. 3: ablations", md_ablation(ms, paper)), ("Tab. 4: without smoothing", md_no_smoothing(ms, paper)),
             ("Tab. 5: per object", md_per_object(ms, paper))]
+
+
+def md_prior_skill(m: Optional[dict]) -> str:
+    """The priors' own skill (stage evaluate_priors, ``reports/<p>/priors/metrics.json``) as two
+    small tables; "not provided" when the stage has not run."""
+    if not m:
+        return "Not provided (the evaluate_priors stage has not run for this profile).\n"
+
+    def f(v, nd=3):
+        return "--" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+
+    b = m["body"]
+    within = [k for k in b["root_error"] if k.startswith("within_")]
+    head = ["body prior, held-out random targets", "median (m)", "p90 (m)"] + [k.replace("_", " ") for k in within] + ["n"]
+    rows = []
+    for key, lab in (("root_error", "root error at the end of the hold"), ("root_distance_at_draw", "root distance when drawn"),
+                     ("wrist_error", "wrist error at the end of the hold"), ("wrist_distance_at_draw", "wrist distance when drawn")):
+        s = b[key]
+        rows.append([lab, f(s["median_m"]), f(s["p90_m"])] + [f(s[k], 2) for k in within] + [f(s["n"])])
+    out = [_table(head, rows), "",
+           f"Fall rate: {f(b['fall_rate'], 3)} ({b['falls']} of {b['episodes']} episodes); each target held "
+           f"{f(b['target_hold_s'], 1)} s.", ""]
+    st, g = m["hand"]["style"], m["hand"]["grasp"]
+    out += [_table(["hand prior", "ours"], [
+        [f"discriminator D on held-out reference pairs ({m['hand']['heldout_split']})", f(st["disc_reference_mean"])],
+        ["discriminator D on the prior's own rollouts", f(st["disc_rollout_mean"])],
+        [f"grasp closure: latents ending with >= {g['min_contacts']} finger-object contacts (object `{g['object']}`)",
+         f(g["closure_rate"], 2)],
+        ["grasp closure of the open hand held still (placement alone)", f(g["closure_rate_open_hand"], 2)],
+        ["mean finger-object contacts at the end (prior / open hand)",
+         f"{f(g['mean_finger_contacts'], 1)} / {f(g['mean_finger_contacts_open_hand'], 1)}"]]), ""]
+    out.append(f"Profile {m['profile']}, data {m['data_source']}; held-out seed {m['heldout_seed']}.")
+    return "\n".join(out) + "\n"
