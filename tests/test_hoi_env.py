@@ -155,7 +155,7 @@ def test_observation_groups_shapes(env):
     J = env.J
     assert J == 16                                            # wrist + 15 finger bodies
     nb = env.bspec.joints.numel() * 18 + 4                    # phi_b
-    nh = 15 * 15                                              # phi_h
+    nh = 16 * 15                                              # phi_h: 16 hand joints incl. the wrist (issue 13)
     n_ho = 15 + 3 * J + 6 * J + 2 * J + 6 + 3 * (J + 2) + 1 + 1
     assert obs["policy"].shape == (W, nb + nh + n_ho)
     assert obs["prior_body"].shape == (W, nb) and obs["prior_hand"].shape == (W, nh)

@@ -171,3 +171,21 @@ def test_markdown_ours_and_paper_in_separate_labelled_columns():
             assert r[-2 * len(cols) + 1::2] == lr[-2 * len(cols) + 1::2], (tex.__name__, r, lr)
             n_bold += sum(c.startswith("**") for c in ours_md)
     assert n_bold > 0                                                  # the fixture has best-of-block cells
+
+
+def test_prior_skill_section_shows_the_metrics():
+    from fullbody_grasp.report.markdown import md_prior_skill
+
+    assert "Not provided" in md_prior_skill(None)
+    s = {"n": 4, "median_m": 0.15, "p90_m": 0.4, "within_10cm": 0.25, "within_20cm": 0.5}
+    m = {"profile": "smoke", "data_source": "synthetic", "heldout_seed": 1000,
+         "body": {"root_error": s, "wrist_error": s, "root_distance_at_draw": s, "wrist_distance_at_draw": s,
+                  "fall_rate": 0.125, "falls": 1, "episodes": 8, "target_hold_s": 2.5},
+         "hand": {"heldout_split": "goal_test",
+                  "style": {"disc_reference_mean": 0.61, "disc_rollout_mean": 0.42},
+                  "grasp": {"min_contacts": 3, "object": "mug", "closure_rate": 0.375, "closure_rate_open_hand": 0.0,
+                            "mean_finger_contacts": 2.5, "mean_finger_contacts_open_hand": 0.0}}}
+    text = md_prior_skill(m)
+    for want in ("| root error at the end of the hold | 0.150 | 0.400 | 0.25 | 0.50 | 4 |", "Fall rate: 0.125",
+                 "| 0.610 |", "| 0.420 |", "(object `mug`) | 0.38 |", "synthetic"):
+        assert want in text, (want, text)

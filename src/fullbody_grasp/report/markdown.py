@@ -160,7 +160,7 @@ def md_prior_skill(m: Optional[dict]) -> str:
                      ("wrist_error", "wrist error at the end of the hold"), ("wrist_distance_at_draw", "wrist distance when drawn")):
         s = b[key]
         rows.append([lab, f(s["median_m"]), f(s["p90_m"])] + [f(s[k], 2) for k in within] + [f(s["n"])])
-    out = [_table(head, rows), "",
+    out = [_table(head, rows),
            f"Fall rate: {f(b['fall_rate'], 3)} ({b['falls']} of {b['episodes']} episodes); each target held "
            f"{f(b['target_hold_s'], 1)} s.", ""]
     st, g = m["hand"]["style"], m["hand"]["grasp"]
@@ -171,6 +171,6 @@ def md_prior_skill(m: Optional[dict]) -> str:
          f(g["closure_rate"], 2)],
         ["grasp closure of the open hand held still (placement alone)", f(g["closure_rate_open_hand"], 2)],
         ["mean finger-object contacts at the end (prior / open hand)",
-         f"{f(g['mean_finger_contacts'], 1)} / {f(g['mean_finger_contacts_open_hand'], 1)}"]]), ""]
+         f"{f(g['mean_finger_contacts'], 1)} / {f(g['mean_finger_contacts_open_hand'], 1)}"]])]
     out.append(f"Profile {m['profile']}, data {m['data_source']}; held-out seed {m['heldout_seed']}.")
     return "\n".join(out) + "\n"
