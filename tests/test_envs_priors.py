@@ -249,3 +249,17 @@ def test_env_logs_exactly_its_declared_log_keys(which, hand_env, body_env):
     env = hand_env if which == "hand" else body_env
     _, _, _, ex = env.step(torch.zeros(W, env.num_actions))
     assert tuple(ex["log"]) == type(env).LOG_KEYS
+
+
+def test_stale_hand_prior_env_json_fails_clearly(hand_env):
+    """A hand prior trained on the old 15-joint features (no wrist) is refused with the fix named;
+    the current env's own env.json passes."""
+    from fullbody_grasp.pipeline.training import check_prior_dims, prior_env_json
+
+    info = prior_env_json("hand", hand_env, 8)
+    assert info["hand_joints"][0] == hand_env.cfg_full.sim.hand_root_body and len(info["hand_joints"]) == 16
+    check_prior_dims("hand", info, hand_env, "priors/hand")
+    stale = {**info, "num_obs": 15 * 15, "disc_obs_dim": 2 * (15 * 12 + 15)}
+    stale.pop("hand_joints")
+    with pytest.raises(ValueError, match="retrain the hand prior"):
+        check_prior_dims("hand", stale, hand_env, "priors/hand")

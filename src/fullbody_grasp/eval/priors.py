@@ -220,7 +220,7 @@ def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, with
 def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
     """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
     from ..data.preprocess_io import load_clips
-    from ..pipeline.training import data_source, pick_object_dir
+    from ..pipeline.training import check_prior_dims, data_source, pick_object_dir
     from ..tasks.envs import build_prior_env
     from ..tasks.envs.hoi_env import load_frozen_prior, pick_train_object
 
@@ -237,10 +237,7 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
     # body prior
     bi, body, _ = load_frozen_prior(res / "priors" / "body", cfg.body_prior, dev)
     benv = build_prior_env("body", c2, hum, pick_object_dir(objs), pre, device, ev.num_envs)
-    for what, got, want in (("obs", benv.obs_buf.shape[-1], bi["num_obs"]), ("disc", benv.disc_obs_dim, bi["disc_obs_dim"])):
-        if got != want:
-            raise ValueError(f"body prior {what}: the env gives {got} features, {res}/priors/body/env.json says {want}; "
-                             "retrain the body prior (snakemake -R train_body_prior)")
+    check_prior_dims("body", bi, benv, res / "priors" / "body")
     bm, braw = body_skill(benv, body, ev.body_seconds, list(ev.within_m), seed)
     del benv
     # hand prior: held-out references of the split's most frequent object
@@ -254,10 +251,7 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
     if not (obj_dir / "info.json").is_file():
         raise FileNotFoundError(f"{obj_dir}/info.json missing: run the prepare_objects stage")
     henv = build_prior_env("hand", c2, hum, obj_dir, pre, device, ev.num_envs, split=ev.heldout_split)
-    for what, got, want in (("obs", henv.obs_buf.shape[-1], hi["num_obs"]), ("disc", henv.disc_obs_dim, hi["disc_obs_dim"])):
-        if got != want:
-            raise ValueError(f"hand prior {what}: the env gives {got} features (16 hand joints incl. the wrist), "
-                             f"{res}/priors/hand/env.json says {want}; retrain the hand prior (snakemake -R train_hand_prior)")
+    check_prior_dims("hand", hi, henv, res / "priors" / "hand")
     sm, sraw = hand_style(henv, hand, hdisc, ev.style_steps, seed)
     offsets = wrist_object_offsets(c2, hum, obj_dir, hclips, dev)
     gm, graw = grasp_probe(henv, hand, offsets, ev.grasp_seconds, ev.grasp_min_contacts,

@@ -149,6 +149,21 @@ def prior_env_json(kind: str, env, latent_dim: int) -> dict:
     return info
 
 
+def check_prior_dims(kind: str, info: dict, env, where) -> None:
+    """Fail clearly when a trained prior's ``env.json`` (``info``) does not match the features the
+    live ``env`` computes (e.g. a hand prior trained before theta_h included the wrist)."""
+    for what, got, want in (("observation", int(env.obs_buf.shape[-1]), info.get("num_obs")),
+                            ("discriminator input", int(env.disc_obs_dim), info.get("disc_obs_dim"))):
+        if got != want:
+            extra = ""
+            if kind == "hand":
+                extra = (f" (hand joints now: {len(getattr(env, 'spec').joints)} incl. the wrist; "
+                         f"env.json: {len(info.get('hand_joints', [])) or 'not recorded, i.e. 15 fingers only'})")
+            raise ValueError(f"{kind} prior {what}: the env computes {got} features, {where}/env.json says {want}"
+                             f"{extra}; the checkpoint is stale: retrain the {kind} prior "
+                             f"(snakemake -R train_{kind}_prior)")
+
+
 def run_prior_training(name: str, kind: str, argv=None) -> None:
     """A prior-training stage (see the module docstring)."""
     from ..config import to_dict
