@@ -121,7 +121,7 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
     from ..sim.builder import find_mjcf
     from ..tasks.envs.hoi_env import references_from_clips
     from ..tasks.envs.kinematics import ChainFK
-    from ..tasks.rotations import quat_conj, quat_mul, quat_rotate
+    from ..tasks.rotations import quat_conj, quat_rotate
 
     hum = Path(humanoid_dir)
     full = Scene(cfg, hum, object_dir, 1, "cpu")
