@@ -262,6 +262,13 @@ prior_env:                 # skill-prior environments (tasks/envs)
   hand_tip_bodies: [right_thumb3, right_index3, right_middle3, right_ring3, right_pinky3]   # supp. A.1 fingertip joints
   body_key_bodies: [left_elbow, right_elbow, left_wrist, right_wrist, left_knee, right_knee, left_ankle, right_ankle, left_foot, right_foot]   # supp. A.1
   min_segment_frames: 3    # a reference segment needs a previous and a next frame for (s, s') pairs
+  target_source: random    # body-prior targets: random (supp. "randomly sampled") | reference (lookahead along the clip); docs/decisions.md "Priors"
+  target_root_min_m: 0.0   # random root target at U(min, max) m from the root, uniform direction (chosen)
+  target_root_max_m: 2.0   # chosen: the approach clips start 1-2 m away (data.synthetic.walk_distance_range, GRAB)
+  target_wrist_center_body: right_shoulder   # random wrist target: ball around the shoulder's rest offset from the root target (chosen)
+  target_wrist_reach_m: 0.6   # ball radius: arm's reach of the 1.70 m neutral adult (shoulder-wrist ~0.55 m; chosen)
+  target_resample_min_s: 1.0  # targets resampled after U(1, 3) s and at every reset (chosen; paper silent)
+  target_resample_max_s: 3.0
 
 hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   num_envs: 2048           # scale; Sec. 5.1
@@ -348,6 +355,17 @@ report:                    # reports/<p>/report.md (presentation only: no effect
   video_dpi: 80            # small files (< 2 MB for 3 clips x 4 s)
   video_object_points: 400 # object mesh vertices drawn per frame
   video_max_bytes: 2000000 # the stage fails when a GIF is larger (lower dpi/clips or raise the stride)
+
+prior_eval:                # skill of the frozen priors (stage evaluate_priors; issue 13; docs/decisions.md "Priors")
+  num_envs: 64             # scale; worlds per evaluation, each with its own random latent z
+  body_seconds: 20.0       # scale; body rollout per world: 8 held-out targets of 2.5 s (2 episodes of 10 s)
+  seed_offset: 1000        # chosen: held-out targets/latents use run.seed + 1000
+  heldout_split: goal_test # chosen: hand style references and grasp-probe poses from the unseen-object test split
+  target_hold_s: 2.5       # chosen: each held-out random target held 2.5 s, its error read at the end
+  within_m: [0.1, 0.2]     # chosen (issue 13): fractions of targets reached within 10 / 20 cm
+  style_steps: 60          # scale; 2 s of rollout pairs scored by the hand discriminator
+  grasp_seconds: 2.0       # chosen: grasp-probe rollout length
+  grasp_min_contacts: 3    # issue 13: a closed grasp = >= 3 finger-object contacts at the end
 
 variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   name: full

@@ -253,6 +253,16 @@ class PriorEnvConfig:
                                    "right_knee", "left_ankle", "right_ankle", "left_foot", "right_foot"],
                                   "x_b^D key joints (supp. A.1)")
     min_segment_frames: int = const(3, "reference segments shorter than this (policy-rate frames) are dropped")
+    # body-prior targets (issue 13, docs/decisions.md "Priors")
+    target_source: str = const("random", "body prior targets: 'random' (supp. 'randomly sampled') or 'reference' "
+                                         "(the reference root/wrist target_lookahead_s ahead)")
+    target_root_min_m: float = const(0.0, "random root target: distance from the root ~ U(min, max) (m)")
+    target_root_max_m: float = const(2.0, "covers the 1-2 m approach distances (data.synthetic.walk_distance_range)")
+    target_wrist_center_body: str = const("right_shoulder", "random wrist target: ball centred at this body's "
+                                                            "rest offset from the root target")
+    target_wrist_reach_m: float = const(0.6, "random wrist target: ball radius (arm's reach, m)")
+    target_resample_min_s: float = const(1.0, "random targets resampled after U(min, max) s")
+    target_resample_max_s: float = const(3.0, "")
 
 
 @dataclass
@@ -374,6 +384,20 @@ class VariantConfig:
 
 
 @dataclass
+class PriorEvalConfig:
+    """Skill evaluation of the frozen priors (stage evaluate_priors, issue 13)."""
+    num_envs: int = scale(64, "worlds per evaluation (each a random latent z)")
+    body_seconds: float = scale(20.0, "body: rollout length per world (episodes of prior_env.episode_seconds restart inside)")
+    seed_offset: int = const(1000, "held-out seed = run.seed + this (targets, latents: not the training draws)")
+    heldout_split: str = const("goal_test", "hand: held-out reference clips (style) and probe objects/poses")
+    target_hold_s: float = const(2.5, "body: each held-out random target is held this long; its error is read at the end")
+    within_m: list = const([0.1, 0.2], "body: fractions of targets reached within these distances (m)")
+    style_steps: int = scale(60, "hand: rollout steps whose (s, s') pairs the discriminator scores")
+    grasp_seconds: float = const(2.0, "hand grasp probe: rollout length from the open hand next to the object")
+    grasp_min_contacts: int = const(3, "hand grasp probe: a latent closes on the object with >= this many finger-object contacts")
+
+
+@dataclass
 class Config:
     profile: str = scale("smoke", "name of the scale profile")
     run: RunConfig = field(default_factory=RunConfig)
@@ -390,4 +414,5 @@ class Config:
     hoi: HOIConfig = field(default_factory=HOIConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    prior_eval: PriorEvalConfig = field(default_factory=PriorEvalConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)
