@@ -313,6 +313,14 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     eta_states: 6          # six states -> 0.0 .. 1.0 (supp.)
     style_eps: 1.0e-4      # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
     kernel_as_printed: false   # SPEC d.8: false = clamp(d - beta, min=0); true = the printed min(d, beta) - beta (flat outside beta)
+    weights:               # r_T = sum of weight x term (supp. prints the plain sum: every weight 1.0); 0 drops a term (ablations)
+      r_x: 1.0             # supp. Position Reward
+      r_theta: 1.0         # supp. Orientation Reward
+      r_c_mask: 1.0        # supp. Contact Reward (r_c = r_c,mask + r_c,force + r_c,tab)
+      r_c_force: 1.0       # supp. Contact Reward
+      r_c_tab: 1.0         # supp. Contact Reward
+      r_xi: 1.0            # supp. Trajectory Reward
+      r_reg: 1.0           # supp. Regularisation
 
 eval:                      # supp. Metric details
   success_hold_seconds: 0.5

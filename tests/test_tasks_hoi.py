@@ -1,5 +1,6 @@
 import math
 
+import pytest
 import torch
 
 from fullbody_grasp.tasks import hoi as H
@@ -152,6 +153,39 @@ def test_task_reward_terms_sum_with_config():
     assert t["r_c_tab"].tolist() == [1.0, 0.0]   # world 1: no hand force
     assert torch.allclose(t["r_reg"], torch.full((n,), 2.0))
     assert abs(t["r_xi"][1] - t["r_xi"][0] - 2 * 0.008) < 1e-6
+
+
+def test_weighted_term_table_drops_a_term_by_weight_zero():
+    """r_T is the weighted sum of every term of the table; weight 0 (the config) drops a term, and
+    ``weighted/<term>`` is what entered the sum. Weights come from configs/base.yaml (all 1.0)."""
+    import dataclasses
+
+    from fullbody_grasp.config import ConfigError, load_config
+    from fullbody_grasp.tasks.hoi_reward import TERMS, HOIRewardInputs, task_reward_terms, weights_of
+
+    cfg = load_config("smoke").hoi.reward
+    assert weights_of(cfg) == {t: 1.0 for t in TERMS}
+    n, j = 3, 4
+    g = torch.Generator().manual_seed(1)
+    q = torch.nn.functional.normalize(torch.randn(n, j, 4, generator=g), dim=-1)
+    inp = HOIRewardInputs(
+        x_bar=torch.zeros(n, j, 3), x=torch.rand(n, j, 3, generator=g) * 0.1, q_bar=q,
+        q=torch.nn.functional.normalize(q + 0.3 * torch.randn(n, j, 4, generator=g), dim=-1),
+        c_bar=torch.ones(n, j), f_h=torch.rand(n, j, generator=g), c_prev=torch.zeros(n, j), m_o=torch.full((n,), 0.3),
+        f_tab=torch.zeros(n), t_b_target=torch.rand(n, 3, generator=g), t_b=torch.zeros(n, 3),
+        t_h_target=torch.rand(n, 3, generator=g), t_h=torch.zeros(n, 3), n_success=torch.ones(n), v_o=torch.rand(n, 3),
+        t_h_history=torch.rand(n, 3, 3, generator=g))
+    full = task_reward_terms(inp, cfg, 1 / 30)
+    assert torch.allclose(full["r_T"], sum(full[t] for t in TERMS))
+    w = dataclasses.replace(cfg.weights, r_x=0.0, r_xi=2.0)
+    part = task_reward_terms(inp, dataclasses.replace(cfg, weights=w), 1 / 30)
+    assert torch.all(full["r_x"] > 0) and torch.equal(part["weighted/r_x"], torch.zeros(n))
+    assert torch.allclose(part["r_T"], full["r_T"] - full["r_x"] + full["r_xi"])
+    assert torch.allclose(part["r_T"], sum(part[f"weighted/{t}"] for t in TERMS))
+    # from the command line, one term at a time; a typo names the valid keys
+    assert load_config("smoke", overrides=["hoi.reward.weights.r_reg=0"]).hoi.reward.weights.r_reg == 0.0
+    with pytest.raises(ConfigError, match="r_theta"):
+        load_config("smoke", overrides=["hoi.reward.weights.r_thetaa=0"])
 
 
 def test_point_box_distance_and_phi_ho():

@@ -263,6 +263,18 @@ class BodyPriorRewardConfig:
 
 
 @dataclass
+class HOIRewardWeights:
+    """Per-term weights of r_T (summed by ``tasks.hoi_reward.weighted_sum``); 0 drops a term."""
+    r_x: float = const(1.0, "supp.: r_T = r_x + r_theta + r_c + r_xi + r_reg (no weights printed: 1.0)")
+    r_theta: float = const(1.0, "supp. (1.0)")
+    r_c_mask: float = const(1.0, "supp.: r_c = r_c,mask + r_c,force + r_c,tab (1.0)")
+    r_c_force: float = const(1.0, "supp. (1.0)")
+    r_c_tab: float = const(1.0, "supp. (1.0)")
+    r_xi: float = const(1.0, "supp. (1.0)")
+    r_reg: float = const(1.0, "supp. (1.0)")
+
+
+@dataclass
 class HOIRewardConfig:
     w_task: float = const(0.9, "w_T (ASE high-level default, SPEC decision 3)")
     w_style: float = const(0.1, "w_S")
@@ -290,6 +302,7 @@ class HOIRewardConfig:
     style_eps: float = const(1e-4, "-log(max(1 - D, eps)) (ASE)")
     kernel_as_printed: bool = const(False, "distance kernel min(d,beta)-beta as printed (flat outside beta); "
                                            "default clamp(d-beta,0) (SPEC decision 8)")
+    weights: HOIRewardWeights = field(default_factory=HOIRewardWeights)
 
 
 @dataclass

@@ -60,6 +60,9 @@ class TemplateInfo:
     object_joint: int = -1
     table_half_extents: tuple = (0.5, 0.5, 0.05)
     object_mass: float = 0.0
+    object_masses: list = field(default_factory=list)       # per world (several objects: build_model)
+    object_of_world: list = field(default_factory=list)     # per world: index into object_dirs
+    object_dirs: list = field(default_factory=list)
 
 
 def find_mjcf(humanoid_dir: Path, hand_only: bool = False) -> Path:
@@ -275,17 +278,44 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
     return b, info
 
 
+def object_blocks(n_objects: int, num_worlds: int) -> list:
+    """Worlds per object when ``num_worlds`` worlds share ``n_objects`` objects: contiguous blocks,
+    as equal as possible (the first ``num_worlds % n_objects`` objects get one world more)."""
+    if n_objects < 1 or num_worlds < n_objects:
+        raise ValueError(f"{num_worlds} worlds cannot hold {n_objects} objects (one object per world at least once): "
+                         "raise the number of worlds (hoi.num_envs) or train on fewer objects")
+    return [num_worlds // n_objects + (k < num_worlds % n_objects) for k in range(n_objects)]
+
+
 def build_model(cfg, humanoid_dir, object_dir, num_worlds: int, device: str, hand_only: bool = False):
-    """Finalize the replicated model on ``device``; returns ``(model, TemplateInfo, counts)``."""
+    """Finalize the replicated model on ``device``; returns ``(model, TemplateInfo, counts)``.
+
+    ``object_dir`` is one object folder or a list of them: with several, the worlds are split into
+    contiguous blocks (``object_blocks``), each block replicating the template world of its object
+    (same humanoid, table and body/joint layout; only the object's hulls and mass differ, which
+    SolverMuJoCo maps onto one shared topology with padded mesh slots). ``info.object_masses`` and
+    ``info.object_of_world`` say which object each world holds."""
     import newton
     import warp as wp
 
-    tb, info = build_template(cfg, humanoid_dir, object_dir, hand_only)
-    counts = dict(bodies=tb.body_count, joints=tb.joint_count, coords=tb.joint_coord_count,
-                  dofs=tb.joint_dof_count, shapes=tb.shape_count, articulations=tb.articulation_count)
+    dirs = [object_dir] if isinstance(object_dir, (str, Path)) else list(object_dir)
+    blocks = object_blocks(len(dirs), num_worlds)
     scene = newton.ModelBuilder()
     newton.solvers.SolverMuJoCo.register_custom_attributes(scene)
-    scene.replicate(tb, copy_count=num_worlds)
+    info, counts, masses = None, None, []
+    for d, n in zip(dirs, blocks):
+        tb, inf = build_template(cfg, humanoid_dir, d, hand_only)
+        c = dict(bodies=tb.body_count, joints=tb.joint_count, coords=tb.joint_coord_count,
+                 dofs=tb.joint_dof_count, articulations=tb.articulation_count)
+        if counts is not None and c != counts:
+            raise ValueError(f"object {d}: its template world differs from the first object's ({c} vs {counts})")
+        if info is None:
+            info, counts = inf, c
+        masses.append(inf.object_mass)
+        scene.replicate(tb, copy_count=n)
+    info.object_masses = [m for m, n in zip(masses, blocks) for _ in range(n)]
+    info.object_of_world = [k for k, n in enumerate(blocks) for _ in range(n)]
+    info.object_dirs = [str(d) for d in dirs]
     gcfg = newton.ModelBuilder.ShapeConfig(mu=cfg.sim.friction)
     scene.add_ground_plane(cfg=gcfg)   # the floor (z = 0), shared by all worlds
     with wp.ScopedDevice(device):

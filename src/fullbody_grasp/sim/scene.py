@@ -1,6 +1,8 @@
 """The batched Newton scene: humanoid + table + object in N worlds, torch in and out.
 
     scene = Scene(cfg, humanoid_dir, object_dir, num_worlds, device="cpu", hand_only=False)
+    # object_dir: one object folder, or a list (a different object per block of worlds:
+    # scene.object_index, scene.object_mass_w, scene.object_names)
     scene.reset(mask=None, root_pose=None, joint_q=None, joint_qd=None, object_pose=None,
                 table_pose=None, root_vel=None, object_vel=None)
     scene.step(actions)          # one policy step = sim_hz / policy_hz physics substeps
@@ -179,6 +181,11 @@ class Scene:
         self._art_world = torch.tensor(art_world, device=dev, dtype=torch.long)
         self._art_mask_wp = wp.zeros(len(art_world), dtype=wp.bool, device=self.wp_device)
         self._art_mask_t = t(self._art_mask_wp)
+        # several objects (build_model with a list of object folders): which one each world holds
+        self.object_index = torch.tensor(info.object_of_world or [0] * W, dtype=torch.long, device=dev)
+        self.object_mass_w = torch.tensor(info.object_masses or [info.object_mass] * W, dtype=torch.float32,
+                                          device=dev)
+        self.object_names = [Path(d).name for d in (info.object_dirs or [object_dir])]
         self.pinned = False
         self.steps = 0
         self.jq.copy_(self.default_q)
@@ -218,6 +225,7 @@ class Scene:
 
     @property
     def object_mass(self) -> float:
+        """The first object's mass (kg); ``object_mass_w`` (W,) holds each world's."""
         return self.info.object_mass
 
     @property
