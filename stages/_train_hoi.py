@@ -20,7 +20,7 @@ import shutil
 import time
 from pathlib import Path
 
-CURVE_TAGS = ["HOI/r_T", "HOI/r_S", "HOI/r_HO", "HOI/r_x", "HOI/r_theta", "HOI/r_c_mask", "HOI/r_c_force",
+CURVE_TAGS = ["HOI/r_T", "HOI/wrist_object_dist", "HOI/r_S", "HOI/r_HO", "HOI/r_x", "HOI/r_theta", "HOI/r_c_mask", "HOI/r_c_force",
               "HOI/r_c_tab", "HOI/r_xi", "HOI/r_reg", "HOI/contact_ratio", "HOI/held_raised", "HOI/eta",
               "HOI/targets_reached", "Loss/target_guidance", "Train/mean_episode_length"]
 FINAL_TAGS = CURVE_TAGS + ["HOI/r_S_body", "HOI/r_S_hand", "HOI/hand_object_contact", "HOI/fell",
@@ -101,9 +101,8 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
     total = stage_iterations(h, stage)
     ckpt = latest_checkpoint(work)
     start = 0 if ckpt is None else torch.load(ckpt, map_location="cpu", weights_only=False)["iter"] + 1
-    log.info("HOI stage %d, variant %s: object '%s' (%d clips), %s object, %d worlds, %d iterations",
-             stage, v.name, env.meta["object"], len(env.meta["clips"]), "pinned" if env.meta["pinned"] else "free",
-             h.num_envs, total)
+    log.info("HOI stage %d, variant %s: objects %s (clips), %s object, %d worlds, %d iterations",
+             stage, v.name, env.meta["objects"], "pinned" if env.meta["pinned"] else "free", h.num_envs, total)
     t0 = time.time()
     runner = train_hoi(env, h, work, total, device, resolved, init_checkpoint=init)
     wall = time.time() - t0
@@ -131,7 +130,8 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
     src = _source(res / "preprocessed")
     write_json(work / "env.json", policy_env_json(env, h, v, stage, last_ck.name, res))
     write_json(work / "summary.json", {
-        "stage": stage, "variant": v.name, "object": env.meta["object"], "clips": len(env.meta["clips"]),
+        "stage": stage, "variant": v.name, "objects": env.meta["objects"], "clips": len(env.meta["clips"]),
+        "worlds_per_object": env.meta["worlds_per_object"],
         "pinned": env.meta["pinned"], "iterations": total, "iterations_this_run": iters, "resumed_from": start,
         "initialised_from": str(init) if init is not None else None,
         "num_envs": h.num_envs, "device": device, "wall_s": wall,

@@ -167,7 +167,7 @@ def test_observation_groups_shapes(env):
 
 
 def test_reset_reproduces_the_reference_frame_and_object(env):
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
     s = env.scene.state()
     m = env.refs.motion
     f = env.ref_frame
@@ -175,52 +175,88 @@ def test_reset_reproduces_the_reference_frame_and_object(env):
     pos, _ = m.bodies(f)
     assert torch.allclose(s["body_pos"], pos, atol=1e-4)
     # approach phase: frames before the first contact, with a predecessor
-    local = f - m.seg_start[env.clip]
-    assert ((local >= 1) & (local < env.refs.first_contact[env.clip])).all()
+    local = f - m.seg_start[env.cmd.clip]
+    assert ((local >= 1) & (local < env.refs.first_contact[env.cmd.clip])).all()
     ref = env.refs.ref_object_pose[0, 0]
     assert torch.allclose(s["object_pos"], ref[:3].expand(W, 3), atol=1e-5)
     assert torch.allclose(s["table_pos"], env.refs.table_pose[0, :3].expand(W, 3), atol=1e-5)
     # the box centre behind x_tab: half a thickness below the top centre
-    assert torch.allclose(env.table_centre, s["table_pos"] - torch.tensor([0.0, 0.0, float(env.table_half[2])]),
+    assert torch.allclose(env.cmd.table_centre, s["table_pos"] - torch.tensor([0.0, 0.0, float(env.cmd.table_half[2])]),
                           atol=1e-5)
-    assert (env.tgt_idx == 0).all()
+    assert (env.cmd.tgt_idx == 0).all()
 
 
-def test_noise_moves_object_and_table_together(assets):
+def test_noise_keeps_targets_table_and_hand_reference_consistent_with_the_object(assets):
+    """The start jitter (paper's +-30 mm reference noise, +-5 cm / +-0.5 rad object noise) moves the
+    object, the table, the world-frame trajectory targets and the hand reference together: in the
+    object's frame they are the noise-free clip's, up to the +-2 mm per-target noise; the hand
+    reference stays the reference (object frame). Checked in the simulator's state after reset."""
+    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
+
     e = _make(assets, _cfg(object_pos_noise_m=0.05, object_yaw_noise_rad=0.5, reference_noise_m=0.03,
-                           target_noise_m=0.002))
+                           target_noise_m=0.002), n=8)
     s = e.scene.state()
-    ref = e.refs.ref_object_pose[0, 0]
-    d_obj = s["object_pos"] - ref[:3]
-    d_tab = s["table_pos"] - e.refs.table_pose[0, :3]
-    assert torch.allclose(d_obj, d_tab, atol=1e-5) and d_obj[:, :2].abs().max() > 1e-3
-    assert d_obj[:, :2].abs().max() <= 0.05 + 1e-6 and d_obj[:, 2].abs().max() < 1e-6
-    dx = (e.x_bar - e.refs.ref_x[0, 0]).abs()
-    assert dx.max() <= 0.03 + 1e-6 and dx.max() > 1e-3
-    dt = (e.root_traj - e.refs.root_target[0]).abs()
-    assert dt.max() <= 0.002 + 1e-6
+    R, cmd = e.refs, e.cmd
+    p0, q0 = R.ref_object_pose[0, 0, :3], R.ref_object_pose[0, 0, 3:]
+    po, qo = s["object_pos"], s["object_quat"]
+    assert torch.allclose(po, cmd.object_pose[:, :3], atol=1e-5)
+    # the jitter is real: translations and turns of the object
+    d = po - p0
+    assert d[:, :2].norm(dim=-1).max() > 0.01 and d[:, :2].abs().max() <= 0.05 + 0.03 + 1e-6
+    assert d[:, 2].abs().max() <= 0.03 + 1e-6
+    rel_q = quat_mul(quat_conj(q0).expand(8, 4), qo)
+    yaw = 2 * torch.atan2(rel_q[:, 2], rel_q[:, 3])
+    assert yaw.abs().max() > 0.05 and yaw.abs().max() <= 0.5 + 1e-4
+    assert torch.allclose(rel_q[:, :2], torch.zeros(8, 2), atol=1e-5)        # a turn about the vertical only
+
+    def in_obj(x, pos, quat):   # world points (W, K, 3) -> object frame
+        q = quat.unsqueeze(1).expand(-1, x.shape[1], 4)
+        return quat_rotate_inverse(q, x - pos.unsqueeze(1))
+
+    W = 8
+    one = lambda x: x.expand(W, *x.shape)  # noqa: E731
+    for noisy, clean in ((cmd.root_traj, R.root_target[0]), (cmd.wrist_traj, R.wrist_target[0])):
+        a = in_obj(noisy, po, qo)
+        b = in_obj(one(clean), one(p0), one(q0))
+        err = (a - b).norm(dim=-1)
+        assert err.max() <= 0.002 * 3 ** 0.5 + 1e-5, err.max()
+        assert (noisy - one(clean)).norm(dim=-1).max() > 0.01            # the targets did move in the world
+    # the table: same pose relative to the object
+    a = in_obj(s["table_pos"].unsqueeze(1), po, qo)
+    b = in_obj(one(R.table_pose[0, :3]).unsqueeze(1), one(p0), one(q0))
+    assert torch.allclose(a, b, atol=1e-4)
+    tq = quat_mul(quat_conj(qo), s["table_quat"])
+    tq0 = quat_mul(quat_conj(q0), R.table_pose[0, 3:])
+    assert torch.allclose(tq.abs(), tq0.abs().expand(W, 4), atol=1e-4)
+    # the hand reference is the reference, in the object frame
+    assert torch.equal(cmd.x_bar, one(R.ref_x[0, 0])) and torch.equal(cmd.q_bar, one(R.ref_q[0, 0]))
+    # noise=False: the clip's own poses
+    e.reset(noise=False)
+    s = e.scene.state()
+    assert torch.allclose(s["object_pos"], one(p0), atol=1e-5)
+    assert torch.allclose(e.cmd.wrist_traj, one(R.wrist_target[0]), atol=1e-6)
 
 
 def test_contact_mask_and_position_rewards_at_their_maxima(env):
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
     for _ in range(2):
         env.step(_hold_actions(env))
     s = env.scene.state()
-    _, _, x_obj, _, f_h = env._hand(s)
+    _, _, x_obj, _, f_h = env.hand_state(s)
     c = (f_h > env.rw.contact_force_threshold).float()
     assert (c.sum(-1) > 0).all(), "the overlapping box must touch some finger"
-    env.c_bar.copy_(c)
+    env.cmd.c_bar.copy_(c)
     env.c_prev.copy_(c)
-    env.x_bar.copy_(x_obj)
+    env.cmd.x_bar.copy_(x_obj)
     t = env.reward_terms(s)
     assert torch.allclose(t["r_c_mask"], torch.full((W,), 1 - math.exp(-1.6 * 2)), atol=1e-5)
-    bx, J = env.rw.beta_x, env.J
-    assert torch.allclose(t["r_x"], torch.full((W,), 0.5 * math.exp(1.25 * J * bx) + math.exp(1.5 * bx)), atol=1e-4)
+    # at the reference: every joint inside its band, r_x at its maximum 0.5 + 1 (SPEC d.8)
+    assert torch.allclose(t["r_x"], torch.full((W,), 0.5 + 1.0), atol=1e-4)
     # no target contact achieved: c_mask = 0
-    env.c_bar.copy_(1 - c)
+    env.cmd.c_bar.copy_(1 - c)
     env.c_prev.zero_()
     assert torch.allclose(env.reward_terms(s)["r_c_mask"], torch.zeros(W), atol=1e-6)
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
 
 
 def test_pinned_object_stays_free_object_falls_and_terminates(assets):
@@ -232,7 +268,7 @@ def test_pinned_object_stays_free_object_falls_and_terminates(assets):
     assert torch.allclose(e.scene.state()["object_pos"][:, 2], z0, atol=1e-5)
     assert e.eta_buf.max() <= 0.6 + 1e-6            # pinned: never "lifted"
     e.set_pinned(False)
-    e._reset_worlds(torch.ones(2, dtype=torch.bool))
+    e.reset()
     dropped = False
     for _ in range(12):
         _, _, dones, ex = e.step(_hold_actions(e))

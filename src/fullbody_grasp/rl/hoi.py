@@ -55,7 +55,7 @@ def policy_env_json(env, h, variant, stage: int, checkpoint: str, results_dir) -
         res = res.relative_to(REPO_ROOT.resolve())
     return {
         "build_hoi_env": {"variant": asdict(variant), "stage": int(stage), "object_name": meta.get("object"),
-                          "results_dir": str(res)},
+                          "objects": list(meta.get("objects") or []) or None, "results_dir": str(res)},
         "policy": {"checkpoint": checkpoint, "num_obs": meta.get("num_obs"), "num_actions": env.num_actions,
                    "latent_b": env.latent_b, "latent_h": env.latent_h, "target_slice":
                        [env.latent_b + env.latent_h, env.latent_b + env.latent_h + 6],
@@ -92,7 +92,8 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
 
     * ``env_builder_args``: keyword arguments of ``tasks.envs.hoi_env.build_hoi_env`` except
       ``cfg``, ``device`` and ``num_envs``: ``variant`` (a ``VariantConfig``), ``stage``,
-      ``object_name`` (the object the policy was trained on) and ``results_dir`` (absolute; stored
+      ``object_name`` (the object the policy was trained on, None for several), ``objects`` (the
+      train objects) and ``results_dir`` (absolute; stored
       relative to the repository root). To evaluate on
       another split/object pass ``split=`` / ``object_name=`` yourself.
     * ``policy``: a callable (``HOIPolicy``, on ``device``, frozen) mapping the env's observation

@@ -8,7 +8,8 @@ the reset, ``extras["ase"]["enc_cond"]`` the encoder's condition (body prior: th
 ``disc_obs_dim`` and ``enc_cond_dim``. ``reward`` is the *task* reward only; ASE adds the style
 and encoder rewards.
 
-Step order (all worlds at once, no host synchronisation on CUDA):
+Step order (``TaskEnv.step``, the skeleton ``HOIEnv`` shares; all worlds at once, no host
+synchronisation on CUDA):
 1. scene step with the policy's action mapped onto the scene's DoF (``_scene_actions``);
 2. features of s' from (s', s) -> disc pair, task reward, terminations (fall, NaN guard), time-outs
    (``prev_*`` hold the body poses of s, the predecessor of s');
@@ -38,7 +39,53 @@ def check_device(device: str) -> str:
     return str(device)
 
 
-class PriorEnv(VecEnv):
+class TaskEnv(VecEnv):
+    """The one step skeleton of every task env (the priors' ``PriorEnv`` and ``HOIEnv``):
+
+    1. ``scene.step(self._scene_actions(a))``;
+    2. ``reward, terminated, extras, log = self._after_physics(s')`` (reward, task terminations and
+       the (s, s') pairs, computed before any reset);
+    3. the NaN guard's worlds terminate too; ``episode_length_buf`` += 1; time-outs; dones;
+       ``extras["time_outs"]``, ``extras["log"]`` (+ ``terminated_key``);
+    4. ``self._reset_worlds(dones)`` (always on CUDA: no host synchronisation);
+    5. ``self._observe_state(s)`` on the (possibly reset) states: observation buffers and the
+       predecessor poses for the next step.
+    Subclasses set ``scene``, ``num_envs``, ``device``, ``max_episode_length``,
+    ``episode_length_buf`` and ``terminated_key``."""
+
+    terminated_key = "terminated"
+
+    def _scene_actions(self, a: torch.Tensor) -> torch.Tensor:
+        return a
+
+    def _after_physics(self, s: dict):
+        raise NotImplementedError
+
+    def _reset_worlds(self, mask: torch.Tensor) -> None:
+        raise NotImplementedError
+
+    def _observe_state(self, s: dict) -> None:
+        raise NotImplementedError
+
+    def step(self, actions: torch.Tensor):
+        a = actions.to(self.device, torch.float32)
+        self.scene.step(self._scene_actions(a))
+        s = self.scene.state()
+        reward, terminated, extras, log = self._after_physics(s)
+        terminated = terminated | s["reset_by_guard"]
+        self.episode_length_buf += 1
+        time_out = self.episode_length_buf >= self.max_episode_length
+        dones = terminated | time_out
+        extras["time_outs"] = time_out & ~terminated
+        log[self.terminated_key] = terminated.float().mean()
+        extras["log"] = log
+        if self.device.type == "cuda" or bool(dones.any()):
+            self._reset_worlds(dones)
+        self._observe_state(self.scene.state())
+        return self.get_observations(), reward, dones.float(), extras
+
+
+class PriorEnv(TaskEnv):
     """Subclasses define ``features(pos, quat, prev_pos, prev_quat) -> (phi, phi_D)``,
     ``_scene_actions(a)``, ``_task(pos, quat, prev_pos, prev_quat) -> (reward, terminated, log)``,
     ``_observe(phi, pos, quat) -> obs``, and optionally ``_on_reset(mask, frames)`` / ``enc_cond()``."""
@@ -115,10 +162,12 @@ class PriorEnv(VecEnv):
         _, d1 = self.features(pos[2][0], pos[2][1], pos[1][0], pos[1][1])
         return torch.cat([d0, d1], -1)
 
-    def step(self, actions: torch.Tensor):
-        a = actions.to(self.device, torch.float32)
-        self.scene.step(self._scene_actions(a))
-        s = self.scene.state()
+    # ---- the step skeleton's hooks (``TaskEnv.step``) -----------------------------------------
+    @property
+    def terminated_key(self) -> str:
+        return "/" + self.name + "/terminated"
+
+    def _after_physics(self, s: dict):
         pos, quat = s["body_pos"], s["body_quat"]
         self.ref_frame.copy_(self.motion.offset(self.ref_frame, 1))
         _, phi_D = self.features(pos, quat, self.prev_pos, self.prev_quat)
@@ -127,19 +176,11 @@ class PriorEnv(VecEnv):
         extras = {"ase": {"disc_obs": torch.cat([self.disc_cur, phi_D], -1)}}
         if cond is not None:
             extras["ase"]["enc_cond"] = cond.clone()
-        terminated = terminated | s["reset_by_guard"]
-        self.episode_length_buf += 1
-        time_out = self.episode_length_buf >= self.max_episode_length
-        dones = terminated | time_out
-        extras["time_outs"] = time_out & ~terminated
-        log["/" + self.name + "/terminated"] = terminated.float().mean()
-        extras["log"] = log
-        # prev_* still hold s; reset worlds get the reference frame f-1 as their predecessor
-        if self.device.type == "cuda" or bool(dones.any()):
-            self._reset_worlds(dones)
-        s = self.scene.state()
+        return reward, terminated, extras, log
+
+    def _observe_state(self, s: dict) -> None:
+        # prev_* still hold s (reset worlds: the reference frame f-1, their predecessor)
         phi, self.disc_cur = self.features(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
         self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"])
         self.prev_pos.copy_(s["body_pos"])
         self.prev_quat.copy_(s["body_quat"])
-        return self.get_observations(), reward, dones.float(), extras

@@ -1,0 +1,127 @@
+"""Per-clip references of the hand-object task (the builder's first job): the humanoid's reference
+motion, the trajectory targets (world), the hand pose references (object frame), the table pose,
+and which object each clip belongs to. Built once from the preprocessed clips through the
+humanoid's SMPL-X mapping and the MJCF forward kinematics; read by ``hoi_commands.HOICommands``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import torch
+
+from ..rotations import quat_conj, quat_mul, quat_rotate_inverse
+from .motion_lib import MotionLib
+
+
+@dataclass
+class HOIReferences:
+    """Per-clip references on the device, simulator coordinates, policy rate. C clips, K targets
+    (padded with the last), R hand pose references (padded with the first), J hand joints."""
+    names: list
+    motion: MotionLib            # segment c = clip c (the humanoid's reference motion)
+    first_contact: torch.Tensor  # (C,) clip-local policy frame of the first hand-object contact
+    root_target: torch.Tensor    # (C, K, 3) world
+    wrist_target: torch.Tensor   # (C, K, 3) world
+    n_targets: torch.Tensor      # (C,)
+    ref_x: torch.Tensor          # (C, R, J, 3) hand joint positions, object frame
+    ref_q: torch.Tensor          # (C, R, J, 4) hand joint rotations (x, y, z, w), object frame
+    ref_c: torch.Tensor          # (C, R, J) target contacts (0/1)
+    ref_object_pose: torch.Tensor  # (C, R, 7) world object pose of each reference
+    n_refs: torch.Tensor         # (C,)
+    table_pose: torch.Tensor     # (C, 7) table top centre, world
+    clip_object: Optional[torch.Tensor] = None   # (C,) index into ``object_names`` (None: all 0)
+    object_names: list = field(default_factory=lambda: ["object"])
+
+    def __post_init__(self):
+        if self.clip_object is None:
+            self.clip_object = torch.zeros(len(self.names), dtype=torch.long, device=self.n_refs.device)
+
+    @property
+    def num_clips(self) -> int:
+        return len(self.names)
+
+    def check(self, J: int) -> None:
+        C = self.num_clips
+        if len(self.motion.names) != C:
+            raise ValueError(f"HOIReferences: {len(self.motion.names)} motion segments for {C} clips "
+                             "(every clip needs >= 3 policy frames)")
+        if self.ref_x.shape[2] != J:
+            raise ValueError(f"HOIReferences: references have {self.ref_x.shape[2]} hand joints, the scene {J}")
+        if bool((self.n_targets < 1).any()) or bool((self.n_refs < 1).any()):
+            raise ValueError("HOIReferences: every clip needs >= 1 trajectory target and >= 1 hand pose reference")
+
+
+def _pad(arrs: list, n: int) -> np.ndarray:
+    return np.stack([np.concatenate([a, np.repeat(a[-1:], n - len(a), 0)]) if len(a) < n else a for a in arrs])
+
+
+def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names: list, table_top_local,
+                          policy_hz: float, device, seed: int = 0, object_names: Optional[list] = None) -> HOIReferences:
+    """Preprocessed ``data.Clip`` s (capture rate) -> ``HOIReferences`` through the humanoid's
+    SMPL-X mapping (``humanoid.mapping.PoseMapping``) and the MJCF forward kinematics (``fk``):
+    hand references are the simulator's hand-body poses of the reference frame's full-body pose
+    with the refined hand pose, expressed in that reference's object frame. ``object_names``: the
+    scene's objects in world-block order (default: the clips' objects, sorted); every clip's object
+    must be one of them."""
+    from scipy.spatial.transform import Rotation
+
+    from .motion_lib import sim_segments
+    from ...bodymodel.skeleton import JOINT_NAMES
+
+    dev = torch.device(device)
+    hinges = fk.hinge_names(dof_names)
+    cols = 7 + np.asarray([mapping.joint_names.index(h) for h in hinges], np.int64)
+    rows = [fk.body_names.index(n) for n in hand_joint_names]
+    from ...data.preprocess_align import R_HAND_JOINTS
+    smplx_hand = [JOINT_NAMES[j] for j in R_HAND_JOINTS]
+    missing = [n for n in hand_joint_names if n not in smplx_hand]
+    if missing:
+        raise ValueError(f"hand bodies {missing} have no SMPL-X joint of that name: rebuild the humanoid")
+    c_cols = [smplx_hand.index(n) for n in hand_joint_names]
+    top = np.asarray(table_top_local, np.float64)
+    objs = list(object_names) if object_names else sorted({c.object_name for c in clips})
+    segs, fc, rt, wt, nt, rx, rq, rc, ro, nr, tab, names, co = [], [], [], [], [], [], [], [], [], [], [], [], []
+    for c in clips:
+        step = int(round(c.fps / policy_hz))
+        if step < 1 or abs(c.fps / policy_hz - step) > 1e-6:
+            raise ValueError(f"clip {c.name}: {c.fps} Hz is not a multiple of policy_hz={policy_hz}")
+        p = c.at_policy_rate(step)
+        if p.n_frames < 3 or len(p.target_frames) < 1 or len(p.ref_frames) < 1:
+            continue
+        segs.append({"name": c.name, "transl": p.transl, "global_orient": p.global_orient, "body_pose": p.body_pose,
+                     "right_hand_pose": p.right_hand_pose})
+        fc.append(int(p.first_contact))
+        rt.append(np.asarray(c.root_target_pos, np.float32))
+        wt.append(np.asarray(c.wrist_target_pos, np.float32))
+        nt.append(len(c.target_frames))
+        f = np.asarray(c.ref_frames, np.int64)
+        q = mapping.smplx_to_qpos(c.global_orient[f], c.body_pose[f], c.ref_right_hand_pose, c.transl[f],
+                                  quat_order="xyzw")
+        t = lambda a: torch.as_tensor(np.asarray(a, np.float32))  # noqa: E731
+        P, Q = fk.fk(t(q[:, :3]), t(q[:, 3:7]), t(q[:, cols]))
+        P, Q = P[:, rows], Q[:, rows]
+        o_t = t(c.ref_object_transl)
+        o_q = t(Rotation.from_rotvec(np.asarray(c.ref_object_global_orient, np.float64)).as_quat())
+        oq = o_q[:, None].expand(-1, len(rows), 4)
+        rx.append(quat_rotate_inverse(oq, P - o_t[:, None]).numpy())
+        rq.append(quat_mul(quat_conj(oq), Q).numpy())
+        rc.append(np.asarray(c.ref_contact_joints, np.float32)[:, c_cols])
+        ro.append(torch.cat([o_t, o_q], -1).numpy())
+        nr.append(len(f))
+        tq = Rotation.from_rotvec(np.asarray(c.table_global_orient[0], np.float64))
+        tab.append(np.concatenate([c.table_transl[0] + tq.apply(top), tq.as_quat()]).astype(np.float32))
+        names.append(c.name)
+        if c.object_name not in objs:
+            raise ValueError(f"clip {c.name}: object '{c.object_name}' is not in the scene's objects {objs}")
+        co.append(objs.index(c.object_name))
+    if not names:
+        raise ValueError("no usable HOI clip (each needs >= 3 policy frames, a target and a hand reference)")
+    sims = sim_segments(segs, mapping, hinges)
+    motion = MotionLib(sims, fk, 1.0 / policy_hz, dev, seed, min_frames=3)
+    K, R = max(nt), max(nr)
+    f32 = lambda a: torch.as_tensor(np.asarray(a, np.float32), device=dev)  # noqa: E731
+    i64 = lambda a: torch.as_tensor(np.asarray(a, np.int64), device=dev)  # noqa: E731
+    return HOIReferences(names, motion, i64(fc), f32(_pad(rt, K)), f32(_pad(wt, K)), i64(nt), f32(_pad(rx, R)),
+                         f32(_pad(rq, R)), f32(_pad(rc, R)), f32(_pad(ro, R)), i64(nr), f32(np.stack(tab)), i64(co), objs)
