@@ -259,6 +259,55 @@ def test_contact_mask_and_position_rewards_at_their_maxima(env):
     env.reset()
 
 
+def test_task_reward_rises_monotonically_along_a_straight_line_approach(env):
+    """The hand moved rigidly along a straight line (wrist path) onto its reference grasp, turning
+    0.6 rad into the grasp orientation on the way: every distance term (r_x, r_theta, r_xi) and r_T
+    rise monotonically, from the start 36 cm away to the grasp; every term is logged (printed per
+    step). States are the simulator's (object, root, velocities) with the hand bodies placed on the
+    path; the wrist history follows the path (constant speed: r_reg constant)."""
+    from fullbody_grasp.tasks.hoi_reward import TERMS
+    from fullbody_grasp.tasks.rotations import quat_from_axis_angle, quat_mul, quat_rotate
+
+    env.reset(noise=False)
+    s0 = {k: v.clone() for k, v in env.scene.state().items()}
+    for k in ("contact_hand_object", "contact_table", "contact_body", "contact_object"):
+        s0[k].zero_()                                            # contacts are not this test's point
+    cmd, rows = env.cmd, env.hand_rows
+    oq = s0["object_quat"].unsqueeze(1).expand(-1, env.J, 4)
+    x_ref = quat_rotate(oq, cmd.x_bar) + s0["object_pos"].unsqueeze(1)   # the grasp, world frame
+    q_ref = quat_mul(oq, cmd.q_bar)
+    w_ref = x_ref[:, :1]
+    offset = torch.tensor([0.20, -0.15, 0.25])
+    axis = torch.nn.functional.normalize(torch.tensor([0.3, 1.0, 0.2]), dim=0)
+    n = 24
+    root = s0["body_pos"][:, env.bspec.root]
+
+    def hand_at(u):            # u = remaining fraction of the path (1 = start, 0 = grasp)
+        rot = quat_from_axis_angle(axis.expand(W, 3), torch.full((W,), 0.6 * u)).unsqueeze(1).expand(-1, env.J, 4)
+        x = w_ref + u * offset + quat_rotate(rot, x_ref - w_ref)
+        return x, quat_mul(rot, q_ref)
+
+    rows_log, r_T = [], []
+    for k in range(n + 1):
+        u = 1.0 - k / n
+        x, q = hand_at(u)
+        s = dict(s0)
+        s["body_pos"], s["body_quat"] = s0["body_pos"].clone(), s0["body_quat"].clone()
+        s["body_pos"][:, rows], s["body_quat"][:, rows] = x, q
+        for i in range(3):     # wrist history along the path, oldest first (the term appends "now")
+            env.hist[:, i] = hand_at(u + (3 - i) / n)[0][:, 0] - root
+        t = env.reward_terms(s)
+        rows_log.append({name: float(t[name].mean()) for name in (*TERMS, "r_T")})
+        r_T.append(rows_log[-1]["r_T"])
+    print("\n".join(" ".join(f"{k}={v:.4f}" for k, v in r.items()) for r in rows_log))
+    for name in ("r_x", "r_theta", "r_xi", "r_T"):
+        v = [r[name] for r in rows_log]
+        assert all(b >= a - 1e-5 for a, b in zip(v, v[1:])), (name, v)
+    assert r_T[-1] > r_T[0] + 0.5, r_T
+    assert abs(rows_log[-1]["r_x"] - 1.5) < 1e-3 and abs(rows_log[-1]["r_theta"] - 1.0) < 1e-3
+    env.reset()
+
+
 def test_pinned_object_stays_free_object_falls_and_terminates(assets):
     cfg = _cfg()
     e = _make(assets, cfg, n=2, gap=0.05)          # box 5 cm below the fingers, nothing under it
@@ -336,31 +385,109 @@ def _test_priors(base, latent=4, gain=0.15, seed=0):
     return body, hand, db, dh
 
 
-def test_stage1_learns_to_touch_the_object(assets, tmp_path):
-    """Must-show: a tiny stage-1 run (object pinned 1 cm below the wrist, pelvis welded, frozen
-    test priors in which z_b can lower the arm) raises the contact-mask reward (wrist = the target
-    contact) above its starting value."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+def _reach_refs(scene, mjcf, hand_names, delta=0.3, frames=45, first_contact=30):
+    """A reaching clip: the stick figure stands (pelvis at rest) and lowers its right arm by
+    ``delta`` rad about the shoulder's x hinge over the approach (smoothstep, frames 0 ..
+    ``first_contact``), then holds; the box is pinned under the fingers of the final pose (4 mm
+    overlap), every finger body a target contact; targets = the root and the wrist there."""
+    from fullbody_grasp.tasks.envs.hoi_env import HOIReferences
+    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
 
+    fk = ChainFK(mjcf, scene.dof_names, scene.body_names)
+    col = _shoulder_x(scene)
+    u = np.clip(np.arange(frames) / first_contact, 0.0, 1.0)
+    q = np.zeros((frames, scene.num_actions), np.float32)
+    q[:, col] = delta * u * u * (3 - 2 * u)
+    seg = Segment("reach", np.tile([0.0, 0.0, 0.98], (frames, 1)).astype(np.float32),
+                  np.tile([0.0, 0.0, 0.0, 1.0], (frames, 1)).astype(np.float32), q)
+    motion = MotionLib([seg], fk, 1 / 30, "cpu", 0)
+    rows = [scene.body_names.index(n) for n in hand_names]
+    pos, quat = motion.bodies(torch.tensor([first_contact]))
+    hp, hq = pos[0, rows], quat[0, rows]
+    centre = hp[1:].mean(0)
+    centre[2] = hp[1:, 2].min() - 0.008 + 0.004 - BOX / 2
+    o_pose = torch.cat([centre, torch.tensor([0.0, 0.0, 0.0, 1.0])])
+    oq = o_pose[3:].expand(len(rows), 4)
+    J, K = len(rows), 3
+    c = torch.ones(J)
+    c[0] = 0.0
+    root = pos[0, scene.body_names.index("pelvis")]
+    return HOIReferences(
+        names=["reach"], motion=motion, first_contact=torch.tensor([first_contact]),
+        root_target=root.expand(1, K, 3).clone(), wrist_target=hp[0].expand(1, K, 3).clone(),
+        n_targets=torch.tensor([K]), ref_x=quat_rotate_inverse(oq, hp - centre)[None, None],
+        ref_q=quat_mul(quat_conj(oq), hq)[None, None], ref_c=c[None, None], ref_object_pose=o_pose[None, None],
+        n_refs=torch.tensor([1]), table_pose=torch.tensor([[50.0, 0.0, 0.75, 0.0, 0.0, 0.0, 1.0]]))
+
+
+def _shoulder_x(scene) -> int:
+    return [i for i, n in enumerate(scene.dof_names) if n.startswith("right_shoulder")][0]
+
+
+def _episode_means(env, policy, steps, seed=123):
+    """Mean wrist-object distance and r_c,mask of ``policy`` (deterministic) over ``steps`` policy
+    steps from fresh training starts (the same starts for every policy: seeded)."""
+    env.base.gen.manual_seed(seed)
+    obs = env.reset()
+    dist, mask = [], []
+    with torch.no_grad():
+        for _ in range(steps):
+            obs, _, _, ex = env.step(policy(obs))
+            dist.append(float(ex["log"]["HOI/wrist_object_dist"]))
+            mask.append(float(ex["log"]["HOI/r_c_mask"]))
+    return sum(dist) / steps, sum(mask) / steps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, tmp_path, seed):
+    """Must-show (issue 12): HOI stage 1 of variant ``full`` (object pinned, w_T r_T + w_S r_S of the
+    config, the weighted r_T) trained from where training starts: a random frame of the clip's
+    approach phase (the arm 0-0.3 rad short of the grasp: wrist 0-17 cm from it) with the paper's
+    noise (config values: start jitter of object, its hand reference and the targets, +-2 mm per
+    target). Rig: stick humanoid, pelvis welded; frozen test priors in which z_b moves the arm
+    (shoulder) and the hand prior holds the fingers. After a short CPU run the trained policy's
+    mean wrist-object distance is lower and its r_c,mask higher than the untrained policy's."""
     from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.rl.train import hoi_train_cfg, run_training
     from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
 
-    torch.manual_seed(0)
-    cfg = _cfg(episode_seconds=0.5)
-    base = _make(assets, cfg, n=16, gap=0.01, fixed=True, wrist_only=True)
+    cfg = load_config("smoke", "full")              # the paper's / config's noise, variant full
+    cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0)
+    d, stick, _ = assets
+    from fullbody_grasp.sim import Scene
+
+    sc = Scene(cfg, stick.parent, d / "objects" / "box", 16, "cpu")
+    _weld_root(sc)
+    wrist = cfg.sim.hand_root_body
+    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
+    refs = _reach_refs(sc, stick, hand_names)
+    fk = ChainFK(stick, sc.dof_names, sc.body_names)
+    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+    from fullbody_grasp.tasks.envs.hoi_builder import object_pinned
+
+    base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     assert base.pinned
-    env = HOIHierarchicalEnv(base, *_test_priors(base), 1.0, 0.0, 1e-4)
+    torch.manual_seed(seed)
+    priors = _test_priors(base, gain=0.45, seed=seed)
+    r = cfg.hoi.reward
+    env = HOIHierarchicalEnv(base, *priors, r.w_task, r.w_style, r.style_eps)
     h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=3e-3,
-                            action_std=0.3, steps_per_env=8, num_mini_batches=2, num_learning_epochs=4,
-                            gamma=0.9, save_interval=100)
-    n = 20
-    train_hoi(env, h, tmp_path / "s1", total=n)
-    ea = EventAccumulator(str(tmp_path / "s1"))
-    ea.Reload()
-    v = [e.value for e in ea.Scalars("HOI/r_c_mask")]
-    assert len(v) == n
-    start, end = sum(v[:3]) / 3, sum(v[-4:]) / 4
-    assert end > start + 0.1, v
+                            action_std=0.3, steps_per_env=16, num_mini_batches=2, num_learning_epochs=4,
+                            gamma=0.9, save_interval=1000)
+    steps = base.max_episode_length
+    torch.manual_seed(seed)
+    untrained = run_training(env, hoi_train_cfg(h, env.latent_b, env.latent_h), tmp_path / "u", 0)
+    d0, m0 = _episode_means(env, untrained.get_inference_policy("cpu"), steps)
+    torch.manual_seed(seed)
+    runner = train_hoi(env, h, tmp_path / "s1", total=ITERS_LEARN)
+    d1, m1 = _episode_means(env, runner.get_inference_policy("cpu"), steps)
+    print(f"seed {seed}: wrist-object distance {d0:.3f} -> {d1:.3f} m, r_c_mask {m0:.3f} -> {m1:.3f}")
+    assert d1 < d0 - 0.03, (d0, d1)
+    assert m1 > m0 + 0.1, (m0, m1)
+
+
+ITERS_LEARN = 12
 
 
 def test_stage_split_and_pinning_per_variant():
