@@ -285,8 +285,8 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)
   drop_height_m: 0.1       # object 10 cm below its start = dropped -> early termination (chosen; paper silent)
-  train_object: ""         # scale; one object per scene (builder replicates one world): '' = the object with most train clips
-  max_clips: 0             # scale; train clips of that object (0 = all)
+  train_object: ""         # scale; '' = every train object of the split (one per block of worlds); a name = that object only
+  max_clips: 0             # scale; train clips per object (0 = all)
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)

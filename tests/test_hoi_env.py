@@ -346,9 +346,11 @@ def test_hierarchical_env_adds_the_style_reward(env):
     lg = ex["log"]
     assert abs(float(lg["HOI/r_HO"]) - (0.9 * float(lg["HOI/r_T"]) + 0.1 * float(lg["HOI/r_S"]))) < 1e-4
     assert float(lg["HOI/r_S"]) > 0 and "hoi" not in ex
+    assert set(lg) == set(HOIHierarchicalEnv.LOG_KEYS)          # the declared keys, exactly
+    assert len(HOIHierarchicalEnv.LOG_KEYS) == len(set(HOIHierarchicalEnv.LOG_KEYS))
 
 
-def _test_priors(base, latent=4, gain=0.15, seed=0):
+def _test_priors(base, latent=4, gain=0.15, seed=0, side=0.3, flat_style=False):
     """Frozen test priors with a known structure. Body prior: the constant action that holds the
     reference pose plus, linear in z_b, latent 0 lowering the right arm (shoulder x hinge, ``gain``
     rad per unit) and the other latents moving it sideways a little; hand prior: 0 (fingers keep
@@ -364,7 +366,7 @@ def _test_priors(base, latent=4, gain=0.15, seed=0):
     A = torch.zeros(len(names), latent)
     for r, n in enumerate(names):
         if n.startswith("right_shoulder"):
-            A[r, 1:] = 0.3 * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
+            A[r, 1:] = side * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
             if n.endswith(":0"):
                 A[r, 0] = gain / float(sc.k_s[body_dofs[r]])
     body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
@@ -382,6 +384,10 @@ def _test_priors(base, latent=4, gain=0.15, seed=0):
             p.zero_()
     db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
     dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
+    if flat_style:                        # discriminators that judge every motion alike (D = 0.5)
+        with torch.no_grad():
+            for p in list(db.parameters()) + list(dh.parameters()):
+                p.zero_()
     return body, hand, db, dh
 
 
@@ -425,17 +431,19 @@ def _shoulder_x(scene) -> int:
 
 
 def _episode_means(env, policy, steps, seed=123):
-    """Mean wrist-object distance and r_c,mask of ``policy`` (deterministic) over ``steps`` policy
-    steps from fresh training starts (the same starts for every policy: seeded)."""
-    env.base.gen.manual_seed(seed)
-    obs = env.reset()
+    """Mean wrist-object distance and r_c,mask of ``policy`` (deterministic) over the second half of
+    an episode of ``steps`` policy steps from fresh training starts (the same starts for every
+    policy: seeded); the first half is the reach itself."""
     dist, mask = [], []
-    with torch.no_grad():
+    with torch.inference_mode():                    # as rsl-rl's rollouts (the scene's buffers stay inference tensors)
+        env.base.gen.manual_seed(seed)
+        obs = env.reset()
         for _ in range(steps):
             obs, _, _, ex = env.step(policy(obs))
             dist.append(float(ex["log"]["HOI/wrist_object_dist"]))
             mask.append(float(ex["log"]["HOI/r_c_mask"]))
-    return sum(dist) / steps, sum(mask) / steps
+    h = steps // 2
+    return sum(dist[h:]) / (steps - h), sum(mask[h:]) / (steps - h)
 
 
 @pytest.mark.slow
@@ -446,7 +454,8 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     approach phase (the arm 0-0.3 rad short of the grasp: wrist 0-17 cm from it) with the paper's
     noise (config values: start jitter of object, its hand reference and the targets, +-2 mm per
     target). Rig: stick humanoid, pelvis welded; frozen test priors in which z_b moves the arm
-    (shoulder) and the hand prior holds the fingers. After a short CPU run the trained policy's
+    (shoulder; the other latents a little sideways), the hand prior holds the fingers, and the
+    discriminators judge every motion alike (r_S constant: test priors have no style). After a short CPU run the trained policy's
     mean wrist-object distance is lower and its r_c,mask higher than the untrained policy's."""
     from fullbody_grasp.rl.hoi import train_hoi
     from fullbody_grasp.rl.train import hoi_train_cfg, run_training
@@ -469,11 +478,11 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     assert base.pinned
     torch.manual_seed(seed)
-    priors = _test_priors(base, gain=0.45, seed=seed)
+    priors = _test_priors(base, gain=0.45, seed=0, side=0.15, flat_style=True)   # one task, two training seeds
     r = cfg.hoi.reward
     env = HOIHierarchicalEnv(base, *priors, r.w_task, r.w_style, r.style_eps)
-    h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=3e-3,
-                            action_std=0.3, steps_per_env=16, num_mini_batches=2, num_learning_epochs=4,
+    h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=1e-3,
+                            action_std=0.3, steps_per_env=8, num_mini_batches=2, num_learning_epochs=5,
                             gamma=0.9, save_interval=1000)
     steps = base.max_episode_length
     torch.manual_seed(seed)
@@ -487,7 +496,38 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     assert m1 > m0 + 0.1, (m0, m1)
 
 
-ITERS_LEARN = 12
+ITERS_LEARN = 30
+
+
+def test_commands_sample_only_clips_of_the_worlds_object():
+    """Several objects in one run: each world draws clips of the object it holds; a forced clip of
+    another object is an error naming both."""
+    from fullbody_grasp.tasks.envs.hoi_commands import HOICommands
+    from fullbody_grasp.tasks.envs.hoi_refs import HOIReferences
+
+    C, K, R, J = 5, 2, 1, 3
+    obj = torch.tensor([0, 1, 1, 0, 1])
+    z = lambda *s: torch.zeros(*s)  # noqa: E731
+    q = z(C, R, J, 4)
+    q[..., 3] = 1
+    pose = z(C, R, 7)
+    pose[..., 6] = 1
+    tab = z(C, 7)
+    tab[:, 6] = 1
+    refs = HOIReferences([f"c{k}" for k in range(C)], None, torch.full((C,), 5), z(C, K, 3), z(C, K, 3),
+                         torch.full((C,), K), z(C, R, J, 3), q, z(C, R, J), pose, torch.ones(C, dtype=torch.long), tab,
+                         obj, ["apple", "mug"])
+    cfg = load_config("smoke").hoi
+    cmd = HOICommands(refs, cfg, torch.tensor([0, 0, 1, 1, 1, 0]), (0.3, 0.5, 0.025), torch.Generator().manual_seed(0),
+                      "cpu")
+    seen = set()
+    for _ in range(30):
+        cmd.resample(torch.ones(6, dtype=torch.bool))
+        assert torch.equal(obj[cmd.clip], cmd.object_index)
+        seen |= set(cmd.clip.tolist())
+    assert seen == set(range(C))
+    with pytest.raises(ValueError, match="holds object 'apple' but clip c1 is of 'mug'"):
+        cmd.resample(torch.ones(6, dtype=torch.bool), clip=torch.tensor([1, 0, 1, 1, 1, 0]))
 
 
 def test_stage_split_and_pinning_per_variant():

@@ -333,8 +333,8 @@ class HOIConfig:
     target_guidance_weight: float = const(1.0, "weight of L_xi in the actor loss (paper silent: chosen)")
     episode_seconds: float = const(4.0, "HOI episode time-out; reference motions are <= 4 s (supp. Preprocessing)")
     drop_height_m: float = const(0.1, "object dropped = 10 cm below its start -> early termination (chosen)")
-    train_object: str = scale("", "object whose train clips the HOI scene holds (one object per scene); '' = most clips")
-    max_clips: int = scale(0, "train clips of that object used (0 = all)")
+    train_object: str = scale("", "'' = every train object of the split (one per block of worlds); a name = only it")
+    max_clips: int = scale(0, "train clips per object used (0 = all)")
     reward: HOIRewardConfig = field(default_factory=HOIRewardConfig)
 
 

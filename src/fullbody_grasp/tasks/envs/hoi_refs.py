@@ -49,6 +49,8 @@ class HOIReferences:
                              "(every clip needs >= 3 policy frames)")
         if self.ref_x.shape[2] != J:
             raise ValueError(f"HOIReferences: references have {self.ref_x.shape[2]} hand joints, the scene {J}")
+        if self.clip_object.numel() != C or int(self.clip_object.max()) >= len(self.object_names):
+            raise ValueError(f"HOIReferences: clip_object must name one of {self.object_names} for each of {C} clips")
         if bool((self.n_targets < 1).any()) or bool((self.n_refs < 1).any()):
             raise ValueError("HOIReferences: every clip needs >= 1 trajectory target and >= 1 hand pose reference")
 
