@@ -297,8 +297,8 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)
   drop_height_m: 0.1       # object 10 cm below its start = dropped -> early termination (chosen; paper silent)
-  train_object: ""         # scale; one object per scene (builder replicates one world): '' = the object with most train clips
-  max_clips: 0             # scale; train clips of that object (0 = all)
+  train_object: ""         # scale; '' = every train object of the split (one per block of worlds); a name = that object only
+  max_clips: 0             # scale; train clips per object (0 = all)
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)
@@ -325,6 +325,14 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     eta_states: 6          # six states -> 0.0 .. 1.0 (supp.)
     style_eps: 1.0e-4      # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
     kernel_as_printed: false   # SPEC d.8: false = clamp(d - beta, min=0); true = the printed min(d, beta) - beta (flat outside beta)
+    weights:               # r_T = sum of weight x term (supp. prints the plain sum: every weight 1.0); 0 drops a term (ablations)
+      r_x: 1.0             # supp. Position Reward
+      r_theta: 1.0         # supp. Orientation Reward
+      r_c_mask: 1.0        # supp. Contact Reward (r_c = r_c,mask + r_c,force + r_c,tab)
+      r_c_force: 1.0       # supp. Contact Reward
+      r_c_tab: 1.0         # supp. Contact Reward
+      r_xi: 1.0            # supp. Trajectory Reward
+      r_reg: 1.0           # supp. Regularisation
 
 eval:                      # supp. Metric details
   success_hold_seconds: 0.5

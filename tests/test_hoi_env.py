@@ -2,8 +2,10 @@
 humanoid and a box: observation-group shapes (phi_ho laid out as the paper lists it), reset =
 the reference frame and the reference object/table pose, reward terms wired (contact mask,
 position reward at their maxima), pinned vs free object and the drop termination, the style
-reward from the discriminators, and the must-show learning test: a tiny stage-1 run (object pinned)
-raises the contact-mask reward."""
+reward from the discriminators, LOG_KEYS, consistent noise, clips per object, a monotonic task
+reward along a straight-line approach, and the must-show learning test (slow): stage 1 of variant
+full from the approach-phase start with the config's noise lowers the wrist-object distance and
+raises r_c,mask against the untrained policy on two seeds."""
 import dataclasses
 import math
 
@@ -167,7 +169,7 @@ def test_observation_groups_shapes(env):
 
 
 def test_reset_reproduces_the_reference_frame_and_object(env):
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
     s = env.scene.state()
     m = env.refs.motion
     f = env.ref_frame
@@ -175,52 +177,137 @@ def test_reset_reproduces_the_reference_frame_and_object(env):
     pos, _ = m.bodies(f)
     assert torch.allclose(s["body_pos"], pos, atol=1e-4)
     # approach phase: frames before the first contact, with a predecessor
-    local = f - m.seg_start[env.clip]
-    assert ((local >= 1) & (local < env.refs.first_contact[env.clip])).all()
+    local = f - m.seg_start[env.cmd.clip]
+    assert ((local >= 1) & (local < env.refs.first_contact[env.cmd.clip])).all()
     ref = env.refs.ref_object_pose[0, 0]
     assert torch.allclose(s["object_pos"], ref[:3].expand(W, 3), atol=1e-5)
     assert torch.allclose(s["table_pos"], env.refs.table_pose[0, :3].expand(W, 3), atol=1e-5)
     # the box centre behind x_tab: half a thickness below the top centre
-    assert torch.allclose(env.table_centre, s["table_pos"] - torch.tensor([0.0, 0.0, float(env.table_half[2])]),
+    assert torch.allclose(env.cmd.table_centre, s["table_pos"] - torch.tensor([0.0, 0.0, float(env.cmd.table_half[2])]),
                           atol=1e-5)
-    assert (env.tgt_idx == 0).all()
+    assert (env.cmd.tgt_idx == 0).all()
 
 
-def test_noise_moves_object_and_table_together(assets):
+def test_noise_keeps_targets_table_and_hand_reference_consistent_with_the_object(assets):
+    """The start jitter (paper's +-30 mm reference noise, +-5 cm / +-0.5 rad object noise) moves the
+    object, the table, the world-frame trajectory targets and the hand reference together: in the
+    object's frame they are the noise-free clip's, up to the +-2 mm per-target noise; the hand
+    reference stays the reference (object frame). Checked in the simulator's state after reset."""
+    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
+
     e = _make(assets, _cfg(object_pos_noise_m=0.05, object_yaw_noise_rad=0.5, reference_noise_m=0.03,
-                           target_noise_m=0.002))
+                           target_noise_m=0.002), n=8)
     s = e.scene.state()
-    ref = e.refs.ref_object_pose[0, 0]
-    d_obj = s["object_pos"] - ref[:3]
-    d_tab = s["table_pos"] - e.refs.table_pose[0, :3]
-    assert torch.allclose(d_obj, d_tab, atol=1e-5) and d_obj[:, :2].abs().max() > 1e-3
-    assert d_obj[:, :2].abs().max() <= 0.05 + 1e-6 and d_obj[:, 2].abs().max() < 1e-6
-    dx = (e.x_bar - e.refs.ref_x[0, 0]).abs()
-    assert dx.max() <= 0.03 + 1e-6 and dx.max() > 1e-3
-    dt = (e.root_traj - e.refs.root_target[0]).abs()
-    assert dt.max() <= 0.002 + 1e-6
+    R, cmd = e.refs, e.cmd
+    p0, q0 = R.ref_object_pose[0, 0, :3], R.ref_object_pose[0, 0, 3:]
+    po, qo = s["object_pos"], s["object_quat"]
+    assert torch.allclose(po, cmd.object_pose[:, :3], atol=1e-5)
+    # the jitter is real: translations and turns of the object
+    d = po - p0
+    assert d[:, :2].norm(dim=-1).max() > 0.01 and d[:, :2].abs().max() <= 0.05 + 0.03 + 1e-6
+    assert d[:, 2].abs().max() <= 0.03 + 1e-6
+    rel_q = quat_mul(quat_conj(q0).expand(8, 4), qo)
+    yaw = 2 * torch.atan2(rel_q[:, 2], rel_q[:, 3])
+    assert yaw.abs().max() > 0.05 and yaw.abs().max() <= 0.5 + 1e-4
+    assert torch.allclose(rel_q[:, :2], torch.zeros(8, 2), atol=1e-5)        # a turn about the vertical only
+
+    def in_obj(x, pos, quat):   # world points (W, K, 3) -> object frame
+        q = quat.unsqueeze(1).expand(-1, x.shape[1], 4)
+        return quat_rotate_inverse(q, x - pos.unsqueeze(1))
+
+    W = 8
+    one = lambda x: x.expand(W, *x.shape)  # noqa: E731
+    for noisy, clean in ((cmd.root_traj, R.root_target[0]), (cmd.wrist_traj, R.wrist_target[0])):
+        a = in_obj(noisy, po, qo)
+        b = in_obj(one(clean), one(p0), one(q0))
+        err = (a - b).norm(dim=-1)
+        assert err.max() <= 0.002 * 3 ** 0.5 + 1e-5, err.max()
+        assert (noisy - one(clean)).norm(dim=-1).max() > 0.01            # the targets did move in the world
+    # the table: same pose relative to the object
+    a = in_obj(s["table_pos"].unsqueeze(1), po, qo)
+    b = in_obj(one(R.table_pose[0, :3]).unsqueeze(1), one(p0), one(q0))
+    assert torch.allclose(a, b, atol=1e-4)
+    tq = quat_mul(quat_conj(qo), s["table_quat"])
+    tq0 = quat_mul(quat_conj(q0), R.table_pose[0, 3:])
+    assert torch.allclose(tq.abs(), tq0.abs().expand(W, 4), atol=1e-4)
+    # the hand reference is the reference, in the object frame
+    assert torch.equal(cmd.x_bar, one(R.ref_x[0, 0])) and torch.equal(cmd.q_bar, one(R.ref_q[0, 0]))
+    # noise=False: the clip's own poses
+    e.reset(noise=False)
+    s = e.scene.state()
+    assert torch.allclose(s["object_pos"], one(p0), atol=1e-5)
+    assert torch.allclose(e.cmd.wrist_traj, one(R.wrist_target[0]), atol=1e-6)
 
 
 def test_contact_mask_and_position_rewards_at_their_maxima(env):
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
     for _ in range(2):
         env.step(_hold_actions(env))
     s = env.scene.state()
-    _, _, x_obj, _, f_h = env._hand(s)
+    _, _, x_obj, _, f_h = env.hand_state(s)
     c = (f_h > env.rw.contact_force_threshold).float()
     assert (c.sum(-1) > 0).all(), "the overlapping box must touch some finger"
-    env.c_bar.copy_(c)
+    env.cmd.c_bar.copy_(c)
     env.c_prev.copy_(c)
-    env.x_bar.copy_(x_obj)
+    env.cmd.x_bar.copy_(x_obj)
     t = env.reward_terms(s)
     assert torch.allclose(t["r_c_mask"], torch.full((W,), 1 - math.exp(-1.6 * 2)), atol=1e-5)
-    bx, J = env.rw.beta_x, env.J
-    assert torch.allclose(t["r_x"], torch.full((W,), 0.5 * math.exp(1.25 * J * bx) + math.exp(1.5 * bx)), atol=1e-4)
+    # at the reference: every joint inside its band, r_x at its maximum 0.5 + 1 (SPEC d.8)
+    assert torch.allclose(t["r_x"], torch.full((W,), 0.5 + 1.0), atol=1e-4)
     # no target contact achieved: c_mask = 0
-    env.c_bar.copy_(1 - c)
+    env.cmd.c_bar.copy_(1 - c)
     env.c_prev.zero_()
     assert torch.allclose(env.reward_terms(s)["r_c_mask"], torch.zeros(W), atol=1e-6)
-    env._reset_worlds(torch.ones(W, dtype=torch.bool))
+    env.reset()
+
+
+def test_task_reward_rises_monotonically_along_a_straight_line_approach(env):
+    """The hand moved rigidly along a straight line (wrist path) onto its reference grasp, turning
+    0.6 rad into the grasp orientation on the way: every distance term (r_x, r_theta, r_xi) and r_T
+    rise monotonically, from the start 36 cm away to the grasp; every term is logged (printed per
+    step). States are the simulator's (object, root, velocities) with the hand bodies placed on the
+    path; the wrist history follows the path (constant speed: r_reg constant)."""
+    from fullbody_grasp.tasks.hoi_reward import TERMS
+    from fullbody_grasp.tasks.rotations import quat_from_axis_angle, quat_mul, quat_rotate
+
+    env.reset(noise=False)
+    s0 = {k: v.clone() for k, v in env.scene.state().items()}
+    for k in ("contact_hand_object", "contact_table", "contact_body", "contact_object"):
+        s0[k].zero_()                                            # contacts are not this test's point
+    cmd, rows = env.cmd, env.hand_rows
+    oq = s0["object_quat"].unsqueeze(1).expand(-1, env.J, 4)
+    x_ref = quat_rotate(oq, cmd.x_bar) + s0["object_pos"].unsqueeze(1)   # the grasp, world frame
+    q_ref = quat_mul(oq, cmd.q_bar)
+    w_ref = x_ref[:, :1]
+    offset = torch.tensor([0.20, -0.15, 0.25])
+    axis = torch.nn.functional.normalize(torch.tensor([0.3, 1.0, 0.2]), dim=0)
+    n = 24
+    root = s0["body_pos"][:, env.bspec.root]
+
+    def hand_at(u):            # u = remaining fraction of the path (1 = start, 0 = grasp)
+        rot = quat_from_axis_angle(axis.expand(W, 3), torch.full((W,), 0.6 * u)).unsqueeze(1).expand(-1, env.J, 4)
+        x = w_ref + u * offset + quat_rotate(rot, x_ref - w_ref)
+        return x, quat_mul(rot, q_ref)
+
+    rows_log, r_T = [], []
+    for k in range(n + 1):
+        u = 1.0 - k / n
+        x, q = hand_at(u)
+        s = dict(s0)
+        s["body_pos"], s["body_quat"] = s0["body_pos"].clone(), s0["body_quat"].clone()
+        s["body_pos"][:, rows], s["body_quat"][:, rows] = x, q
+        for i in range(3):     # wrist history along the path, oldest first (the term appends "now")
+            env.hist[:, i] = hand_at(u + (3 - i) / n)[0][:, 0] - root
+        t = env.reward_terms(s)
+        rows_log.append({name: float(t[name].mean()) for name in (*TERMS, "r_T")})
+        r_T.append(rows_log[-1]["r_T"])
+    print("\n".join(" ".join(f"{k}={v:.4f}" for k, v in r.items()) for r in rows_log))
+    for name in ("r_x", "r_theta", "r_xi", "r_T"):
+        v = [r[name] for r in rows_log]
+        assert all(b >= a - 1e-5 for a, b in zip(v, v[1:])), (name, v)
+    assert r_T[-1] > r_T[0] + 0.5, r_T
+    assert abs(rows_log[-1]["r_x"] - 1.5) < 1e-3 and abs(rows_log[-1]["r_theta"] - 1.0) < 1e-3
+    env.reset()
 
 
 def test_pinned_object_stays_free_object_falls_and_terminates(assets):
@@ -232,7 +319,7 @@ def test_pinned_object_stays_free_object_falls_and_terminates(assets):
     assert torch.allclose(e.scene.state()["object_pos"][:, 2], z0, atol=1e-5)
     assert e.eta_buf.max() <= 0.6 + 1e-6            # pinned: never "lifted"
     e.set_pinned(False)
-    e._reset_worlds(torch.ones(2, dtype=torch.bool))
+    e.reset()
     dropped = False
     for _ in range(12):
         _, _, dones, ex = e.step(_hold_actions(e))
@@ -261,9 +348,11 @@ def test_hierarchical_env_adds_the_style_reward(env):
     lg = ex["log"]
     assert abs(float(lg["HOI/r_HO"]) - (0.9 * float(lg["HOI/r_T"]) + 0.1 * float(lg["HOI/r_S"]))) < 1e-4
     assert float(lg["HOI/r_S"]) > 0 and "hoi" not in ex
+    assert set(lg) == set(HOIHierarchicalEnv.LOG_KEYS)          # the declared keys, exactly
+    assert len(HOIHierarchicalEnv.LOG_KEYS) == len(set(HOIHierarchicalEnv.LOG_KEYS))
 
 
-def _test_priors(base, latent=4, gain=0.15, seed=0):
+def _test_priors(base, latent=4, gain=0.15, seed=0, side=0.3, flat_style=False):
     """Frozen test priors with a known structure. Body prior: the constant action that holds the
     reference pose plus, linear in z_b, latent 0 lowering the right arm (shoulder x hinge, ``gain``
     rad per unit) and the other latents moving it sideways a little; hand prior: 0 (fingers keep
@@ -279,7 +368,7 @@ def _test_priors(base, latent=4, gain=0.15, seed=0):
     A = torch.zeros(len(names), latent)
     for r, n in enumerate(names):
         if n.startswith("right_shoulder"):
-            A[r, 1:] = 0.3 * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
+            A[r, 1:] = side * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
             if n.endswith(":0"):
                 A[r, 0] = gain / float(sc.k_s[body_dofs[r]])
     body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
@@ -297,34 +386,152 @@ def _test_priors(base, latent=4, gain=0.15, seed=0):
             p.zero_()
     db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
     dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
+    if flat_style:                        # discriminators that judge every motion alike (D = 0.5)
+        with torch.no_grad():
+            for p in list(db.parameters()) + list(dh.parameters()):
+                p.zero_()
     return body, hand, db, dh
 
 
-def test_stage1_learns_to_touch_the_object(assets, tmp_path):
-    """Must-show: a tiny stage-1 run (object pinned 1 cm below the wrist, pelvis welded, frozen
-    test priors in which z_b can lower the arm) raises the contact-mask reward (wrist = the target
-    contact) above its starting value."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+def _reach_refs(scene, mjcf, hand_names, delta=0.3, frames=45, first_contact=30):
+    """A reaching clip: the stick figure stands (pelvis at rest) and lowers its right arm by
+    ``delta`` rad about the shoulder's x hinge over the approach (smoothstep, frames 0 ..
+    ``first_contact``), then holds; the box is pinned under the fingers of the final pose (4 mm
+    overlap), every finger body a target contact; targets = the root and the wrist there."""
+    from fullbody_grasp.tasks.envs.hoi_env import HOIReferences
+    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
 
+    fk = ChainFK(mjcf, scene.dof_names, scene.body_names)
+    col = _shoulder_x(scene)
+    u = np.clip(np.arange(frames) / first_contact, 0.0, 1.0)
+    q = np.zeros((frames, scene.num_actions), np.float32)
+    q[:, col] = delta * u * u * (3 - 2 * u)
+    seg = Segment("reach", np.tile([0.0, 0.0, 0.98], (frames, 1)).astype(np.float32),
+                  np.tile([0.0, 0.0, 0.0, 1.0], (frames, 1)).astype(np.float32), q)
+    motion = MotionLib([seg], fk, 1 / 30, "cpu", 0)
+    rows = [scene.body_names.index(n) for n in hand_names]
+    pos, quat = motion.bodies(torch.tensor([first_contact]))
+    hp, hq = pos[0, rows], quat[0, rows]
+    centre = hp[1:].mean(0)
+    centre[2] = hp[1:, 2].min() - 0.008 + 0.004 - BOX / 2
+    o_pose = torch.cat([centre, torch.tensor([0.0, 0.0, 0.0, 1.0])])
+    oq = o_pose[3:].expand(len(rows), 4)
+    J, K = len(rows), 3
+    c = torch.ones(J)
+    c[0] = 0.0
+    root = pos[0, scene.body_names.index("pelvis")]
+    return HOIReferences(
+        names=["reach"], motion=motion, first_contact=torch.tensor([first_contact]),
+        root_target=root.expand(1, K, 3).clone(), wrist_target=hp[0].expand(1, K, 3).clone(),
+        n_targets=torch.tensor([K]), ref_x=quat_rotate_inverse(oq, hp - centre)[None, None],
+        ref_q=quat_mul(quat_conj(oq), hq)[None, None], ref_c=c[None, None], ref_object_pose=o_pose[None, None],
+        n_refs=torch.tensor([1]), table_pose=torch.tensor([[50.0, 0.0, 0.75, 0.0, 0.0, 0.0, 1.0]]))
+
+
+def _shoulder_x(scene) -> int:
+    return [i for i, n in enumerate(scene.dof_names) if n.startswith("right_shoulder")][0]
+
+
+def _episode_means(env, policy, steps, seed=123):
+    """Mean wrist-object distance and r_c,mask of ``policy`` (deterministic) over the second half of
+    an episode of ``steps`` policy steps from fresh training starts (the same starts for every
+    policy: seeded); the first half is the reach itself."""
+    dist, mask = [], []
+    with torch.inference_mode():                    # as rsl-rl's rollouts (the scene's buffers stay inference tensors)
+        env.base.gen.manual_seed(seed)
+        obs = env.reset()
+        for _ in range(steps):
+            obs, _, _, ex = env.step(policy(obs))
+            dist.append(float(ex["log"]["HOI/wrist_object_dist"]))
+            mask.append(float(ex["log"]["HOI/r_c_mask"]))
+    h = steps // 2
+    return sum(dist[h:]) / (steps - h), sum(mask[h:]) / (steps - h)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, tmp_path, seed):
+    """Must-show (issue 12): HOI stage 1 of variant ``full`` (object pinned, w_T r_T + w_S r_S of the
+    config, the weighted r_T) trained from where training starts: a random frame of the clip's
+    approach phase (the arm 0-0.3 rad short of the grasp: wrist 0-17 cm from it) with the paper's
+    noise (config values: start jitter of object, its hand reference and the targets, +-2 mm per
+    target). Rig: stick humanoid, pelvis welded; frozen test priors in which z_b moves the arm
+    (shoulder; the other latents a little sideways), the hand prior holds the fingers, and the
+    discriminators judge every motion alike (r_S constant: test priors have no style). After a short CPU run the trained policy's
+    mean wrist-object distance is lower and its r_c,mask higher than the untrained policy's
+    (measured 2026-12-15, shared 2-core CPU, ~2 min per seed: seed 0 0.185 -> 0.169 m, r_c,mask
+    0.098 -> 0.315; seed 1 0.195 -> 0.170 m, 0.158 -> 0.367)."""
     from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.rl.train import hoi_train_cfg, run_training
     from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
 
-    torch.manual_seed(0)
-    cfg = _cfg(episode_seconds=0.5)
-    base = _make(assets, cfg, n=16, gap=0.01, fixed=True, wrist_only=True)
+    cfg = load_config("smoke", "full")              # the paper's / config's noise, variant full
+    cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0)
+    d, stick, _ = assets
+    from fullbody_grasp.sim import Scene
+
+    sc = Scene(cfg, stick.parent, d / "objects" / "box", 16, "cpu")
+    _weld_root(sc)
+    wrist = cfg.sim.hand_root_body
+    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
+    refs = _reach_refs(sc, stick, hand_names)
+    fk = ChainFK(stick, sc.dof_names, sc.body_names)
+    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+    from fullbody_grasp.tasks.envs.hoi_builder import object_pinned
+
+    base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     assert base.pinned
-    env = HOIHierarchicalEnv(base, *_test_priors(base), 1.0, 0.0, 1e-4)
+    torch.manual_seed(seed)
+    priors = _test_priors(base, gain=0.45, seed=0, side=0.15, flat_style=True)   # one task, two training seeds
+    r = cfg.hoi.reward
+    env = HOIHierarchicalEnv(base, *priors, r.w_task, r.w_style, r.style_eps)
     h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=3e-3,
-                            action_std=0.3, steps_per_env=8, num_mini_batches=2, num_learning_epochs=4,
-                            gamma=0.9, save_interval=100)
-    n = 20
-    train_hoi(env, h, tmp_path / "s1", total=n)
-    ea = EventAccumulator(str(tmp_path / "s1"))
-    ea.Reload()
-    v = [e.value for e in ea.Scalars("HOI/r_c_mask")]
-    assert len(v) == n
-    start, end = sum(v[:3]) / 3, sum(v[-4:]) / 4
-    assert end > start + 0.1, v
+                            action_std=0.3, steps_per_env=8, num_mini_batches=4, num_learning_epochs=8,
+                            gamma=0.9, save_interval=1000)
+    steps = base.max_episode_length
+    torch.manual_seed(seed)
+    untrained = run_training(env, hoi_train_cfg(h, env.latent_b, env.latent_h), tmp_path / "u", 0)
+    d0, m0 = _episode_means(env, untrained.get_inference_policy("cpu"), steps)
+    torch.manual_seed(seed)
+    runner = train_hoi(env, h, tmp_path / "s1", total=ITERS_LEARN)
+    d1, m1 = _episode_means(env, runner.get_inference_policy("cpu"), steps)
+    print(f"seed {seed}: wrist-object distance {d0:.3f} -> {d1:.3f} m, r_c_mask {m0:.3f} -> {m1:.3f}")
+    assert d1 < d0 - 0.01, (d0, d1)
+    assert m1 > m0 + 0.1, (m0, m1)
+
+
+ITERS_LEARN = 40
+
+
+def test_commands_sample_only_clips_of_the_worlds_object():
+    """Several objects in one run: each world draws clips of the object it holds; a forced clip of
+    another object is an error naming both."""
+    from fullbody_grasp.tasks.envs.hoi_commands import HOICommands
+    from fullbody_grasp.tasks.envs.hoi_refs import HOIReferences
+
+    C, K, R, J = 5, 2, 1, 3
+    obj = torch.tensor([0, 1, 1, 0, 1])
+    z = lambda *s: torch.zeros(*s)  # noqa: E731
+    q = z(C, R, J, 4)
+    q[..., 3] = 1
+    pose = z(C, R, 7)
+    pose[..., 6] = 1
+    tab = z(C, 7)
+    tab[:, 6] = 1
+    refs = HOIReferences([f"c{k}" for k in range(C)], None, torch.full((C,), 5), z(C, K, 3), z(C, K, 3),
+                         torch.full((C,), K), z(C, R, J, 3), q, z(C, R, J), pose, torch.ones(C, dtype=torch.long), tab,
+                         obj, ["apple", "mug"])
+    cfg = load_config("smoke").hoi
+    cmd = HOICommands(refs, cfg, torch.tensor([0, 0, 1, 1, 1, 0]), (0.3, 0.5, 0.025), torch.Generator().manual_seed(0),
+                      "cpu")
+    seen = set()
+    for _ in range(30):
+        cmd.resample(torch.ones(6, dtype=torch.bool))
+        assert torch.equal(obj[cmd.clip], cmd.object_index)
+        seen |= set(cmd.clip.tolist())
+    assert seen == set(range(C))
+    with pytest.raises(ValueError, match="holds object 'apple' but clip c1 is of 'mug'"):
+        cmd.resample(torch.ones(6, dtype=torch.bool), clip=torch.tensor([1, 0, 1, 1, 1, 0]))
 
 
 def test_stage_split_and_pinning_per_variant():

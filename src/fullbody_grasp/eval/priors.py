@@ -119,7 +119,7 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
     from ..humanoid.mapping import PoseMapping
     from ..sim import Scene
     from ..sim.builder import find_mjcf
-    from ..tasks.envs.hoi_env import references_from_clips
+    from ..tasks.envs.hoi_refs import references_from_clips
     from ..tasks.envs.kinematics import ChainFK
     from ..tasks.rotations import quat_conj, quat_rotate
 
@@ -222,7 +222,7 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
     from ..data.preprocess_io import load_clips
     from ..pipeline.training import check_prior_dims, data_source, pick_object_dir
     from ..tasks.envs import build_prior_env
-    from ..tasks.envs.hoi_env import load_frozen_prior, pick_train_object
+    from ..tasks.envs.hoi_builder import load_frozen_prior, train_objects
 
     res = Path(results_dir)
     hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"
@@ -245,7 +245,7 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
     clips = load_clips(pre, ev.heldout_split)
     if not clips:
         raise ValueError(f"{pre}/{ev.heldout_split}.npz holds no clips (prior_eval.heldout_split); rerun preprocess")
-    obj = pick_train_object(clips)
+    obj = sorted(train_objects(clips).items(), key=lambda kv: (-kv[1], kv[0]))[0][0]   # most clips, then name
     hclips = [c for c in clips if c.object_name == obj]
     obj_dir = objs / obj
     if not (obj_dir / "info.json").is_file():
