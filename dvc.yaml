@@ -15,7 +15,7 @@ stages:
       - run
     outs:
     - results/smoke/body_model:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/body_model.png:
         cache: false
@@ -34,7 +34,7 @@ stages:
       - run
     outs:
     - results/smoke/dataset:
-        cache: false
+        cache: true
   preprocess:
     cmd: python stages/preprocess.py --profile smoke
     deps:
@@ -52,10 +52,10 @@ stages:
       - run
     outs:
     - results/smoke/preprocessed:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/preprocessed_summary.json:
-        cache: false
+        cache: true
   prepare_objects:
     cmd: python stages/prepare_objects.py --profile smoke
     deps:
@@ -71,7 +71,7 @@ stages:
       - sim
     outs:
     - results/smoke/objects:
-        cache: false
+        cache: true
   build_humanoid:
     cmd: python stages/build_humanoid.py --profile smoke
     deps:
@@ -87,7 +87,7 @@ stages:
       - humanoid
     outs:
     - results/smoke/humanoid:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/humanoid.png:
         cache: false
@@ -114,7 +114,7 @@ stages:
       - run
     outs:
     - results/smoke/priors/hand:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hand_prior.png:
         cache: false
@@ -142,7 +142,7 @@ stages:
       - run
     outs:
     - results/smoke/priors/body:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_body_prior.png:
         cache: false
@@ -170,7 +170,7 @@ stages:
       - run
     outs:
     - results/smoke/priors/fullbody:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_fullbody_prior.png:
         cache: false
@@ -200,7 +200,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/none/stage1:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage1_none.png:
         cache: false
@@ -231,7 +231,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/decoupling/stage1:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage1_decoupling.png:
         cache: false
@@ -262,7 +262,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/no_tguid/stage1:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage1_no_tguid.png:
         cache: false
@@ -293,7 +293,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/full/stage1:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage1_full.png:
         cache: false
@@ -324,7 +324,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/none/stage2:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage2_none.png:
         cache: false
@@ -356,7 +356,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/decoupling/stage2:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage2_decoupling.png:
         cache: false
@@ -388,7 +388,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/no_tguid/stage2:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage2_no_tguid.png:
         cache: false
@@ -420,7 +420,7 @@ stages:
       - variant
     outs:
     - results/smoke/hoi/full/stage2:
-        cache: false
+        cache: true
     plots:
     - reports/smoke/figures/train_hoi_stage2_full.png:
         cache: false
@@ -446,12 +446,12 @@ stages:
       - run
     outs:
     - results/smoke/eval/ground_truth/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/ground_truth/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/ground_truth/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate_ground_truth__s10_test:
     cmd: python stages/evaluate_ground_truth.py --profile smoke --split s10_test
     deps:
@@ -474,12 +474,12 @@ stages:
       - run
     outs:
     - results/smoke/eval/ground_truth/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/ground_truth/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/ground_truth/s10_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__none__goal_test:
     cmd: python stages/evaluate.py --profile smoke --variant none --split goal_test
     deps:
@@ -510,14 +510,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/none/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/none/goal_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/none/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/none/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__none__s10_test:
     cmd: python stages/evaluate.py --profile smoke --variant none --split s10_test
     deps:
@@ -548,14 +548,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/none/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/none/s10_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/none/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/none/s10_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__decoupling__goal_test:
     cmd: python stages/evaluate.py --profile smoke --variant decoupling --split goal_test
     deps:
@@ -586,14 +586,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/decoupling/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/decoupling/goal_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/decoupling/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/decoupling/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__decoupling__s10_test:
     cmd: python stages/evaluate.py --profile smoke --variant decoupling --split s10_test
     deps:
@@ -624,14 +624,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/decoupling/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/decoupling/s10_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/decoupling/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/decoupling/s10_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__no_tguid__goal_test:
     cmd: python stages/evaluate.py --profile smoke --variant no_tguid --split goal_test
     deps:
@@ -662,14 +662,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/no_tguid/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/no_tguid/goal_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/no_tguid/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/no_tguid/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__no_tguid__s10_test:
     cmd: python stages/evaluate.py --profile smoke --variant no_tguid --split s10_test
     deps:
@@ -700,14 +700,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/no_tguid/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/no_tguid/s10_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/no_tguid/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/no_tguid/s10_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__full__goal_test:
     cmd: python stages/evaluate.py --profile smoke --variant full --split goal_test
     deps:
@@ -738,14 +738,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/full/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/full/goal_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/full/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/full/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate__full__s10_test:
     cmd: python stages/evaluate.py --profile smoke --variant full --split s10_test
     deps:
@@ -776,14 +776,14 @@ stages:
       - variant
     outs:
     - results/smoke/eval/full/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/full/s10_test/rollouts.npz:
-        cache: false
+        cache: true
     - results/smoke/eval/full/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/full/s10_test/metrics.json:
-        cache: false
+        cache: true
   evaluate_baselines__goal_test:
     cmd: python stages/evaluate_baselines.py --profile smoke --split goal_test
     deps:
@@ -806,12 +806,12 @@ stages:
       - run
     outs:
     - results/smoke/eval/baselines/goal/goal_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/baselines/goal/goal_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/baselines/goal/goal_test/metrics.json:
-        cache: false
+        cache: true
   evaluate_baselines__s10_test:
     cmd: python stages/evaluate_baselines.py --profile smoke --split s10_test
     deps:
@@ -834,12 +834,12 @@ stages:
       - run
     outs:
     - results/smoke/eval/baselines/imos/s10_test/per_clip.json:
-        cache: false
+        cache: true
     - results/smoke/eval/baselines/imos/s10_test/provenance.json:
-        cache: false
+        cache: true
     metrics:
     - results/smoke/eval/baselines/imos/s10_test/metrics.json:
-        cache: false
+        cache: true
   make_tables:
     cmd: python stages/make_tables.py --profile smoke
     deps:

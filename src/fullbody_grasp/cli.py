@@ -3,8 +3,10 @@
     fbg stages                 list the registry's stages (and their concrete rules for a profile)
     fbg run STAGE [args...]    run one stage command (same as python stages/STAGE.py ...)
     fbg config [--profile P] [--variant V] [--set k=v]   print the resolved config (validates it)
-    fbg dvc-gen                regenerate dvc.yaml from the registry
-    fbg align                  after snakemake or dvc repro ran: make both see the same outputs
+    fbg dvc-gen [--profile P]  regenerate dvc.yaml (or pipelines/P/dvc.yaml) from the registry
+    fbg align [--profile P]    after snakemake, dvc repro or dvc pull: make both see the same outputs
+    fbg push [--profile P]     align, then dvc push the profile's finished outputs to the DVC remote
+    fbg pull [--profile P] [--models]   dvc pull what the committed dvc.lock names, then align
 """
 from __future__ import annotations
 
@@ -34,8 +36,18 @@ def main(argv=None) -> int:
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     g = sub.add_parser("dvc-gen", help="regenerate dvc.yaml from the registry")
     g.add_argument("--check", action="store_true", help="exit 1 if dvc.yaml is stale, write nothing")
-    a = sub.add_parser("align", help="align Snakemake's and DVC's view (after either tool ran)")
+    g.add_argument("--profile", default=dvcgen.DVC_PROFILE,
+                   help=f"default {dvcgen.DVC_PROFILE} (./dvc.yaml); another profile: pipelines/<profile>/dvc.yaml")
+    a = sub.add_parser("align", help="align Snakemake's and DVC's view (after snakemake, dvc repro or dvc pull)")
     a.add_argument("--profile", default="smoke")
+    pu = sub.add_parser("push", help="align, then dvc push the profile's finished outputs (README: Sharing results)")
+    pu.add_argument("--profile", default="smoke")
+    pu.add_argument("--remote", default=None, help="a DVC remote name (`dvc remote list`); default: the default remote")
+    pl = sub.add_parser("pull", help="dvc pull the profile's outputs named in its committed dvc.lock, then align")
+    pl.add_argument("--profile", default="smoke")
+    pl.add_argument("--remote", default=None, help="a DVC remote name (`dvc remote list`); default: the default remote")
+    pl.add_argument("--models", action="store_true",
+                    help="only the trained priors and policies and what they were trained from, not the evaluation")
     args = p.parse_args(argv)
 
     if args.cmd == "stages":
@@ -62,15 +74,32 @@ def main(argv=None) -> int:
         print(yaml.safe_dump(to_dict(cfg), sort_keys=False))
         return 0
     if args.cmd == "dvc-gen":
-        path = REPO_ROOT / "dvc.yaml"
+        path = dvcgen.pipeline_file(args.profile)
         if args.check:
-            stale = not path.exists() or path.read_text() != dvcgen.dvc_text()
-            print("dvc.yaml is stale: run `fbg dvc-gen`" if stale else "dvc.yaml is current")
+            stale = not path.exists() or path.read_text() != dvcgen.dvc_text(args.profile)
+            print(f"{path} is stale: run `fbg dvc-gen --profile {args.profile}`" if stale else f"{path} is current")
             return 1 if stale else 0
-        print(f"wrote {dvcgen.write_dvc_yaml(path)}")
+        print(f"wrote {dvcgen.write_dvc_yaml(path, args.profile)}")
         return 0
-    if args.cmd == "align":
-        dvcgen.align(args.profile)
+    if args.cmd in ("align", "push", "pull"):
+        import subprocess
+
+        try:
+            if args.cmd == "align":
+                done = dvcgen.align(args.profile)
+            elif args.cmd == "push":
+                done = dvcgen.push(args.profile, args.remote)
+            else:
+                done = dvcgen.pull(args.profile, args.remote, models_only=args.models)
+        except subprocess.CalledProcessError as e:
+            print(f"fbg {args.cmd}: `{' '.join(map(str, e.cmd[:4]))} ...` failed (exit {e.returncode}); see its "
+                  "output above. A missing remote: `dvc remote add -d NAME URL` (README: Sharing results)",
+                  file=sys.stderr)
+            return 1
+        except FileNotFoundError as e:
+            print(f"fbg {args.cmd}: {e}", file=sys.stderr)
+            return 1
+        print(f"fbg {args.cmd}: {len(done)} stages of profile '{args.profile}'")
         return 0
     return 2
 

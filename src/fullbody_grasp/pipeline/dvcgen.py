@@ -1,10 +1,20 @@
-"""Generate ``dvc.yaml`` from the stage registry, and align Snakemake's and DVC's views.
+"""Generate ``dvc.yaml`` from the stage registry, align Snakemake's and DVC's views, and share
+a profile's outputs through a DVC remote (``fbg push`` / ``fbg pull``).
 
-Outputs are declared ``cache: false``: DVC records their hashes in ``dvc.lock`` but never moves
-or re-links the files, so it does not rewrite their timestamps behind Snakemake's back.
+Outputs under ``results/`` are DVC-cached (``registry.dvc_cache``), so ``dvc push`` sends them;
+reports and tables travel in git. DVC's default link type (reflink, else copy) re-creates a cached
+single-file output when it commits it, which gives the file a new mtime behind Snakemake's back;
+``align`` therefore commits first and lets ``snakemake --touch`` restore the DAG order of the
+timestamps afterwards (also after ``dvc pull``, which writes files in no particular order).
+
+The default job's profile (``DVC_PROFILE``) is recorded in ``dvc.yaml``; any other profile gets its
+own pipeline file ``pipelines/<profile>/dvc.yaml`` (``wdir: ../..``, written by ``fbg dvc-gen
+--profile P`` or the first ``fbg align --profile P``), so ``dvc repro`` (which reads ./dvc.yaml)
+never starts a paper-scale run by accident.
 """
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,7 +22,7 @@ from pathlib import Path
 import yaml
 
 from ..config.loader import REPO_ROOT
-from .registry import DVC_PROFILE, concrete_stages
+from .registry import DVC_PROFILE, concrete_stages, dvc_cache
 
 HEADER = ("# GENERATED from src/fullbody_grasp/pipeline/registry.py by `fbg dvc-gen`; do not edit.\n"
           "# tests/test_pipeline.py fails when this file is stale.\n")
@@ -22,16 +32,28 @@ def _path(p: str) -> str:
     return p.rstrip("/")
 
 
+def pipeline_file(profile: str = DVC_PROFILE, root: Path | None = None) -> Path:
+    """The DVC pipeline file recording ``profile``: ./dvc.yaml for the default job, else
+    pipelines/<profile>/dvc.yaml (its dvc.lock beside it)."""
+    root = Path(root) if root else REPO_ROOT
+    return root / "dvc.yaml" if profile == DVC_PROFILE else root / "pipelines" / profile / "dvc.yaml"
+
+
+def _out(path: str) -> dict:
+    return {_path(path): {"cache": dvc_cache(path)}}
+
+
 def dvc_dict(profile: str = DVC_PROFILE) -> dict:
     stages = {}
     for cs in concrete_stages(profile):
-        entry: dict = {"cmd": cs.cmd, "deps": [_path(d) for d in cs.deps]}
+        entry: dict = {"wdir": "../.."} if profile != DVC_PROFILE else {}   # pipelines/<p>/ -> repo root
+        entry.update({"cmd": cs.cmd, "deps": [_path(d) for d in cs.deps]})
         entry["params"] = [{"configs/base.yaml": list(cs.config_keys)}]
-        entry["outs"] = [{_path(o): {"cache": False}} for o in cs.outs]
+        entry["outs"] = [_out(o) for o in cs.outs]
         if cs.metrics:
-            entry["metrics"] = [{_path(m): {"cache": False}} for m in cs.metrics]
+            entry["metrics"] = [_out(m) for m in cs.metrics]
         if cs.plots:
-            entry["plots"] = [{_path(m): {"cache": False}} for m in cs.plots]
+            entry["plots"] = [_out(m) for m in cs.plots]
         stages[cs.rule] = entry
     return {"stages": stages}
 
@@ -41,7 +63,8 @@ def dvc_text(profile: str = DVC_PROFILE) -> str:
 
 
 def write_dvc_yaml(path: Path | None = None, profile: str = DVC_PROFILE) -> Path:
-    path = Path(path) if path else REPO_ROOT / "dvc.yaml"
+    path = Path(path) if path else pipeline_file(profile)
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dvc_text(profile))
     return path
 
@@ -57,17 +80,144 @@ def workflow_root(start: Path | None = None) -> Path:
     return REPO_ROOT
 
 
-def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Path | None = None) -> None:
-    """After Snakemake or `dvc repro` ran to completion: make each tool see the other's outputs.
+def _numbers(name: str) -> tuple:
+    return tuple(int(n) for n in re.findall(r"\d+", name))
 
-    1. ``snakemake --touch``: Snakemake marks existing outputs as current (it cannot see DVC runs).
-    2. ``dvc commit --force``: DVC records the outputs' hashes in dvc.lock (it cannot see Snakemake runs).
-    Never run while either tool is running.
+
+IGNORE_HEADER = ("# written by `fbg align`: older checkpoints of the folders beside this file stay local\n"
+                 "# (DVC neither caches nor pushes them; the newest one is what downstream stages load)\n")
+
+
+def write_checkpoint_ignores(profile: str, root: Path) -> list[Path]:
+    """For each finished stage with ``share_latest_only``: a ``.dvcignore`` in the parent folder of
+    its directory outputs naming every matching checkpoint but the newest. (DVC refuses a
+    .dvcignore inside an output; the parent lies under results/, which git ignores.) Returns the
+    files written."""
+    entries: dict[Path, list[str]] = {}
+    for cs in concrete_stages(profile):
+        if not cs.share_latest_only:
+            continue
+        for o in cs.outs:
+            d = root / _path(o)
+            if not (o.endswith("/") and d.is_dir()):
+                continue
+            found = sorted(d.glob(cs.share_latest_only), key=lambda f: (_numbers(f.name), f.name))
+            entries.setdefault(d.parent, []).extend(f"/{d.name}/{f.name}" for f in found[:-1])
+    written = []
+    for parent, lines in entries.items():
+        f = parent / ".dvcignore"
+        text = IGNORE_HEADER + "".join(f"{ln}\n" for ln in sorted(lines))
+        if not f.is_file() or f.read_text() != text:
+            f.write_text(text)
+        written.append(f)
+    return written
+
+
+def finished_stages(profile: str, root: Path) -> list:
+    """The concrete stages of ``profile`` whose outputs all exist in ``root``, and whose upstream
+    stages are finished too (a committed report in a fresh clone is not a finished make_report)."""
+    stages = concrete_stages(profile)
+    producer = {_path(o): cs for cs in stages for o in cs.outs + cs.metrics + cs.plots}
+    memo: dict[str, bool] = {}
+
+    def ok(cs) -> bool:
+        if cs.rule not in memo:
+            memo[cs.rule] = (all((root / _path(o)).exists() for o in cs.outs + cs.metrics + cs.plots)
+                             and all(ok(producer[_path(d)]) for d in cs.deps if _path(d) in producer))
+        return memo[cs.rule]
+
+    return [cs for cs in stages if ok(cs)]
+
+
+def _dvc(args: list[str], root: Path) -> None:
+    dvc = Path(sys.executable).with_name("dvc")
+    subprocess.run([str(dvc) if dvc.is_file() else "dvc"] + args, cwd=root, check=True)
+
+
+def _stage_addr(profile: str, rule: str, root: Path) -> str:
+    return f"{pipeline_file(profile, root).relative_to(root)}:{rule}"
+
+
+def ensure_pipeline_file(profile: str, root: Path) -> Path:
+    """The profile's pipeline file, (re)generated when it is missing or stale (other profiles than
+    the default job's: their file is written on first use; ./dvc.yaml is committed and tested)."""
+    f = pipeline_file(profile, root)
+    if profile != DVC_PROFILE and (not f.is_file() or f.read_text() != dvc_text(profile)):
+        write_dvc_yaml(f, profile)
+        print(f"wrote {f.relative_to(root)} (commit it with its dvc.lock to share this profile's results)")
+    if not f.is_file():
+        raise FileNotFoundError(f"{f} missing: run `fbg dvc-gen` in {root}")
+    return f
+
+
+def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Path | None = None) -> list[str]:
+    """After Snakemake, `dvc repro` or `dvc pull`: make each tool see the other's outputs.
+
+    Acts on the stages of ``profile`` whose outputs all exist (a partial run aligns its part):
+    1. the checkpoint .dvcignore files (``write_checkpoint_ignores``);
+    2. ``dvc commit --force`` of those stages: DVC records their hashes in the profile's dvc.lock and
+       caches them (a single-file output comes back from the cache with a new mtime);
+    3. ``snakemake --touch`` on their outputs: Snakemake marks them current in DAG order, which
+       also repairs the order of the timestamps step 2 or a ``dvc pull`` left.
+    Never run while either tool is running. Returns the stages aligned.
     """
     root = Path(root) if root else workflow_root()
-    run = lambda cmd: subprocess.run(cmd, cwd=root, check=True)  # noqa: E731
+    done = finished_stages(profile, root)
+    if targets:
+        wanted = {t.rstrip("/") for t in targets}
+        done = [cs for cs in done if cs.rule in wanted or wanted & {_path(o) for o in cs.outs + cs.metrics + cs.plots}]
+    if not done:
+        print(f"nothing to align: no stage of profile '{profile}' has all its outputs in {root}")
+        return []
+    ensure_pipeline_file(profile, root)
+    write_checkpoint_ignores(profile, root)
+    _dvc(["commit", "--force", "--quiet"] + [_stage_addr(profile, cs.rule, root) for cs in done], root)
+    outs = sorted({_path(o) for cs in done for o in cs.outs + cs.metrics + cs.plots})
     # targets before --config: --config takes every following word as a key=value pair
-    snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet"] + (targets or ["all"])
-    run(snk + ["--config", f"profile={profile}"])
-    if profile == DVC_PROFILE:
-        run(["dvc", "commit", "--force", "--quiet"])
+    snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet"] + outs
+    subprocess.run(snk + ["--config", f"profile={profile}"], cwd=root, check=True)
+    return [cs.rule for cs in done]
+
+
+def _locked_stages(profile: str, root: Path) -> list[str]:
+    lock = pipeline_file(profile, root).with_name("dvc.lock")
+    if not lock.is_file():
+        return []
+    return list((yaml.safe_load(lock.read_text()) or {}).get("stages", {}))
+
+
+def push(profile: str = DVC_PROFILE, remote: str | None = None, root: Path | None = None) -> list[str]:
+    """Align, then send every finished stage's cached outputs of ``profile`` to the DVC remote
+    (the default remote, or ``remote``). Commit the pipeline file and its dvc.lock with git so that
+    others can pull what the lock names."""
+    root = Path(root) if root else workflow_root()
+    done = align(profile, root=root)
+    if done:
+        _dvc(["push"] + (["-r", remote] if remote else []) + [_stage_addr(profile, r, root) for r in done], root)
+    return done
+
+
+def pull(profile: str = DVC_PROFILE, remote: str | None = None, models_only: bool = False,
+         root: Path | None = None) -> list[str]:
+    """Fetch ``profile``'s outputs that the committed dvc.lock names from the DVC remote, then align.
+
+    ``models_only``: the trained priors and policies (the ``train_*`` stages) and everything they
+    were trained from (``dvc pull --with-deps``), not the evaluation, so Snakemake then plans only
+    what comes after training."""
+    root = Path(root) if root else workflow_root()
+    ensure_pipeline_file(profile, root)
+    locked = _locked_stages(profile, root)
+    if not locked:
+        raise FileNotFoundError(f"{pipeline_file(profile, root).with_name('dvc.lock')} names no stage: nothing to "
+                                "pull (the producer runs `fbg push` and commits the pipeline file and its dvc.lock)")
+    rules = [r for r in locked if r.startswith("train_")] if models_only else locked
+    # --allow-missing: a lock entry whose files the remote lacks (a stage run but never pushed) is
+    # reported below instead of failing the whole pull
+    _dvc(["pull", "--allow-missing"] + (["-r", remote] if remote else []) + (["--with-deps"] if models_only else [])
+         + [_stage_addr(profile, r, root) for r in rules], root)
+    done = align(profile, root=root)
+    missing = [r for r in rules if r not in set(done)]
+    if missing:
+        print(f"not in the remote (or incomplete there), so still to run: {', '.join(missing)}\n"
+              f"  snakemake all --config profile={profile}   # runs only these and what depends on them")
+    return done

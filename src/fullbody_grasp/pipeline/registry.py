@@ -44,6 +44,10 @@ class Stage:
     resources: Resources = field(default_factory=Resources)
     extra_args: str = ""
     variant_deps: dict = field(default_factory=dict)  # variant -> extra input templates (that variant only)
+    # DVC sharing: a glob of checkpoint files inside the stage's directory outputs of which only the
+    # newest (largest number in the name) is cached and pushed; the others stay local (fbg align writes
+    # the .dvcignore beside the folder). See README "Sharing results".
+    share_latest_only: str = ""
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,18 @@ class ConcreteStage:
     resources: Resources
     variant: Optional[str]
     split: Optional[str]
+    share_latest_only: str = ""
+
+
+# ---- what DVC caches (and `fbg push` sends to a remote) ------------------------------------------
+# Every output is cached, except under these folders: git carries them (the default job's and the
+# committed runs' reports and tables are in the repository; DVC refuses to cache a git-tracked path).
+GIT_CARRIED = ("reports/", "paper_tables/")
+
+
+def dvc_cache(path: str) -> bool:
+    """Whether DVC caches this output (so `dvc push` sends it); see docs/decisions.md "Sharing results"."""
+    return not path.startswith(GIT_CARRIED)
 
 
 # the frozen priors each HOI variant drives (variant.decoupling: body + hand, else the full-body prior)
@@ -116,6 +132,7 @@ STAGES: list[Stage] = [
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/hand/"],
         plots=["reports/{p}/figures/train_hand_prior.png"],
+        share_latest_only="model_*.pt",   # what the HOI stages load (latest_checkpoint)
         config_keys=["hand_prior", "prior_env", "sim", "humanoid", "run"],
         resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
     ),
@@ -126,6 +143,7 @@ STAGES: list[Stage] = [
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/body/"],
         plots=["reports/{p}/figures/train_body_prior.png"],
+        share_latest_only="model_*.pt",   # what the HOI stages load (latest_checkpoint)
         config_keys=["body_prior", "body_prior_reward", "prior_env", "sim", "humanoid", "run"],
         resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
     ),
@@ -136,6 +154,7 @@ STAGES: list[Stage] = [
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/fullbody/"],
         plots=["reports/{p}/figures/train_fullbody_prior.png"],
+        share_latest_only="model_*.pt",   # what the HOI stages load (latest_checkpoint)
         config_keys=["fullbody_prior", "body_prior_reward", "prior_env", "sim", "humanoid", "run"],
         resources=Resources(gpu=1, mem_mb=32000, runtime_min=8640),
     ),
@@ -278,7 +297,8 @@ def concrete_stages(profile: str, stages: Optional[list] = None) -> list[Concret
                 outs=tuple(_fmt(o, profile, v, s) for o in st.outs),
                 metrics=tuple(_fmt(o, profile, v, s) for o in st.metrics),
                 plots=tuple(_fmt(o, profile, v, s) for o in st.plots),
-                config_keys=tuple(st.config_keys), resources=_resources(st.resources, profile), variant=v, split=s))
+                config_keys=tuple(st.config_keys), resources=_resources(st.resources, profile), variant=v, split=s,
+                share_latest_only=st.share_latest_only))
     return out
 
 

@@ -1,0 +1,207 @@
+"""Sharing a profile's outputs through a DVC remote (README "Sharing results").
+
+Fast tests: what dvc.yaml caches, the checkpoint .dvcignore, which stages count as finished, the
+per-profile pipeline files. The slow test: part of the smoke DAG (two ablation variants' first HOI
+stage over their priors) runs in a fresh copy, `fbg push` sends it to a local-directory remote, a
+`git clone` + `fbg pull` gets it back; then `dvc status` is clean and Snakemake plans nothing, and
+after one ablation's config changes only that variant's job is planned (DVC agrees).
+"""
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from fullbody_grasp.config.loader import REPO_ROOT
+from fullbody_grasp.pipeline import dvcgen
+from fullbody_grasp.pipeline.registry import DVC_PROFILE, concrete_stages, dvc_cache
+
+BIN = Path(sys.executable).parent
+
+
+# ---- fast ----------------------------------------------------------------------------------------
+def test_results_are_cached_reports_travel_in_git():
+    """Every results/ output in dvc.yaml is cached (a new registry entry inherits it); reports/ and
+    paper_tables/ are not (git carries them, and DVC refuses to cache a git-tracked path)."""
+    stages = yaml.safe_load((REPO_ROOT / "dvc.yaml").read_text())["stages"]
+    seen = 0
+    for name, st in stages.items():
+        for kind in ("outs", "metrics", "plots"):
+            for item in st.get(kind, []):
+                (path, flags), = item.items()
+                want = path.startswith("results/")
+                assert flags["cache"] is want, f"{name}: {path} cache={flags['cache']}"
+                seen += want
+    assert seen >= 10
+    tracked = subprocess.run(["git", "ls-files", "reports", "paper_tables"], cwd=REPO_ROOT, capture_output=True,
+                             text=True, check=True).stdout.split()
+    assert tracked and not any(dvc_cache(t) for t in tracked)
+
+
+def test_other_profiles_get_their_own_pipeline_file(tmp_path):
+    assert dvcgen.pipeline_file(DVC_PROFILE, tmp_path) == tmp_path / "dvc.yaml"
+    f = dvcgen.write_dvc_yaml(dvcgen.pipeline_file("gpu", tmp_path), "gpu")
+    assert f == tmp_path / "pipelines/gpu/dvc.yaml"
+    stages = yaml.safe_load(f.read_text())["stages"]
+    assert set(stages) == {cs.rule for cs in concrete_stages("gpu")}
+    assert all(st["wdir"] == "../.." and "--profile gpu" in st["cmd"] for st in stages.values())
+    assert "wdir" not in (REPO_ROOT / "dvc.yaml").read_text()
+
+
+def test_committed_profile_pipeline_files_are_current():
+    for f in sorted((REPO_ROOT / "pipelines").glob("*/dvc.yaml")):
+        assert f.read_text() == dvcgen.dvc_text(f.parent.name), f"{f} is stale: fbg dvc-gen --profile {f.parent.name}"
+
+
+def _fake_outputs(root: Path, rules: set, profile="smoke"):
+    for cs in concrete_stages(profile):
+        if cs.rule in rules:
+            for o in cs.outs + cs.metrics + cs.plots:
+                p = root / o.rstrip("/")
+                if o.endswith("/"):
+                    p.mkdir(parents=True, exist_ok=True)
+                else:
+                    p.parent.mkdir(parents=True, exist_ok=True)
+                    p.write_text("x")
+
+
+def test_only_the_newest_prior_checkpoint_is_shared(tmp_path):
+    d = tmp_path / "results/smoke/priors/hand"
+    d.mkdir(parents=True)
+    for it in (0, 2, 10, 9):          # numeric, not lexical: model_10 is the newest
+        (d / f"model_{it}.pt").write_bytes(b"w")
+    (tmp_path / "results/smoke/priors/body").mkdir()
+    (tmp_path / "results/smoke/priors/body/model_5.pt").write_bytes(b"w")
+    written = dvcgen.write_checkpoint_ignores("smoke", tmp_path)
+    assert written == [tmp_path / "results/smoke/priors/.dvcignore"]
+    lines = [ln for ln in written[0].read_text().splitlines() if not ln.startswith("#")]
+    assert lines == ["/hand/model_0.pt", "/hand/model_2.pt", "/hand/model_9.pt"]
+    assert all(cs.share_latest_only for cs in concrete_stages("smoke") if cs.stage.endswith("_prior"))
+
+
+def test_finished_stages_need_their_upstream(tmp_path):
+    """A committed report in a fresh clone is not a finished make_report: its inputs are missing."""
+    _fake_outputs(tmp_path, {"make_tables", "make_report", "prepare_body_model"})
+    assert [cs.rule for cs in dvcgen.finished_stages("smoke", tmp_path)] == ["prepare_body_model"]
+    _fake_outputs(tmp_path, {"prepare_dataset"})
+    assert [cs.rule for cs in dvcgen.finished_stages("smoke", tmp_path)] == ["prepare_body_model", "prepare_dataset"]
+
+
+def test_cli_help_names_the_sharing_commands():
+    r = subprocess.run([sys.executable, "-m", "fullbody_grasp.cli", "pull", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "--models" in r.stdout and "--remote" in r.stdout
+
+
+# ---- slow: push, clone, pull ---------------------------------------------------------------------
+# the smallest part of the smoke DAG with a training job per ablation variant and two variants
+# ("none" over the full-body prior, "decoupling" over the body and hand priors)
+TARGETS = ["results/smoke/hoi/none/stage1", "results/smoke/hoi/decoupling/stage1"]
+BUILT = {"prepare_body_model", "prepare_dataset", "preprocess", "prepare_objects", "build_humanoid",
+         "train_fullbody_prior", "train_body_prior", "train_hand_prior",
+         "train_hoi_stage1__none", "train_hoi_stage1__decoupling"}
+
+
+def _env(root: Path) -> dict:
+    return dict(os.environ, PATH=f"{BIN}:{os.environ.get('PATH', '')}", GIT_PYTHON_REFRESH="quiet",
+                FBG_NO_PROGRESS="1", PYTHONPATH=str(root / "src"))
+
+
+def _run(cmd, cwd, timeout=1800, check=True):
+    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=_env(Path(cwd)))
+    if check:
+        assert r.returncode == 0, f"{' '.join(map(str, cmd))} failed ({r.returncode}):\n{r.stdout[-3000:]}\n{r.stderr[-5000:]}"
+    return r.stdout + r.stderr
+
+
+def _fbg(args, cwd):
+    return _run([sys.executable, "-m", "fullbody_grasp.cli"] + args, cwd)
+
+
+def _planned(cwd) -> set:
+    """The jobs a Snakemake dry run of TARGETS plans (no --forceall: what is missing or changed)."""
+    out = _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "--cores", "1", "--quiet", "rules",
+                                                                "--config", "profile=smoke"], cwd)
+    jobs = set()
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[-1].isdigit() and parts[0] not in ("total", "job", "Job", "count"):
+            jobs.add(parts[0])
+    return jobs
+
+
+def _reasons(cwd) -> str:
+    return _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "-r", "--cores", "1",
+                                                                "--config", "profile=smoke"], cwd)[-4000:]
+
+
+def _md5(p: Path) -> str:
+    return hashlib.md5(p.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def origin(tmp_path_factory):
+    dst = tmp_path_factory.mktemp("origin")
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO_ROOT,
+                           capture_output=True, text=True, check=True).stdout.split()
+    for f in files:
+        if (REPO_ROOT / f).is_file():
+            (dst / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO_ROOT / f, dst / f)
+    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
+                ["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", "copy"]):
+        subprocess.run(cmd, cwd=dst, check=True, capture_output=True)
+    return dst
+
+
+def _git_commit(cwd, msg):
+    _run(["git", "add", "-A"], cwd)
+    _run(["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", msg], cwd)
+
+
+@pytest.mark.slow
+def test_push_clone_pull_then_nothing_to_do_and_one_variant_replans(origin, tmp_path_factory):
+    remote = tmp_path_factory.mktemp("remote")
+    _run([sys.executable, "-m", "snakemake"] + TARGETS + ["--cores", "2", "--config", "profile=smoke"], origin)
+    _run([str(BIN / "dvc"), "remote", "add", "-d", "store", str(remote)], origin)
+    out = _fbg(["push"], origin)
+    assert f"{len(BUILT)} stages" in out, out[-2000:]
+    addrs = [f"dvc.yaml:{r}" for r in sorted(BUILT)]
+    status = _run([str(BIN / "dvc"), "status", "--cloud"] + addrs, origin)
+    assert "in sync" in status, status            # everything the lock names is in the remote
+    _git_commit(origin, "results of part of the smoke DAG")   # dvc.lock and the remote's name
+
+    # what was pushed: the newest prior checkpoint only, nothing under reports/
+    pushed = {p.parent.name + p.name for p in remote.rglob("*") if p.is_file()}
+    hand = origin / "results/smoke/priors/hand"
+    ckpts = sorted(hand.glob("model_*.pt"), key=lambda f: int(f.stem.split("_")[1]))
+    assert len(ckpts) > 1, "the smoke prior keeps several checkpoints (save_interval < max_iterations)"
+    assert _md5(ckpts[-1]) in pushed and not any(_md5(c) in pushed for c in ckpts[:-1])
+    assert _md5(origin / "reports/smoke/figures/train_hand_prior.png") not in pushed
+
+    clone = tmp_path_factory.mktemp("clone") / "repo"
+    _run(["git", "clone", "-q", str(origin), str(clone)], origin.parent)
+    assert not (clone / "results").exists()
+    out = _fbg(["pull"], clone)
+    assert f"{len(BUILT)} stages" in out, out[-2000:]
+    pulled = sorted(p.name for p in (clone / "results/smoke/priors/hand").glob("model_*.pt"))
+    assert pulled == [ckpts[-1].name]
+    assert _md5(clone / "results/smoke/hoi/none/stage1/policy.pt") == _md5(origin / "results/smoke/hoi/none/stage1/policy.pt")
+
+    status = _run([str(BIN / "dvc"), "status"] + addrs, clone)
+    assert "Data and pipelines are up to date" in status, status
+    planned = _planned(clone)
+    assert planned == set(), f"after the pull Snakemake plans {planned}:\n{_reasons(clone)}"
+
+    # one ablation's config changes: only that variant's job is planned, by both tools
+    f = clone / "configs/ablations/none.yaml"
+    f.write_text(f.read_text().replace("target_guidance: false", "target_guidance: true"))
+    planned = _planned(clone)
+    assert planned == {"train_hoi_stage1__none"}, f"{planned}:\n{_reasons(clone)}"
+    status = _run([str(BIN / "dvc"), "status"] + addrs, clone)
+    changed = {ln.rstrip(":").split(":")[-1] for ln in status.splitlines()
+               if ln.strip() and not ln[0].isspace() and ln.endswith(":")}
+    assert changed == {"train_hoi_stage1__none"}, status
