@@ -97,12 +97,29 @@ def test_cli_help_names_the_sharing_commands():
 
 
 # ---- slow: push, clone, pull ---------------------------------------------------------------------
-# the smallest part of the smoke DAG with a training job per ablation variant and two variants
-# ("none" over the full-body prior, "decoupling" over the body and hand priors)
-TARGETS = ["results/smoke/hoi/none/stage1", "results/smoke/hoi/decoupling/stage1"]
+# The smoke DAG's structure and data at a smaller training scale: a profile "share" that the test
+# writes into its copy (2 iterations per prior, 1 per HOI stage, 4 worlds), so the test also walks
+# the route of a gpu/paper run (pipelines/<profile>/dvc.yaml). The smallest part of the DAG with a
+# training job of two ablation variants: "decoupling" and "no_tguid", first HOI stage each, over the
+# body and hand priors they share.
+PROFILE = "share"
+SHARE_PROFILE = """# test profile (tests/test_pipeline_sharing.py): smoke's data, two iterations per training stage
+run: {device: cpu}
+data:
+  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4}
+preprocess: {refine_iterations: 5, refine_surface_points: 500}
+hand_prior: &prior {num_envs: 4, max_iterations: 2, num_mini_batches: 2, save_interval: 1}
+body_prior: *prior
+fullbody_prior: *prior
+hoi: {num_envs: 4, max_iterations: 2, save_interval: 1}
+eval: {max_test_clips: 2}
+objects: {target_faces: 600, coacd_threshold: 0.3, coacd_max_convex_hull: 4, coacd_preprocess_resolution: 20, coacd_resolution: 500, coacd_mcts_iterations: 20}
+"""
+TARGETS = [f"results/{PROFILE}/hoi/decoupling/stage1", f"results/{PROFILE}/hoi/no_tguid/stage1"]
 BUILT = {"prepare_body_model", "prepare_dataset", "preprocess", "prepare_objects", "build_humanoid",
-         "train_fullbody_prior", "train_body_prior", "train_hand_prior",
-         "train_hoi_stage1__none", "train_hoi_stage1__decoupling"}
+         "train_body_prior", "train_hand_prior", "train_hoi_stage1__decoupling", "train_hoi_stage1__no_tguid"}
+CHANGED = "no_tguid"
+SNK = ["--cores", "2", "--resources", "gpu=1", "--config", f"profile={PROFILE}"]   # gpu: a token only (run.device cpu)
 
 
 def _env(root: Path) -> dict:
@@ -118,13 +135,12 @@ def _run(cmd, cwd, timeout=1800, check=True):
 
 
 def _fbg(args, cwd):
-    return _run([sys.executable, "-m", "fullbody_grasp.cli"] + args, cwd)
+    return _run([sys.executable, "-m", "fullbody_grasp.cli"] + args + ["--profile", PROFILE], cwd)
 
 
 def _planned(cwd) -> set:
     """The jobs a Snakemake dry run of TARGETS plans (no --forceall: what is missing or changed)."""
-    out = _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "--cores", "1", "--quiet", "rules",
-                                                                "--config", "profile=smoke"], cwd)
+    out = _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "--quiet", "rules"] + SNK, cwd)
     jobs = set()
     for line in out.splitlines():
         parts = line.split()
@@ -134,8 +150,16 @@ def _planned(cwd) -> set:
 
 
 def _reasons(cwd) -> str:
-    return _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "-r", "--cores", "1",
-                                                                "--config", "profile=smoke"], cwd)[-4000:]
+    return _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "-r"] + SNK, cwd)[-4000:]
+
+
+def _dvc_changed(cwd, addrs) -> set:
+    """The stages `dvc status` names (clean: none)."""
+    out = _run([str(BIN / "dvc"), "status"] + addrs, cwd)
+    names = {ln.rstrip(":").split(":")[-1] for ln in out.splitlines()
+             if ln.strip() and not ln[0].isspace() and ln.endswith(":")}
+    assert names or "up to date" in out, out
+    return names
 
 
 def _md5(p: Path) -> str:
@@ -151,57 +175,57 @@ def origin(tmp_path_factory):
         if (REPO_ROOT / f).is_file():
             (dst / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(REPO_ROOT / f, dst / f)
-    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
-                ["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", "copy"]):
-        subprocess.run(cmd, cwd=dst, check=True, capture_output=True)
+    (dst / f"configs/profiles/{PROFILE}.yaml").write_text(SHARE_PROFILE)
+    _git_commit(dst, "copy", init=True)
     return dst
 
 
-def _git_commit(cwd, msg):
-    _run(["git", "add", "-A"], cwd)
-    _run(["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", msg], cwd)
+def _git_commit(cwd, msg, init=False):
+    if init:
+        subprocess.run(["git", "init", "-q"], cwd=cwd, check=True)
+    subprocess.run(["git", "add", "-A"], cwd=cwd, check=True)
+    subprocess.run(["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", msg], cwd=cwd, check=True)
 
 
 @pytest.mark.slow
 def test_push_clone_pull_then_nothing_to_do_and_one_variant_replans(origin, tmp_path_factory):
     remote = tmp_path_factory.mktemp("remote")
-    _run([sys.executable, "-m", "snakemake"] + TARGETS + ["--cores", "2", "--config", "profile=smoke"], origin)
+    _run([sys.executable, "-m", "snakemake"] + TARGETS + SNK, origin)
     _run([str(BIN / "dvc"), "remote", "add", "-d", "store", str(remote)], origin)
     out = _fbg(["push"], origin)
     assert f"{len(BUILT)} stages" in out, out[-2000:]
-    addrs = [f"dvc.yaml:{r}" for r in sorted(BUILT)]
+    addrs = [f"pipelines/{PROFILE}/dvc.yaml:{r}" for r in sorted(BUILT)]
     status = _run([str(BIN / "dvc"), "status", "--cloud"] + addrs, origin)
-    assert "in sync" in status, status            # everything the lock names is in the remote
-    _git_commit(origin, "results of part of the smoke DAG")   # dvc.lock and the remote's name
+    assert "in sync" in status, status            # the remote holds everything the lock names
+    assert _dvc_changed(origin, addrs) == set()
+    assert _planned(origin) == set(), _reasons(origin)   # the producer's Snakemake agrees after the push
+    _git_commit(origin, "results of part of the DAG")    # the pipeline file, its dvc.lock, the remote's name
 
-    # what was pushed: the newest prior checkpoint only, nothing under reports/
+    # what was pushed: a prior's newest checkpoint only; nothing under reports/
     pushed = {p.parent.name + p.name for p in remote.rglob("*") if p.is_file()}
-    hand = origin / "results/smoke/priors/hand"
+    hand = origin / f"results/{PROFILE}/priors/hand"
     ckpts = sorted(hand.glob("model_*.pt"), key=lambda f: int(f.stem.split("_")[1]))
-    assert len(ckpts) > 1, "the smoke prior keeps several checkpoints (save_interval < max_iterations)"
+    assert len(ckpts) > 1, "the test profile's prior keeps several checkpoints (save_interval < max_iterations)"
     assert _md5(ckpts[-1]) in pushed and not any(_md5(c) in pushed for c in ckpts[:-1])
-    assert _md5(origin / "reports/smoke/figures/train_hand_prior.png") not in pushed
+    assert _md5(origin / f"reports/{PROFILE}/figures/train_hand_prior.png") not in pushed
 
     clone = tmp_path_factory.mktemp("clone") / "repo"
     _run(["git", "clone", "-q", str(origin), str(clone)], origin.parent)
     assert not (clone / "results").exists()
     out = _fbg(["pull"], clone)
     assert f"{len(BUILT)} stages" in out, out[-2000:]
-    pulled = sorted(p.name for p in (clone / "results/smoke/priors/hand").glob("model_*.pt"))
-    assert pulled == [ckpts[-1].name]
-    assert _md5(clone / "results/smoke/hoi/none/stage1/policy.pt") == _md5(origin / "results/smoke/hoi/none/stage1/policy.pt")
+    assert sorted(p.name for p in (clone / f"results/{PROFILE}/priors/hand").glob("model_*.pt")) == [ckpts[-1].name]
+    for v in ("decoupling", "no_tguid"):
+        f = f"results/{PROFILE}/hoi/{v}/stage1/policy.pt"
+        assert _md5(clone / f) == _md5(origin / f)
 
-    status = _run([str(BIN / "dvc"), "status"] + addrs, clone)
-    assert "Data and pipelines are up to date" in status, status
+    assert _dvc_changed(clone, addrs) == set()
     planned = _planned(clone)
     assert planned == set(), f"after the pull Snakemake plans {planned}:\n{_reasons(clone)}"
 
     # one ablation's config changes: only that variant's job is planned, by both tools
-    f = clone / "configs/ablations/none.yaml"
-    f.write_text(f.read_text().replace("target_guidance: false", "target_guidance: true"))
+    f = clone / f"configs/ablations/{CHANGED}.yaml"
+    f.write_text(f.read_text().replace("two_stage: true", "two_stage: false"))
     planned = _planned(clone)
-    assert planned == {"train_hoi_stage1__none"}, f"{planned}:\n{_reasons(clone)}"
-    status = _run([str(BIN / "dvc"), "status"] + addrs, clone)
-    changed = {ln.rstrip(":").split(":")[-1] for ln in status.splitlines()
-               if ln.strip() and not ln[0].isspace() and ln.endswith(":")}
-    assert changed == {"train_hoi_stage1__none"}, status
+    assert planned == {f"train_hoi_stage1__{CHANGED}"}, f"{planned}:\n{_reasons(clone)}"
+    assert _dvc_changed(clone, addrs) == {f"train_hoi_stage1__{CHANGED}"}

@@ -14,6 +14,7 @@ never starts a paper-scale run by accident.
 """
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -173,10 +174,62 @@ def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Pa
     write_checkpoint_ignores(profile, root)
     _dvc(["commit", "--force", "--quiet"] + [_stage_addr(profile, cs.rule, root) for cs in done], root)
     outs = sorted({_path(o) for cs in done for o in cs.outs + cs.metrics + cs.plots})
-    # targets before --config: --config takes every following word as a key=value pair
-    snk = [sys.executable, "-m", "snakemake", "--touch", "--cores", "1", "--quiet"] + outs
-    subprocess.run(snk + ["--config", f"profile={profile}"], cwd=root, check=True)
+    # targets first: --resources and --config take every following word as a key=value pair;
+    # --resources: a gpu token is a scheduling limit, and touching needs none
+    snk = [sys.executable, "-m", "snakemake"] + outs + ["--touch", "--cores", "1", "--quiet",
+                                                        "--resources", "gpu=64", "--config", f"profile={profile}"]
+    subprocess.run(snk, cwd=root, check=True)
     return [cs.rule for cs in done]
+
+
+def _dvc_changed(profile: str, rules: list[str], root: Path) -> set[str]:
+    """The stages among ``rules`` that `dvc status` reports (deps or outs differ from dvc.lock)."""
+    import json
+
+    dvc = Path(sys.executable).with_name("dvc")
+    r = subprocess.run([str(dvc) if dvc.is_file() else "dvc", "status", "--json"]
+                       + [_stage_addr(profile, x, root) for x in rules], cwd=root, check=True,
+                       capture_output=True, text=True)
+    return {k.split(":")[-1] for k in json.loads(r.stdout or "{}")}
+
+
+OLD_MTIME = 86400.0   # 1970-01-02: older than any input, so Snakemake plans the stage
+
+
+def align_pulled(profile: str, root: Path) -> tuple[list[str], list[str]]:
+    """After ``dvc pull``: DVC's content hashes decide, Snakemake's timestamps follow.
+
+    A fresh clone has no Snakemake metadata and ``dvc pull`` writes files in no particular order,
+    so timestamps say nothing yet. Stages whose pulled outputs match dvc.lock and whose deps are
+    unchanged (``dvc status``), and whose upstream stages are such too, get ``snakemake --touch``
+    (current, in DAG order). A stage whose deps changed since the push (another config or code in
+    this checkout) gets its outputs dated 1970, so Snakemake reruns it and what depends on it; no
+    ``dvc commit`` here, so dvc.lock keeps saying what was pushed. Returns (current, stale)."""
+    done = finished_stages(profile, root)
+    if not done:
+        return [], []
+    changed = _dvc_changed(profile, [cs.rule for cs in done], root)
+    producer = {_path(o): cs for cs in done for o in cs.outs + cs.metrics + cs.plots}
+    stale: set[str] = set()
+    for cs in done:   # registry order is a topological order
+        if cs.rule in changed or any(producer[_path(d)].rule in stale for d in cs.deps if _path(d) in producer):
+            stale.add(cs.rule)
+    current = [cs for cs in done if cs.rule not in stale]
+    if current:
+        outs = sorted({_path(o) for cs in current for o in cs.outs + cs.metrics + cs.plots})
+        snk = [sys.executable, "-m", "snakemake"] + outs + ["--touch", "--cores", "1", "--quiet",
+                                                            "--resources", "gpu=64", "--config", f"profile={profile}"]
+        subprocess.run(snk, cwd=root, check=True)
+    for cs in done:
+        if cs.rule in changed:
+            for o in cs.outs + cs.metrics + cs.plots:
+                top = root / _path(o)
+                for f in [top, *(top.rglob("*") if top.is_dir() else [])]:
+                    os.utime(f, (OLD_MTIME, OLD_MTIME), follow_symlinks=False)
+    if stale:
+        print(f"changed in this checkout since they were pushed (dvc status), so Snakemake will rerun them: "
+              f"{', '.join(sorted(changed))} (and {len(stale) - len(changed)} stages downstream)")
+    return [cs.rule for cs in current], sorted(stale)
 
 
 def _locked_stages(profile: str, root: Path) -> list[str]:
@@ -199,7 +252,8 @@ def push(profile: str = DVC_PROFILE, remote: str | None = None, root: Path | Non
 
 def pull(profile: str = DVC_PROFILE, remote: str | None = None, models_only: bool = False,
          root: Path | None = None) -> list[str]:
-    """Fetch ``profile``'s outputs that the committed dvc.lock names from the DVC remote, then align.
+    """Fetch ``profile``'s outputs that the committed dvc.lock names from the DVC remote, then
+    ``align_pulled``. Returns the stages that are current after the pull.
 
     ``models_only``: the trained priors and policies (the ``train_*`` stages) and everything they
     were trained from (``dvc pull --with-deps``), not the evaluation, so Snakemake then plans only
@@ -215,8 +269,8 @@ def pull(profile: str = DVC_PROFILE, remote: str | None = None, models_only: boo
     # reported below instead of failing the whole pull
     _dvc(["pull", "--allow-missing"] + (["-r", remote] if remote else []) + (["--with-deps"] if models_only else [])
          + [_stage_addr(profile, r, root) for r in rules], root)
-    done = align(profile, root=root)
-    missing = [r for r in rules if r not in set(done)]
+    done, stale = align_pulled(profile, root)
+    missing = [r for r in rules if r not in set(done) | set(stale)]
     if missing:
         print(f"not in the remote (or incomplete there), so still to run: {', '.join(missing)}\n"
               f"  snakemake all --config profile={profile}   # runs only these and what depends on them")
