@@ -83,6 +83,17 @@ def test_only_the_newest_prior_checkpoint_is_shared(tmp_path):
     assert all(cs.share_latest_only for cs in concrete_stages("smoke") if cs.stage.endswith("_prior"))
 
 
+def test_hoi_optimiser_checkpoints_are_not_shared(tmp_path):
+    """An HOI stage folder shares policy.pt (what stage 2 and evaluate load), not model_<it>.pt."""
+    d = tmp_path / "results/smoke/hoi/full/stage1"
+    d.mkdir(parents=True)
+    (d / "model_3.pt").write_bytes(b"w")
+    (d / "policy.pt").write_bytes(b"w")
+    written = dvcgen.write_checkpoint_ignores("smoke", tmp_path)
+    assert written == [tmp_path / "results/smoke/hoi/full/.dvcignore"]
+    assert [ln for ln in written[0].read_text().splitlines() if not ln.startswith("#")] == ["/stage1/model_*.pt"]
+
+
 def test_finished_stages_need_their_upstream(tmp_path):
     """A committed report in a fresh clone is not a finished make_report: its inputs are missing."""
     _fake_outputs(tmp_path, {"make_tables", "make_report", "prepare_body_model"})
@@ -208,6 +219,8 @@ def test_push_clone_pull_then_nothing_to_do_and_one_variant_replans(origin, tmp_
     assert len(ckpts) > 1, "the test profile's prior keeps several checkpoints (save_interval < max_iterations)"
     assert _md5(ckpts[-1]) in pushed and not any(_md5(c) in pushed for c in ckpts[:-1])
     assert _md5(origin / f"reports/{PROFILE}/figures/train_hand_prior.png") not in pushed
+    hoi = origin / f"results/{PROFILE}/hoi/decoupling/stage1"
+    assert _md5(hoi / "policy.pt") in pushed and not any(_md5(c) in pushed for c in hoi.glob("model_*.pt"))
 
     clone = tmp_path_factory.mktemp("clone") / "repo"
     _run(["git", "clone", "-q", str(origin), str(clone)], origin.parent)
@@ -218,6 +231,7 @@ def test_push_clone_pull_then_nothing_to_do_and_one_variant_replans(origin, tmp_
     for v in ("decoupling", "no_tguid"):
         f = f"results/{PROFILE}/hoi/{v}/stage1/policy.pt"
         assert _md5(clone / f) == _md5(origin / f)
+        assert not list((clone / f).parent.glob("model_*.pt"))
 
     assert _dvc_changed(clone, addrs) == set()
     planned = _planned(clone)

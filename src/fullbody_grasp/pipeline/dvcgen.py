@@ -85,25 +85,29 @@ def _numbers(name: str) -> tuple:
     return tuple(int(n) for n in re.findall(r"\d+", name))
 
 
-IGNORE_HEADER = ("# written by `fbg align`: older checkpoints of the folders beside this file stay local\n"
-                 "# (DVC neither caches nor pushes them; the newest one is what downstream stages load)\n")
+IGNORE_HEADER = ("# written by `fbg align`: these files of the folders beside this file stay local (DVC neither\n"
+                 "# caches nor pushes them): older prior checkpoints, HOI optimiser checkpoints (policy.pt is shared)\n")
 
 
 def write_checkpoint_ignores(profile: str, root: Path) -> list[Path]:
-    """For each finished stage with ``share_latest_only``: a ``.dvcignore`` in the parent folder of
-    its directory outputs naming every matching checkpoint but the newest. (DVC refuses a
+    """For each stage with ``share_latest_only`` / ``share_leave_out``: a ``.dvcignore`` in the parent
+    folder of its directory outputs naming every matching checkpoint but the newest / the glob itself. (DVC refuses a
     .dvcignore inside an output; the parent lies under results/, which git ignores.) Returns the
     files written."""
     entries: dict[Path, list[str]] = {}
     for cs in concrete_stages(profile):
-        if not cs.share_latest_only:
+        if not (cs.share_latest_only or cs.share_leave_out):
             continue
         for o in cs.outs:
             d = root / _path(o)
             if not (o.endswith("/") and d.is_dir()):
                 continue
-            found = sorted(d.glob(cs.share_latest_only), key=lambda f: (_numbers(f.name), f.name))
-            entries.setdefault(d.parent, []).extend(f"/{d.name}/{f.name}" for f in found[:-1])
+            lines = entries.setdefault(d.parent, [])
+            if cs.share_latest_only:
+                found = sorted(d.glob(cs.share_latest_only), key=lambda f: (_numbers(f.name), f.name))
+                lines.extend(f"/{d.name}/{f.name}" for f in found[:-1])
+            if cs.share_leave_out:
+                lines.append(f"/{d.name}/{cs.share_leave_out}")
     written = []
     for parent, lines in entries.items():
         f = parent / ".dvcignore"

@@ -48,6 +48,7 @@ class Stage:
     # newest (largest number in the name) is cached and pushed; the others stay local (fbg align writes
     # the .dvcignore beside the folder). See README "Sharing results".
     share_latest_only: str = ""
+    share_leave_out: str = ""       # a glob of files in its directory outputs that are not shared at all
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ class ConcreteStage:
     variant: Optional[str]
     split: Optional[str]
     share_latest_only: str = ""
+    share_leave_out: str = ""       # a glob of files in its directory outputs that are not shared at all
 
 
 # ---- what DVC caches (and `fbg push` sends to a remote) ------------------------------------------
@@ -165,6 +167,7 @@ STAGES: list[Stage] = [
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/hoi/{v}/stage1/"],
         plots=["reports/{p}/figures/train_hoi_stage1_{v}.png"],
+        share_leave_out="model_*.pt",   # optimiser state for resuming; policy.pt is what stage 2 and evaluate load
         config_keys=["hoi", "prior_env", "sim", "humanoid", "run", "variant"],
         variants=True,
         variant_deps=HOI_PRIOR_DEPS,
@@ -178,6 +181,7 @@ STAGES: list[Stage] = [
               "results/{p}/hoi/{v}/stage1/"],
         outs=["results/{p}/hoi/{v}/stage2/"],
         plots=["reports/{p}/figures/train_hoi_stage2_{v}.png"],
+        share_leave_out="model_*.pt",   # optimiser state for resuming; policy.pt is what stage 2 and evaluate load
         config_keys=["hoi", "prior_env", "sim", "humanoid", "run", "variant"],
         variants=True,
         variant_deps=HOI_PRIOR_DEPS,
@@ -298,7 +302,7 @@ def concrete_stages(profile: str, stages: Optional[list] = None) -> list[Concret
                 metrics=tuple(_fmt(o, profile, v, s) for o in st.metrics),
                 plots=tuple(_fmt(o, profile, v, s) for o in st.plots),
                 config_keys=tuple(st.config_keys), resources=_resources(st.resources, profile), variant=v, split=s,
-                share_latest_only=st.share_latest_only))
+                share_latest_only=st.share_latest_only, share_leave_out=st.share_leave_out))
     return out
 
 
