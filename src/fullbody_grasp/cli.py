@@ -4,7 +4,7 @@
     fbg run STAGE [args...]    run one stage command (same as python stages/STAGE.py ...)
     fbg config [--profile P] [--variant V] [--set k=v]   print the resolved config (validates it)
     fbg dvc-gen [--profile P]  regenerate dvc.yaml (or pipelines/P/dvc.yaml) from the registry
-    fbg align [--profile P]    after snakemake, dvc repro or dvc pull: make both see the same outputs
+    fbg align [--profile P]    after snakemake or dvc repro (--pulled: after dvc pull): make both see the same outputs
     fbg push [--profile P]     align, then dvc push the profile's finished outputs to the DVC remote
     fbg pull [--profile P] [--models]   dvc pull what the committed dvc.lock names, then align
 """
@@ -40,6 +40,8 @@ def main(argv=None) -> int:
                    help=f"default {dvcgen.DVC_PROFILE} (./dvc.yaml); another profile: pipelines/<profile>/dvc.yaml")
     a = sub.add_parser("align", help="align Snakemake's and DVC's view (after snakemake, dvc repro or dvc pull)")
     a.add_argument("--profile", default="smoke")
+    a.add_argument("--pulled", action="store_true",
+                   help="after a plain `dvc pull`: no dvc commit; stages dvc status reports stay stale for Snakemake")
     pu = sub.add_parser("push", help="align, then dvc push the profile's finished outputs (README: Sharing results)")
     pu.add_argument("--profile", default="smoke")
     pu.add_argument("--remote", default=None, help="a DVC remote name (`dvc remote list`); default: the default remote")
@@ -85,7 +87,9 @@ def main(argv=None) -> int:
         import subprocess
 
         try:
-            if args.cmd == "align":
+            if args.cmd == "align" and args.pulled:
+                done, _ = dvcgen.align_pulled(args.profile, dvcgen.workflow_root())
+            elif args.cmd == "align":
                 done = dvcgen.align(args.profile)
             elif args.cmd == "push":
                 done = dvcgen.push(args.profile, args.remote)
