@@ -906,6 +906,8 @@ stages:
     - reports/smoke/figures/train_hoi_stage2_decoupling.png
     - reports/smoke/figures/train_hoi_stage2_no_tguid.png
     - reports/smoke/figures/train_hoi_stage2_full.png
+    - reports/smoke/renders/goal_test
+    - reports/smoke/renders/s10_test
     params:
     - configs/base.yaml:
       - eval
@@ -920,4 +922,58 @@ stages:
     - reports/smoke/figures/eval/per_object.png:
         cache: false
     - reports/smoke/figures/eval/metrics_vs_paper.png:
+        cache: false
+  render_rollouts__goal_test:
+    cmd: python stages/render_rollouts.py --profile smoke --split goal_test
+    deps:
+    - stages/render_rollouts.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/bodymodel
+    - src/fullbody_grasp/eval/hand.py
+    - src/fullbody_grasp/eval/sequence.py
+    - src/fullbody_grasp/eval/ground_truth.py
+    - results/smoke/eval/full/goal_test/rollouts.npz
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - render
+      - eval
+      - sim
+    outs:
+    - reports/smoke/renders/goal_test:
+        cache: false
+    - results/smoke/exports/full/goal_test:
+        cache: false
+  render_rollouts__s10_test:
+    cmd: python stages/render_rollouts.py --profile smoke --split s10_test
+    deps:
+    - stages/render_rollouts.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/bodymodel
+    - src/fullbody_grasp/eval/hand.py
+    - src/fullbody_grasp/eval/sequence.py
+    - src/fullbody_grasp/eval/ground_truth.py
+    - results/smoke/eval/full/s10_test/rollouts.npz
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - render
+      - eval
+      - sim
+    outs:
+    - reports/smoke/renders/s10_test:
+        cache: false
+    - results/smoke/exports/full/s10_test:
         cache: false

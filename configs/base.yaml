@@ -349,3 +349,14 @@ variant:                   # Tab. 3 row; set by configs/ablations/*.yaml
   decoupling: true
   two_stage: true
   target_guidance: true
+
+render:                    # render_rollouts stage: reports/<p>/renders/<split>/, results/<p>/exports/ (presentation only)
+  clips: 0                 # scale; rollouts per test split rendered and exported (0 = all evaluated)
+  view_width: 384          # pixels per view (multiple of 16 for H.264); a row = hand-and-object view | hand close-up
+  view_height: 288
+  closeup_m: 0.45          # close-up camera distance from the hand centroid (m)
+  mp4_crf: 28              # H.264 quality (higher: smaller); committed smoke renders stay a few MB
+  gif_stride: 3            # policy frames (30 Hz) per GIF frame: 10 GIF frames per second
+  gif_scale: 0.5           # GIF size relative to the MP4 frame
+  max_bytes: 3000000       # the stage fails when one split's renders are larger (raise crf/stride, lower size)
+  force_scale_m_per_n: 0.01  # rerun recordings: arrow length per newton of hand-object contact force

@@ -73,6 +73,7 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
     for i, c in enumerate(clips):
         by_obj.setdefault(c.object_name, []).append(i)
     seqs, raw, joints, recs = [None] * len(clips), [None] * len(clips), [None] * len(clips), {}
+    params = [None] * len(clips)
     for obj, idx in sorted(by_obj.items()):
         env, policy = env_and_policy(kind, cfg, root, obj, len(idx), split)
         starts = [R.tpose_start(clips[i], model, mapping, table["top_center_local"], cfg.eval.ground_z_m) for i in idx]
@@ -81,11 +82,13 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
         mesh = load_object_mesh(root / "dataset", obj)
         common = (rec, starts, mapping, env.scene.dof_names, model, hand, mesh,
                   _visual_vertices(root / "objects" / obj), table["extents"], cfg.eval, fps, (points, rows))
-        s, j = R.to_sequences(*common, smooth=True)
+        pk: list = []
+        s, j = R.to_sequences(*common, smooth=True, params_out=pk)
         u, _ = R.to_sequences(*common, smooth=False)
         for k, i in enumerate(idx):
-            seqs[i], raw[i], joints[i] = s[k], u[k], j[k]
+            seqs[i], raw[i], joints[i], params[i] = s[k], u[k], j[k], pk[k]
         recs[obj] = (idx, rec)
+        hand_names, body_names = list(env.scene.hand_body_names), list(env.scene.body_names)
         log.info("%s: %d worlds rolled out, %d NaN-guard resets", obj, len(idx), int(rec["nan_resets"]))
     cache: dict = {}
     scored = [score_sequence(s, cfg.eval, cache) for s in progress(seqs, desc="score (smoothed)")]
@@ -94,12 +97,19 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
             "phases_unsmoothed": {p: aggregate(scored_raw, p) for p in PHASES},
             "per_object": per_object(scored, [c.object_name for c in clips]),
             "seqs": seqs, "scored": scored, "joints": joints, "recs": recs,
-            "rollouts": _rollout_arrays(clips, joints, recs, scored)}
+            "rollouts": {**_rollout_arrays(clips, joints, recs, scored, params), "hand_body_names": np.array(hand_names),
+                         "body_names": np.array(body_names)}}
 
 
-def _rollout_arrays(clips, joints, recs, scored) -> dict:
+SMPLX_KEYS = {"transl": 3, "global_orient": 3, "body_pose": 63, "left_hand_pose": 45, "right_hand_pose": 45}
+
+
+def _rollout_arrays(clips, joints, recs, scored, params=None) -> dict:
     """One npz for the report: per clip (padded to the longest) SMPL-X joints, object and table
-    poses, simulated body positions, targets, frame counts, success."""
+    poses, simulated body positions, right-hand-body/object contact forces (``hand_object_force``,
+    rows ``hand_body_names``; ``body_pos`` rows ``body_names``), targets, frame counts, success, and the scored (smoothed) SMPL-X
+    parameters ``smplx_<name>`` (neutral body, betas 0, ``use_pca=False``, smplx's default
+    ``flat_hand_mean=False``) that the render_rollouts stage exports and renders."""
     import numpy as np
 
     n = len(clips)
@@ -110,16 +120,23 @@ def _rollout_arrays(clips, joints, recs, scored) -> dict:
            "joints": np.zeros((n, T, 55, 3), np.float32),
            "targets": np.full((n, K, 3), np.nan, np.float32), "target_frames": np.full((n, K), -1, np.int64),
            "success": np.array([bool((s.get("approaching") or s.get("manipulation") or {}).get("success")) for s in scored])}
-    for key in ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact"):
+    keys = ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact", "hand_object_force")
+    for key in keys:
         first = next(iter(recs.values()))[1][key]
         out[key] = np.zeros((n, T) + first.shape[2:], first.dtype)
+    if params is not None:
+        for key, w in SMPLX_KEYS.items():
+            out[f"smplx_{key}"] = np.zeros((n, T, w), np.float32)
     for idx, rec in recs.values():
         for k, i in enumerate(idx):
             t = int(rec["n_frames"][k])
             out["n_frames"][i] = t
             out["joints"][i, :t] = joints[i]
-            for key in ("object_pos", "object_quat", "table_pos", "table_quat", "body_pos", "hand_contact"):
+            for key in keys:
                 out[key][i, :t] = rec[key][k, :t]
+            if params is not None:
+                for key in SMPLX_KEYS:
+                    out[f"smplx_{key}"][i, :t] = np.asarray(params[i][key], np.float32)
     for i, c in enumerate(clips):
         kk = len(c.target_frames)
         out["targets"][i, :kk] = c.wrist_target_pos

@@ -114,6 +114,14 @@ def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> 
     return figs
 
 
+def add_clip_gallery(text: str, rep: Path, root: Path) -> str:
+    """The report with its clip-by-clip section (render_rollouts' stills beside each rollout's scores)."""
+    from fullbody_grasp.report.gallery import gallery_section
+
+    section = gallery_section(rep, root / "eval", SPLITS, REPO_ROOT, VIDEO_VARIANT)
+    return text.rstrip() + "\n\n" + section if section else text
+
+
 def main(argv=None) -> None:
     import torch
 
@@ -155,6 +163,7 @@ def main(argv=None) -> None:
     notes.append("Hand pose references are refined by a contact/penetration optimisation instead of ContactOpt "
                  "(a learned model not available offline; SPEC decision 5).")
     text = render_report(ms, paper, rep, source, training, evaluation, videos, notes)
+    text = add_clip_gallery(text, rep, root)
     rep.mkdir(parents=True, exist_ok=True)
     tmp = rep / ".report.md.tmp"
     tmp.write_text(text)

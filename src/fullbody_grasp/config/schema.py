@@ -369,6 +369,19 @@ class VariantConfig:
 
 
 @dataclass
+class RenderConfig:
+    clips: int = scale(0, "rollouts per test split rendered and exported by render_rollouts (0 = all evaluated)")
+    view_width: int = const(384, "pixels per view (two views a row: hand-and-object, hand close-up)")
+    view_height: int = const(288, "pixels per view")
+    closeup_m: float = const(0.45, "distance of the close-up camera from the hand centroid (m)")
+    mp4_crf: int = const(28, "H.264 constant rate factor of the MP4s (higher: smaller files)")
+    gif_stride: int = const(3, "policy frames per GIF frame")
+    gif_scale: float = const(0.5, "GIF size relative to the MP4 frame")
+    max_bytes: int = const(3_000_000, "largest total size of one split's renders (MP4 + GIF + PNG) the stage accepts")
+    force_scale_m_per_n: float = const(0.01, "arrow length per newton of contact force in the rerun recordings")
+
+
+@dataclass
 class Config:
     profile: str = scale("smoke", "name of the scale profile")
     run: RunConfig = field(default_factory=RunConfig)
@@ -386,3 +399,4 @@ class Config:
     eval: EvalConfig = field(default_factory=EvalConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)

@@ -113,6 +113,7 @@ def _record(scene) -> dict:
     s = scene.state()
     out = {k: s[k].detach().cpu().numpy().astype(np.float32).copy() for k in RECORD_KEYS}
     out["hand_contact"] = (s["contact_hand_object"].norm(dim=-1) > 0).any(dim=1).cpu().numpy()
+    out["hand_object_force"] = s["contact_hand_object"].detach().cpu().numpy().astype(np.float32).copy()  # (W,H,3)
     return out
 
 
@@ -180,9 +181,10 @@ def sim_success(rec: dict, w: int, object_vertices: np.ndarray, table_extents, e
 
 def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model, hand, object_mesh: tuple,
                  object_vertices_sim: np.ndarray, table_extents, ev, fps: float, geometry: Optional[tuple] = None,
-                 smooth: bool = True) -> tuple[list, list]:
+                 smooth: bool = True, params_out: Optional[list] = None) -> tuple[list, list]:
     """The ``EvalSequence`` of each world (smoothed when ``smooth``) and its SMPL-X joints
-    (T, 55, 3) for figures. ``geometry`` = (points per summary body, row of each in body_pos)
+    (T, 55, 3) for figures; ``params_out``, when given, receives each world's SMPL-X parameters
+    (the dict that was scored) for the exports (``report.export``). ``geometry`` = (points per summary body, row of each in body_pos)
     for ``gd_sim``; ``object_mesh`` = full-resolution (vertices, faces) for the metrics,
     ``object_vertices_sim`` the simulated object's mesh for the success test."""
     order = _dof_order(scene_dof_names, mapping.joint_names)
@@ -195,6 +197,8 @@ def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model,
         params = mapping.qpos_to_smplx(qpos, quat_order="xyzw")
         if smooth:
             params = smooth_smplx_params(params, ev.smoothing_sigma_frames)
+        if params_out is not None:
+            params_out.append(params)
         ok, _ = sim_success(rec, w, object_vertices_sim, table_extents, ev, fps)
         low = None if geometry is None else sim_lowest_z(rec["body_pos"][w, :n], rec["body_quat"][w, :n], *geometry)
         c = st.clip

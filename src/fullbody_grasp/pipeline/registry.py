@@ -12,7 +12,7 @@ outputs), append a ``Stage`` to ``STAGES`` below, run ``fbg dvc-gen`` and commit
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional
 
 # the profile whose stages dvc.yaml records (the default job; see README "DVC")
@@ -294,3 +294,23 @@ def all_outputs(profile: str) -> list[str]:
     for cs in concrete_stages(profile):
         paths += list(cs.outs) + list(cs.metrics) + list(cs.plots)
     return paths
+
+
+# ---- rendered videos and exports of the evaluation rollouts (issue 15) --------------------------
+STAGES += [
+    Stage(
+        name="render_rollouts",
+        doc="shaded SMPL-X/object/table videos of variant full's rollouts beside the ground truth (MP4, GIF, still; "
+            "headless VTK) and exports: SMPL-X .npz, rerun .rrd",
+        deps=["src/fullbody_grasp/report", "src/fullbody_grasp/bodymodel", "src/fullbody_grasp/eval/hand.py",
+              "src/fullbody_grasp/eval/sequence.py", "src/fullbody_grasp/eval/ground_truth.py",
+              "results/{p}/eval/full/{s}/rollouts.npz", "results/{p}/body_model/", "results/{p}/preprocessed/",
+              "results/{p}/dataset/", "results/{p}/objects/"],
+        outs=["reports/{p}/renders/{s}/", "results/{p}/exports/full/{s}/"],
+        config_keys=["render", "eval", "sim"],
+        splits=True,
+    ),
+]
+# the report embeds the renders' stills beside its per-clip table and links their videos
+STAGES = [replace(st, deps=st.deps + [f"reports/{{p}}/renders/{s}/" for s in TEST_SPLITS])
+          if st.name == "make_report" else st for st in STAGES]

@@ -1,0 +1,258 @@
+"""Headless shaded renders of SMPL-X body, object and table (pyvista/VTK, EGL offscreen, CPU).
+
+A ``MeshClip`` is one motion at the policy rate: SMPL-X vertices per frame, the body vertices in
+contact with the object per frame (highlighted red), the object mesh (its own frame) with a pose
+per frame, and the table box. ``render_frames`` draws one or more clips as rows of a frame, each
+row two views: a fixed camera that frames the right hand and the object over the whole clip, and
+a close-up that follows the right hand (both from the body's right-front side, above). Frames are
+RGB arrays; ``write_mp4`` (ffmpeg from ``imageio-ffmpeg``, H.264, one frame per policy step),
+``write_gif`` (Pillow, downscaled, every ``stride``-th frame) and ``write_png`` store them.
+
+The renderer was chosen by measurement (docs/decisions.md "Rendered videos"): VTK's EGL window
+uses Mesa's llvmpipe on a machine without display or GPU; no X server is needed.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+# VTK's default window on Linux is X; ask for EGL (Mesa llvmpipe without a display) up front.
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+SKIN, CONTACT, OBJECT, TABLE, FLOOR, BACKGROUND = "#d8b59a", "#e3241b", "#3f8f5a", "#8c6d46", "#d9d9d9", "#f4f4f4"
+FOV_DEG = 30.0
+
+
+@dataclass
+class MeshClip:
+    label: str                    # row title (what is drawn: rollout or ground truth, clip, profile, data)
+    vertices: np.ndarray          # (T, V, 3) SMPL-X vertices, world, metres
+    faces: np.ndarray             # (F, 3)
+    contact: np.ndarray           # (T, V) bool: body vertex in contact with the object
+    hand_ids: np.ndarray          # (H,) right-hand vertex ids (camera framing)
+    object_vertices: np.ndarray   # (N, 3) object frame
+    object_faces: np.ndarray      # (M, 3)
+    object_pos: np.ndarray        # (T, 3)
+    object_quat: np.ndarray       # (T, 4) x y z w
+    table_pos: Optional[np.ndarray] = None     # (3,) table top centre
+    table_quat: Optional[np.ndarray] = None    # (4,) x y z w
+    table_extents: Optional[np.ndarray] = None  # (3,) box size
+    fps: float = 30.0
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.vertices.shape[0])
+
+
+def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals (smooth shading of a deforming mesh)."""
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    idx = np.asarray(f).ravel()
+    n = np.stack([np.bincount(idx, np.repeat(fn[:, a], 3), minlength=len(v)) for a in range(3)], axis=1)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def _pose_matrix(pos, quat) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = Rotation.from_quat(np.asarray(quat, float)).as_matrix()
+    m[:3, 3] = np.asarray(pos, float)
+    return m
+
+
+def _poly(pv, v: np.ndarray, f: np.ndarray):
+    faces = np.hstack([np.full((len(f), 1), 3, np.int64), np.asarray(f, np.int64)]).ravel()
+    return pv.PolyData(np.asarray(v, np.float32).copy(), faces)
+
+
+def _camera_dirs(clip: MeshClip) -> np.ndarray:
+    """Unit view direction (focal point -> camera): the body's right-front side, from above.
+    Forward = horizontal direction from the body's centre to the object at frame 0."""
+    centre = clip.vertices[0].mean(0)
+    fwd = clip.object_pos[0] - centre
+    fwd[2] = 0.0
+    if np.linalg.norm(fwd) < 1e-6:
+        fwd = np.array([1.0, 0.0, 0.0])
+    fwd /= np.linalg.norm(fwd)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    d = 0.85 * right + 0.45 * fwd + 0.55 * np.array([0.0, 0.0, 1.0])
+    return d / np.linalg.norm(d)
+
+
+def _object_world(clip: MeshClip, stride: int = 1) -> np.ndarray:
+    R = Rotation.from_quat(clip.object_quat[::stride].astype(float))
+    return np.concatenate([r.apply(clip.object_vertices) + p for r, p in zip(R, clip.object_pos[::stride])])
+
+
+def overview_camera(clip: MeshClip, margin: float = 1.25, min_radius: float = 0.3) -> tuple:
+    """(position, focal point, up) of the fixed camera that frames hand and object over the clip."""
+    stride = max(1, clip.n_frames // 20)
+    pts = np.concatenate([clip.vertices[::stride][:, clip.hand_ids].reshape(-1, 3), _object_world(clip, stride)])
+    lo, hi = pts.min(0), pts.max(0)
+    c = 0.5 * (lo + hi)
+    r = max(min_radius, 0.5 * float(np.linalg.norm(hi - lo)))
+    dist = margin * r / np.tan(np.radians(FOV_DEG / 2))
+    return c + dist * _camera_dirs(clip), c, (0.0, 0.0, 1.0)
+
+
+def hand_track(clip: MeshClip, sigma_frames: float = 3.0) -> np.ndarray:
+    """(T, 3) focal points of the close-up: the hand's centroid, Gaussian-smoothed over time."""
+    from scipy.ndimage import gaussian_filter1d
+
+    c = clip.vertices[:, clip.hand_ids].mean(1)
+    return gaussian_filter1d(c, sigma_frames, axis=0, mode="nearest") if len(c) > 1 else c
+
+
+class _Row:
+    """The actors of one clip in its two views."""
+
+    def __init__(self, pv, pl, row: int, clip: MeshClip, closeup_m: float):
+        self.clip = clip
+        self.body = _poly(pv, clip.vertices[0], clip.faces)
+        self.body.point_data["contact"] = clip.contact[0].astype(np.float32)
+        self.body.point_data["Normals"] = vertex_normals(clip.vertices[0].astype(float), clip.faces).astype(np.float32)
+        self.body.point_data.active_normals_name = "Normals"
+        obj = _poly(pv, clip.object_vertices, clip.object_faces)
+        self.objects, self.texts = [], []
+        self.view_dir = _camera_dirs(clip)
+        self.track = hand_track(clip)
+        self.closeup_m = closeup_m
+        self.fixed = overview_camera(clip)
+        table = None
+        if clip.table_pos is not None:
+            e = np.asarray(clip.table_extents, float)
+            table = pv.Cube(center=(0.0, 0.0, -0.5 * e[2]), x_length=e[0], y_length=e[1], z_length=e[2])
+            table.transform(_pose_matrix(clip.table_pos, clip.table_quat), inplace=True)
+        c = self.fixed[1]
+        floor = pv.Plane(center=(c[0], c[1], 0.0), direction=(0, 0, 1), i_size=6.0, j_size=6.0)
+        for col in range(2):
+            pl.subplot(row, col)
+            pl.set_background(BACKGROUND)
+            pl.add_mesh(self.body, scalars="contact", cmap=[SKIN, CONTACT], clim=(0.0, 1.0), show_scalar_bar=False,
+                        smooth_shading=False, specular=0.2, diffuse=0.9, ambient=0.15)
+            self.objects.append(pl.add_mesh(obj, color=OBJECT, specular=0.3, opacity=0.6, smooth_shading=False))  # contacts show through
+            if table is not None:
+                pl.add_mesh(table, color=TABLE)
+            pl.add_mesh(floor, color=FLOOR, ambient=0.3)
+            self.texts.append(pl.add_text("", position="upper_left", font_size=7, color="black"))
+            pl.camera.view_angle = FOV_DEG
+        self.row = row
+
+    def update(self, pl, i: int) -> None:
+        c = self.clip
+        i = min(i, c.n_frames - 1)
+        v = c.vertices[i].astype(np.float32)
+        self.body.points[:] = v
+        self.body.point_data["contact"][:] = c.contact[i]
+        self.body.point_data["Normals"][:] = vertex_normals(v.astype(float), c.faces)
+        pd = self.body.GetPointData()          # in-place edits: tell VTK the arrays changed
+        for name in ("contact", "Normals"):
+            pd.GetArray(name).Modified()
+        self.body.GetPoints().Modified()
+        self.body.Modified()
+        m = _pose_matrix(c.object_pos[i], c.object_quat[i])
+        for a in self.objects:
+            a.user_matrix = m
+        t = f"{i / c.fps:5.2f} s"
+        n_contact = int(c.contact[i].sum())
+        self.texts[0].SetText(2, f"{c.label}\n{t}, frame {i}; contact vertices (red): {n_contact}")
+        self.texts[1].SetText(2, "right hand, close-up")
+        pl.subplot(self.row, 0)
+        pl.camera_position = [tuple(self.fixed[0]), tuple(self.fixed[1]), self.fixed[2]]
+        pl.subplot(self.row, 1)
+        f = self.track[i]
+        pl.camera_position = [tuple(f + self.closeup_m * self.view_dir), tuple(f), (0.0, 0.0, 1.0)]
+
+
+def render_frames(clips: list, size: tuple = (400, 300), closeup_m: float = 0.45):
+    """Yield RGB frames (H*rows, 2W, 3) uint8: one row per clip (overview | hand close-up); the
+    longest clip sets the length, shorter ones hold their last frame."""
+    import pyvista as pv
+
+    if not clips:
+        raise ValueError("render_frames: no clips")
+    w, h = int(size[0]), int(size[1])
+    pl = pv.Plotter(off_screen=True, shape=(len(clips), 2), window_size=(2 * w, h * len(clips)), border=False,
+                    lighting="light_kit")
+    try:
+        rows = [_Row(pv, pl, r, c, closeup_m) for r, c in enumerate(clips)]
+        T = max(c.n_frames for c in clips)
+        for r in rows:
+            r.update(pl, 0)
+        pl.show(auto_close=False)        # pyvista renders nothing before the first show()
+        for i in range(T):
+            for r in rows:
+                r.update(pl, i)
+            pl.render()
+            yield np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
+    finally:
+        pl.close()
+
+
+def write_mp4(frames, path: Path, fps: float, crf: int = 28) -> int:
+    """H.264 MP4 (yuv420p, plays in browsers); returns the number of frames written."""
+    import imageio_ffmpeg
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n, writer = 0, None
+    for fr in frames:
+        if writer is None:
+            hgt, wid = fr.shape[:2]
+            writer = imageio_ffmpeg.write_frames(str(path), (wid, hgt), fps=float(fps), codec="libx264",
+                                                 pix_fmt_out="yuv420p", quality=None, bitrate=None,
+                                                 output_params=["-crf", str(int(crf)), "-preset", "medium",
+                                                                "-movflags", "+faststart"],
+                                                 macro_block_size=8, ffmpeg_log_level="error")
+            writer.send(None)
+        writer.send(np.ascontiguousarray(fr))
+        n += 1
+    if writer is None:
+        raise ValueError(f"{path}: no frames to write")
+    writer.close()
+    return n
+
+
+def count_mp4_frames(path: Path) -> int:
+    """Frames in a video file, decoded by ffmpeg (for tests and checks)."""
+    import imageio_ffmpeg
+
+    return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
+
+
+def write_gif(frames: list, path: Path, fps: float, stride: int, scale: float) -> Path:
+    """A small animated GIF: every ``stride``-th frame, downscaled by ``scale``, real time."""
+    from PIL import Image
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    sel = frames[::max(1, int(stride))]
+    ims = []
+    for fr in sel:
+        im = Image.fromarray(fr)
+        if scale != 1.0:
+            im = im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale))), Image.LANCZOS)
+        ims.append(im.convert("P", palette=Image.ADAPTIVE, colors=64))
+    ims[0].save(path, save_all=True, append_images=ims[1:], duration=int(round(1000 * stride / fps)), loop=0,
+                optimize=True, disposal=1)
+    return path
+
+
+def write_png(frame: np.ndarray, path: Path) -> Path:
+    from PIL import Image
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(frame).save(path, optimize=True)
+    return path
+
+
+def still_frame(clip: MeshClip) -> int:
+    """The frame shown as the clip's still: the one with the most contact vertices (the grasp),
+    else the middle frame."""
+    n = clip.contact.sum(1)
+    return int(np.argmax(n)) if n.max() > 0 else clip.n_frames // 2
