@@ -43,6 +43,26 @@ def fresh_copy(tmp_path_factory):
     return dst
 
 
+def _check_renders(d: Path, report: str) -> None:
+    """render_rollouts: one MP4 frame per policy step of the longer row, stills in the report,
+    an .npz + .rrd export per rollout."""
+    import json
+
+    import numpy as np
+
+    from fullbody_grasp.report.render import count_mp4_frames
+
+    for split in ("goal_test", "s10_test"):
+        index = json.loads((d / f"reports/smoke/renders/{split}/index.json").read_text())
+        roll = np.load(d / f"results/smoke/eval/full/{split}/rollouts.npz")
+        assert len(index["clips"]) == len(roll["clip"]) > 0
+        for c, n in zip(index["clips"], roll["n_frames"]):
+            mp4 = d / f"reports/smoke/renders/{split}" / c["files"][0]
+            assert c["frames_per_row"][0] == int(n) and count_mp4_frames(mp4) == c["frames"] == max(c["frames_per_row"])
+            assert f"renders/{split}/{c['files'][2]}" in report and f"renders/{split}/{c['files'][0]}" in report
+            assert all((d / e).is_file() for e in c["exports"]), c["exports"]
+
+
 def test_smoke_dag_end_to_end(fresh_copy):
     d = fresh_copy
     _run([str(BIN / "snakemake"), "all", "--cores", "2"], d)
@@ -50,6 +70,7 @@ def test_smoke_dag_end_to_end(fresh_copy):
         assert (d / out.rstrip("/")).exists(), f"snakemake all did not produce {out}"
     report = (d / "reports/smoke/report.md").read_text()
     assert "data: **synthetic**" in report and ".gif" in report, report[:2000]
+    _check_renders(d, report)
     if shutil.which("pdflatex") or os.environ.get("FBG_REQUIRE_PDFLATEX"):   # the generated tables compile
         assert shutil.which("pdflatex"), "pdflatex missing: apt-get install texlive-latex-base texlive-latex-recommended"
         texdir = shutil.copytree(d / "paper_tables/smoke", d.parent / "tex_check")   # outputs stay untouched

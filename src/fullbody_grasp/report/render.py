@@ -168,9 +168,28 @@ class _Row:
         pl.camera_position = [tuple(f + self.closeup_m * self.view_dir), tuple(f), (0.0, 0.0, 1.0)]
 
 
-def render_frames(clips: list, size: tuple = (400, 300), closeup_m: float = 0.45):
+APT_FIX = ("apt-get install -y libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 (Debian/Ubuntu: Mesa's EGL and "
+           "its CPU renderer llvmpipe; .ci/run installs them when missing)")
+
+
+def check_offscreen() -> None:
+    """Fail early, naming the fix, where VTK's EGL window cannot work (no libEGL / Mesa driver)."""
+    import ctypes
+    import glob
+
+    try:
+        ctypes.CDLL("libEGL.so.1")
+    except OSError as e:
+        raise RuntimeError(f"headless rendering needs libEGL.so.1 ({e}); {APT_FIX}") from e
+    vendors = glob.glob("/usr/share/glvnd/egl_vendor.d/*mesa*.json") + glob.glob("/etc/glvnd/egl_vendor.d/*.json")
+    if not vendors and not os.environ.get("__EGL_VENDOR_LIBRARY_FILENAMES"):
+        raise RuntimeError(f"no EGL vendor library (Mesa) registered under /usr/share/glvnd/egl_vendor.d; {APT_FIX}")
+
+
+def render_frames(clips: list, size: tuple = (384, 288), closeup_m: float = 0.45):
     """Yield RGB frames (H*rows, 2W, 3) uint8: one row per clip (overview | hand close-up); the
     longest clip sets the length, shorter ones hold their last frame."""
+    check_offscreen()
     import pyvista as pv
 
     if not clips:
