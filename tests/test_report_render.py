@@ -147,9 +147,9 @@ def test_rendered_video_has_one_frame_per_policy_step_and_red_contacts(model_dir
     assert not np.array_equal(frames[1], frames[6]), "frames do not change with the motion"
     n = render.write_mp4(frames, tmp_path / "c.mp4", 30.0)
     assert n == T and render.count_mp4_frames(tmp_path / "c.mp4") == T
-    render.write_gif(frames, tmp_path / "c.gif", 30.0, stride=3, scale=0.5)
+    render.write_gif(frames, tmp_path / "c.gif", 30.0, stride=3, scale=0.5, region=(144, 192))
     g = Image.open(tmp_path / "c.gif")
-    assert g.n_frames == 3 and g.size == (192, 72)
+    assert g.n_frames == 3 and g.size == (96, 72)
     assert render.still_frame(clip) == 4
 
 
@@ -171,3 +171,36 @@ def test_rerun_recording_holds_a_body_mesh_per_frame_and_contact_forces(model_di
     assert rows["/world/body"] == T + 1            # static mesh + one vertex update per frame
     assert rows["/world/object"] == T and rows["/world/contact_forces"] == T
     assert all(rows[f"/plots/hand_object_force/{n}"] == T for n in "abc")
+
+
+def test_report_gallery_puts_each_still_in_its_clip_row(tmp_path):
+    import json
+
+    from fullbody_grasp.report.gallery import gallery_section
+
+    rep, ev = tmp_path / "reports" / "smoke", tmp_path / "results" / "smoke" / "eval"
+    (rep / "renders" / "goal_test").mkdir(parents=True)
+    (ev / "full" / "goal_test").mkdir(parents=True)
+    clips = [{"clip": f"s1/mug_lift@{i}", "object": "mug", "frames": 12, "fps": 30, "success": i == 1,
+              "files": [f"s1_mug_lift_{i}.mp4", f"s1_mug_lift_{i}.gif", f"s1_mug_lift_{i}.png"],
+              "exports": [f"results/smoke/exports/full/goal_test/s1_mug_lift_{i}.npz"]} for i in range(2)]
+    (rep / "renders" / "goal_test" / "index.json").write_text(json.dumps(
+        {"profile": "smoke", "data_source": "synthetic", "clips": clips}))
+    (ev / "full" / "goal_test" / "per_clip.json").write_text(json.dumps(
+        [{"name": "s1/mug_lift@1", "manipulation.success": True, "approaching.gd": 0.0042}]))
+    text = gallery_section(rep, ev, ["goal_test", "s10_test"], tmp_path)
+    rows = [ln for ln in text.splitlines() if ln.startswith("| ![")]
+    assert len(rows) == 2 and "s10_test" not in text
+    assert "(renders/goal_test/s1_mug_lift_0.png)" in rows[0] and "`s1/mug_lift@0`" in rows[0]
+    assert "(renders/goal_test/s1_mug_lift_1.png)" in rows[1] and "| yes |" in rows[1] and "| 4.2 |" in rows[1]
+    assert "[MP4](renders/goal_test/s1_mug_lift_1.mp4)" in rows[1]
+    assert "(../../results/smoke/exports/full/goal_test/s1_mug_lift_1.npz)" in rows[1]
+    assert gallery_section(rep, ev, ["s10_test"], tmp_path) == ""
+
+
+def test_fbg_show_has_help(capsys):
+    from fullbody_grasp.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["show", "--help"])
+    assert e.value.code == 0 and "--ground-truth" in capsys.readouterr().out

@@ -376,7 +376,8 @@ class RenderConfig:
     closeup_m: float = const(0.45, "distance of the close-up camera from the hand centroid (m)")
     mp4_crf: int = const(28, "H.264 constant rate factor of the MP4s (higher: smaller files)")
     gif_stride: int = const(3, "policy frames per GIF frame")
-    gif_scale: float = const(0.5, "GIF size relative to the MP4 frame")
+    gif_scale: float = const(0.6, "GIF size relative to one view (the GIF shows the rollout's hand-and-object view)")
+    gif_colors: int = const(48, "GIF palette size (one palette for all frames)")
     max_bytes: int = const(3_000_000, "largest total size of one split's renders (MP4 + GIF + PNG) the stage accepts")
     force_scale_m_per_n: float = const(0.01, "arrow length per newton of contact force in the rerun recordings")
 

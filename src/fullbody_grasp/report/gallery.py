@@ -10,8 +10,8 @@ from pathlib import Path
 
 from ..eval.score import UNITS
 
-COLUMNS = [("manipulation", "success"), ("manipulation", "ttr"), ("approaching", "ttr"), ("manipulation", "gd"),
-           ("manipulation", "iv"), ("manipulation", "id"), ("manipulation", "cr")]
+COLUMNS = [("approaching", "ttr"), ("manipulation", "ttr"), ("approaching", "gd"), ("approaching", "iv"),
+           ("manipulation", "iv"), ("manipulation", "cr")]
 
 
 def _rel(path: Path, base: Path) -> str:
@@ -30,12 +30,13 @@ def split_table(index: dict, per_clip: list, render_dir: Path, report_dir: Path,
     """Markdown lines: the table of one split."""
     rows = {r["name"]: r for r in per_clip}
     head = ["still (policy rollout above, ground truth below; red: hand vertices within 5 mm of the object)", "clip",
-            "object"] + [f"{p[:5]}. {k} ({UNITS[k][0]})" for p, k in COLUMNS] + ["video", "exports"]
+            "object", "success"] + [f"{p[:5]}. {k.upper()} ({UNITS[k][0]})" for p, k in COLUMNS] + ["video", "exports"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in index["clips"]:
         mp4, gif, png = (render_dir / f for f in c["files"])
         r = rows.get(c["clip"], {})
-        vals = [_cell(r.get(f"{p}.{k}"), k) for p, k in COLUMNS]
+        ok = r.get("manipulation.success", r.get("approaching.success", c.get("success")))
+        vals = ["n/a" if ok is None else ("yes" if ok else "no")] + [_cell(r.get(f"{p}.{k}"), k) for p, k in COLUMNS]
         exports = " ".join(f"[{Path(e).suffix[1:]}]({_rel(repo_root / e, report_dir)})" for e in c.get("exports", []))
         out.append("| " + " | ".join([f"![{c['clip']}]({_rel(png, report_dir)})", f"`{c['clip']}`", c["object"]] + vals
                                      + [f"[MP4]({_rel(mp4, report_dir)}) ({c['frames']} frames, {c['fps']} fps), "
@@ -61,5 +62,6 @@ def gallery_section(report_dir: Path, eval_root: Path, splits: list, repo_root: 
     intro = ("Every evaluated rollout of variant full, rendered headless (SMPL-X body with fingers, object, table; "
              "a fixed view of hand and object and a hand close-up; one frame per policy step). Open the exports "
              "in other tools: `.npz` = SMPL-X parameters (docs/data_format.md), `.rrd` = rerun recording "
-             "(`rerun FILE.rrd`). `fbg show CLIP` writes them for one clip.")
+             "(`rerun FILE.rrd`; exports live under results/, not in git: `make run` writes them). `fbg show CLIP` "
+             "writes them for one clip. Scores from `per_clip.json`; n/a: that phase did not occur (no grasp).")
     return "\n".join(["## Rollouts clip by clip", "", intro, "", *parts]).rstrip() + "\n"

@@ -138,7 +138,9 @@ class _Row:
             if table is not None:
                 pl.add_mesh(table, color=TABLE)
             pl.add_mesh(floor, color=FLOOR, ambient=0.3)
-            self.texts.append(pl.add_text("", position="upper_left", font_size=7, color="black"))
+            # a plain text actor at a fixed place in the view (corner annotations went missing in subplots)
+            self.texts.append(pl.add_text(" ", position=(0.01, 0.83 if col == 0 else 0.93), viewport=True, font_size=5,
+                                          color="black"))
             pl.camera.view_angle = FOV_DEG
         self.row = row
 
@@ -159,8 +161,8 @@ class _Row:
             a.user_matrix = m
         t = f"{i / c.fps:5.2f} s"
         n_contact = int(c.contact[i].sum())
-        self.texts[0].SetText(2, f"{c.label}\n{t}, frame {i}; contact vertices (red): {n_contact}")
-        self.texts[1].SetText(2, "right hand, close-up")
+        self.texts[0].SetInput(f"{c.label}\n{t}, frame {i}; contact vertices (red): {n_contact}")
+        self.texts[1].SetInput("right hand, close-up")
         pl.subplot(self.row, 0)
         pl.camera_position = [tuple(self.fixed[0]), tuple(self.fixed[1]), self.fixed[2]]
         pl.subplot(self.row, 1)
@@ -243,21 +245,31 @@ def count_mp4_frames(path: Path) -> int:
     return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
 
 
-def write_gif(frames: list, path: Path, fps: float, stride: int, scale: float) -> Path:
-    """A small animated GIF: every ``stride``-th frame, downscaled by ``scale``, real time."""
+def write_gif(frames: list, path: Path, fps: float, stride: int, scale: float, region: Optional[tuple] = None,
+              colors: int = 48) -> Path:
+    """A small animated GIF: every ``stride``-th frame, cropped to ``region`` = (height, width)
+    from the top left (e.g. the first row's fixed view) and downscaled by ``scale``, in real time;
+    one palette for all frames (median cut over a few frames, no dithering: smaller files)."""
     from PIL import Image
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     sel = frames[::max(1, int(stride))]
-    ims = []
+    if not sel:
+        raise ValueError(f"{path}: no frames")
+    small = []
     for fr in sel:
-        im = Image.fromarray(fr)
+        if region is not None:
+            fr = fr[:region[0], :region[1]]
+        im = Image.fromarray(np.ascontiguousarray(fr))
         if scale != 1.0:
             im = im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale))), Image.LANCZOS)
-        ims.append(im.convert("P", palette=Image.ADAPTIVE, colors=64))
-    ims[0].save(path, save_all=True, append_images=ims[1:], duration=int(round(1000 * stride / fps)), loop=0,
-                optimize=True, disposal=1)
+        small.append(im)
+    step = max(1, len(small) // 6)
+    mosaic = Image.fromarray(np.concatenate([np.asarray(im) for im in small[::step]], axis=0))
+    pal = mosaic.quantize(colors=int(colors), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    ims = [im.quantize(palette=pal, dither=Image.Dither.NONE) for im in small]
+    ims[0].save(path, save_all=True, append_images=ims[1:], duration=int(round(1000 * stride / fps)), loop=0)
     return path
 
 

@@ -62,7 +62,7 @@ def label(motion, source: str, profile: str) -> str:
         if "terminated_at_frame" in motion.meta:
             ok += f", terminated at frame {motion.meta['terminated_at_frame']}"
         ok = f" ({ok})"
-    return f"{motion.kind}{ok}: {motion.name} | profile {profile}, data {source}"
+    return f"{motion.kind}{ok}\n{motion.name}; profile {profile}, data {source}"
 
 
 def render_motion(assets: Assets, motions: list, stem: Path, source: str, write_exports: Path = None) -> dict:
@@ -75,7 +75,8 @@ def render_motion(assets: Assets, motions: list, stem: Path, source: str, write_
     r = cfg.render
     frames = list(render.render_frames(clips, (r.view_width, r.view_height), r.closeup_m))
     n = render.write_mp4(frames, stem.with_suffix(".mp4"), cfg.sim.policy_hz, r.mp4_crf)
-    render.write_gif(frames, stem.with_suffix(".gif"), cfg.sim.policy_hz, r.gif_stride, r.gif_scale)
+    render.write_gif(frames, stem.with_suffix(".gif"), cfg.sim.policy_hz, r.gif_stride, r.gif_scale,
+                     (r.view_height, r.view_width), r.gif_colors)   # the first row's hand-and-object view
     still = render.still_frame(clips[0])
     render.write_png(frames[still], stem.with_suffix(".png"))
     entry = {"clip": motions[0].name, "object": motions[0].object_name, "rows": [m.kind for m in motions],
