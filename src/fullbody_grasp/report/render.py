@@ -26,6 +26,8 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 SKIN, CONTACT, OBJECT, TABLE, FLOOR, BACKGROUND = "#d8b59a", "#e3241b", "#3f8f5a", "#8c6d46", "#d9d9d9", "#f4f4f4"
 FOV_DEG = 30.0
+MULTI_SAMPLES = 1                # no MSAA: pyvista's default 8x doubles the cost on llvmpipe (FXAA: more still)
+OBJECT_OPACITY = 0.6             # contacts behind the object show through
 
 
 @dataclass
@@ -134,7 +136,7 @@ class _Row:
             pl.set_background(BACKGROUND)
             pl.add_mesh(self.body, scalars="contact", cmap=[SKIN, CONTACT], clim=(0.0, 1.0), show_scalar_bar=False,
                         smooth_shading=False, specular=0.2, diffuse=0.9, ambient=0.15)
-            self.objects.append(pl.add_mesh(obj, color=OBJECT, specular=0.3, opacity=0.6, smooth_shading=False))  # contacts show through
+            self.objects.append(pl.add_mesh(obj, color=OBJECT, specular=0.3, opacity=OBJECT_OPACITY, smooth_shading=False))  # contacts show through
             if table is not None:
                 pl.add_mesh(table, color=TABLE)
             pl.add_mesh(floor, color=FLOOR, ambient=0.3)
@@ -199,6 +201,7 @@ def render_frames(clips: list, size: tuple = (384, 288), closeup_m: float = 0.45
     w, h = int(size[0]), int(size[1])
     pl = pv.Plotter(off_screen=True, shape=(len(clips), 2), window_size=(2 * w, h * len(clips)), border=False,
                     lighting="light_kit")
+    pl.render_window.SetMultiSamples(MULTI_SAMPLES)
     try:
         rows = [_Row(pv, pl, r, c, closeup_m) for r, c in enumerate(clips)]
         T = max(c.n_frames for c in clips)
@@ -208,7 +211,7 @@ def render_frames(clips: list, size: tuple = (384, 288), closeup_m: float = 0.45
         for i in range(T):
             for r in rows:
                 r.update(pl, i)
-            pl.render()
+            pl.render()          # screenshot() alone returns the last rendered image
             yield np.asarray(pl.screenshot(return_img=True))[..., :3].copy()
     finally:
         pl.close()
@@ -282,8 +285,13 @@ def write_png(frame: np.ndarray, path: Path) -> Path:
     return path
 
 
-def still_frame(clip: MeshClip) -> int:
-    """The frame shown as the clip's still: the one with the most contact vertices (the grasp),
-    else the middle frame."""
-    n = clip.contact.sum(1)
-    return int(np.argmax(n)) if n.max() > 0 else clip.n_frames // 2
+def still_frame(*clips: MeshClip) -> int:
+    """The frame shown as the still of a video of these rows: the one with the most contact
+    vertices over all rows (the grasp), else the middle of the first row."""
+    T = max(c.n_frames for c in clips)
+    n = np.zeros(T)
+    for c in clips:
+        k = c.contact.sum(1)
+        n[:len(k)] += k
+        n[len(k):] += k[-1]          # a shorter row holds its last frame
+    return int(np.argmax(n)) if n.max() > 0 else clips[0].n_frames // 2

@@ -77,7 +77,7 @@ def render_motion(assets: Assets, motions: list, stem: Path, source: str, write_
     n = render.write_mp4(frames, stem.with_suffix(".mp4"), cfg.sim.policy_hz, r.mp4_crf)
     render.write_gif(frames, stem.with_suffix(".gif"), cfg.sim.policy_hz, r.gif_stride, r.gif_scale,
                      (r.view_height, r.view_width), r.gif_colors)   # the first row's hand-and-object view
-    still = render.still_frame(clips[0])
+    still = render.still_frame(*clips)
     render.write_png(frames[still], stem.with_suffix(".png"))
     entry = {"clip": motions[0].name, "object": motions[0].object_name, "rows": [m.kind for m in motions],
              "frames": n, "frames_per_row": [c.n_frames for c in clips], "fps": cfg.sim.policy_hz,
