@@ -28,6 +28,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 
+def _cpu() -> float:
+    """CPU seconds of this process (all threads) and its finished children (ffmpeg)."""
+    import resource
+
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
+
+
 class Timer:
     def __init__(self):
         self.rows = {}
@@ -37,11 +45,11 @@ class Timer:
 
         class _T:
             def __enter__(self):
-                self.w, self.c = time.perf_counter(), time.process_time()
+                self.w, self.c = time.perf_counter(), _cpu()
 
             def __exit__(self, *a):
                 timer.rows[name] = {"wall_s": round(time.perf_counter() - self.w, 3),
-                                    "cpu_s": round(time.process_time() - self.c, 3)}
+                                    "cpu_s": round(_cpu() - self.c, 3)}
         return _T()
 
 
@@ -142,7 +150,8 @@ def main(argv=None) -> int:
         with tm("mp4"):
             n = render.write_mp4(frames, tmp / "c.mp4", fps, cfg.render.mp4_crf)
         with tm("gif"):
-            render.write_gif(frames, tmp / "c.gif", fps, cfg.render.gif_stride, cfg.render.gif_scale)
+            render.write_gif(frames, tmp / "c.gif", fps, cfg.render.gif_stride, cfg.render.gif_scale,
+                             (size[1], size[0]), cfg.render.gif_colors)
         with tm("png"):
             render.write_png(frames[render.still_frame(clip)], tmp / "c.png")
         with tm("npz export"):
