@@ -108,8 +108,9 @@ def _rollout_arrays(clips, joints, recs, scored, params=None) -> dict:
     """One npz for the report: per clip (padded to the longest) SMPL-X joints, object and table
     poses, simulated body positions, right-hand-body/object contact forces (``hand_object_force``,
     rows ``hand_body_names``; ``body_pos`` rows ``body_names``), targets, frame counts, success, and the scored (smoothed) SMPL-X
-    parameters ``smplx_<name>`` (neutral body, betas 0, ``use_pca=False``, smplx's default
-    ``flat_hand_mean=False``) that the render_rollouts stage exports and renders."""
+    parameters ``smplx_<name>`` (neutral body, betas 0, ``use_pca=False``, hands absolute as
+    ``humanoid.mapping`` writes them, i.e. smplx's ``flat_hand_mean=True``) that the
+    render_rollouts stage exports and renders."""
     import numpy as np
 
     n = len(clips)

@@ -8,7 +8,10 @@ the paper's numbers (``eval.paper_reported``), the training-curve PNGs the train
 test clips (``results/<p>/preprocessed``), labelled as such. Writes ``reports/<p>/report.md``
 (tables as Markdown, the same numbers as ``paper_tables/<p>/``; relative links),
 ``reports/<p>/figures/eval/{per_object,metrics_vs_paper}.png`` and
-``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``).
+``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``),
+and a clip-by-clip section: each rollout's scores (``per_clip.json``) beside the still of its
+rendered video, with links to the MP4/GIF and the exports (``reports/<p>/renders/<split>/``,
+written by the render_rollouts stage).
 """
 import json
 import sys
