@@ -945,6 +945,8 @@ stages:
     - reports/smoke/figures/train_hoi_stage2_full.png
     - reports/smoke/priors/metrics.json
     - reports/smoke/priors/skill.png
+    - reports/smoke/renders/goal_test
+    - reports/smoke/renders/s10_test
     params:
     - configs/base.yaml:
       - eval
@@ -960,3 +962,57 @@ stages:
         cache: false
     - reports/smoke/figures/eval/metrics_vs_paper.png:
         cache: false
+  render_rollouts__goal_test:
+    cmd: python stages/render_rollouts.py --profile smoke --split goal_test
+    deps:
+    - stages/render_rollouts.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/bodymodel
+    - src/fullbody_grasp/eval/hand.py
+    - src/fullbody_grasp/eval/sequence.py
+    - src/fullbody_grasp/eval/ground_truth.py
+    - results/smoke/eval/full/goal_test/rollouts.npz
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - render
+      - eval
+      - sim
+    outs:
+    - reports/smoke/renders/goal_test:
+        cache: false
+    - results/smoke/exports/full/goal_test:
+        cache: true
+  render_rollouts__s10_test:
+    cmd: python stages/render_rollouts.py --profile smoke --split s10_test
+    deps:
+    - stages/render_rollouts.py
+    - configs/base.yaml
+    - configs/profiles/smoke.yaml
+    - src/fullbody_grasp/config
+    - src/fullbody_grasp/report
+    - src/fullbody_grasp/bodymodel
+    - src/fullbody_grasp/eval/hand.py
+    - src/fullbody_grasp/eval/sequence.py
+    - src/fullbody_grasp/eval/ground_truth.py
+    - results/smoke/eval/full/s10_test/rollouts.npz
+    - results/smoke/body_model
+    - results/smoke/preprocessed
+    - results/smoke/dataset
+    - results/smoke/objects
+    params:
+    - configs/base.yaml:
+      - render
+      - eval
+      - sim
+    outs:
+    - reports/smoke/renders/s10_test:
+        cache: false
+    - results/smoke/exports/full/s10_test:
+        cache: true

@@ -8,7 +8,10 @@ the paper's numbers (``eval.paper_reported``), the training-curve PNGs the train
 test clips (``results/<p>/preprocessed``), labelled as such. Writes ``reports/<p>/report.md``
 (tables as Markdown, the same numbers as ``paper_tables/<p>/``; relative links),
 ``reports/<p>/figures/eval/{per_object,metrics_vs_paper}.png`` and
-``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``).
+``reports/<p>/videos/<split>.gif`` (a few clips, a few seconds, under ``report.video_max_bytes``),
+and a clip-by-clip section: each rollout's scores (``per_clip.json``) beside the still of its
+rendered video, with links to the MP4/GIF and the exports (``reports/<p>/renders/<split>/``,
+written by the render_rollouts stage).
 """
 import json
 import sys
@@ -129,6 +132,14 @@ def prior_skill_section(rep: Path) -> str:
     return "\n".join(out)
 
 
+def add_clip_gallery(text: str, rep: Path, root: Path) -> str:
+    """The report with its clip-by-clip section (render_rollouts' stills beside each rollout's scores)."""
+    from fullbody_grasp.report.gallery import gallery_section
+
+    section = gallery_section(rep, root / "eval", SPLITS, REPO_ROOT, VIDEO_VARIANT)
+    return text.rstrip() + "\n\n" + section if section else text
+
+
 def main(argv=None) -> None:
     import torch
 
@@ -171,6 +182,7 @@ def main(argv=None) -> None:
                  "(a learned model not available offline; SPEC decision 5).")
     text = render_report(ms, paper, rep, source, training, evaluation, videos, notes)
     text = text.rstrip() + "\n\n" + prior_skill_section(rep).rstrip() + "\n"
+    text = add_clip_gallery(text, rep, root)
     rep.mkdir(parents=True, exist_ok=True)
     tmp = rep / ".report.md.tmp"
     tmp.write_text(text)

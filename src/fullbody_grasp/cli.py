@@ -7,6 +7,7 @@
     fbg align [--profile P]    after snakemake or dvc repro (--pulled: after dvc pull): make both see the same outputs
     fbg push [--profile P]     align, then dvc push the profile's finished outputs to the DVC remote
     fbg pull [--profile P] [--models]   dvc pull what the committed dvc.lock names, then align
+    fbg show CLIP [--out DIR]  render (MP4/GIF/PNG) and export (SMPL-X .npz, rerun .rrd) one clip
 """
 from __future__ import annotations
 
@@ -50,6 +51,23 @@ def main(argv=None) -> int:
     pl.add_argument("--remote", default=None, help="a DVC remote name (`dvc remote list`); default: the default remote")
     pl.add_argument("--models", action="store_true",
                     help="only the trained priors and policies and what they were trained from, not the evaluation")
+    w = sub.add_parser("show", formatter_class=argparse.RawDescriptionHelpFormatter,
+                       help="render and export one rollout or test clip (MP4, GIF, PNG, SMPL-X .npz, rerun .rrd)",
+                       description="Render one clip headless (policy rollout of --variant above its ground truth, or "
+                                   "the ground truth alone) and export it: <out>/<clip>.mp4/.gif/.png, .npz (SMPL-X "
+                                   "parameters, docs/data_format.md) and .rrd (rerun recording).",
+                       epilog="examples:\n  fbg show --list\n  fbg show 's1/apple_lift_1@133' --out /tmp/show --open\n"
+                              "  fbg show 's1/apple_lift_1@133' --ground-truth")
+    w.add_argument("clip", nargs="?", help="clip name as in per_clip.json / `fbg show --list` (e.g. s1/apple_lift_1@133)")
+    w.add_argument("--list", action="store_true", help="list the test clips and whether a rollout exists, then exit")
+    w.add_argument("--profile", default="smoke", help=f"one of {available('profiles')}")
+    w.add_argument("--variant", default="full", help=f"whose rollouts (one of {available('ablations')})")
+    w.add_argument("--split", default=None, choices=["goal_test", "s10_test"], help="where to look (default: both)")
+    w.add_argument("--ground-truth", action="store_true", help="the ground-truth clip alone, even if a rollout exists")
+    w.add_argument("--out", default=None, help="output folder (default results/<profile>/show)")
+    w.add_argument("--open", action="store_true", help="open the .rrd in the rerun viewer (needs a display)")
+    w.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="config override, e.g. render.view_width=640")
     args = p.parse_args(argv)
 
     if args.cmd == "stages":
@@ -83,6 +101,8 @@ def main(argv=None) -> int:
             return 1 if stale else 0
         print(f"wrote {dvcgen.write_dvc_yaml(path, args.profile)}")
         return 0
+    if args.cmd == "show":
+        return _show(args)
     if args.cmd in ("align", "push", "pull"):
         import subprocess
 
@@ -106,6 +126,46 @@ def main(argv=None) -> int:
         print(f"fbg {args.cmd}: {len(done)} stages of profile '{args.profile}'")
         return 0
     return 2
+
+
+def _show(args) -> int:
+    from pathlib import Path
+
+    from .config import ConfigError, load_config
+    from .config.loader import REPO_ROOT
+    from .pipeline.stage import results_dir
+
+    try:
+        cfg = load_config(args.profile, args.variant, args.overrides)
+    except ConfigError as e:
+        print(f"config error: {e}", file=sys.stderr)
+        return 2
+    import torch
+
+    from .report import show
+
+    torch.set_num_threads(1)
+    root = results_dir(cfg)
+    if not (root / "preprocessed").is_dir():
+        print(f"{root / 'preprocessed'}: no test clips yet; run `snakemake results/{cfg.profile}/preprocessed` "
+              f"(or `make run`) first", file=sys.stderr)
+        return 2
+    if args.list:
+        print("\n".join(show.list_clips(cfg, root, args.variant)))
+        return 0
+    if not args.clip:
+        print("fbg show: name a clip (see `fbg show --list`)", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else REPO_ROOT / "results" / cfg.profile / "show"
+    try:
+        entry = show.show(cfg, root, args.clip, out, args.variant, args.split, args.ground_truth, args.open)
+    except (KeyError, FileNotFoundError) as e:
+        print(f"fbg show: {e.args[0] if e.args else e}", file=sys.stderr)
+        return 2
+    print(f"{args.clip} ({entry['split']}; {' + '.join(entry['rows'])}; {entry['frames']} frames at {entry['fps']} fps):")
+    for pth in entry["paths"]:
+        print(f"  {pth}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -411,6 +411,20 @@ class PriorEvalConfig:
 
 
 @dataclass
+class RenderConfig:
+    clips: int = scale(0, "rollouts per test split rendered and exported by render_rollouts (0 = all evaluated)")
+    view_width: int = const(384, "pixels per view (two views a row: hand-and-object, hand close-up)")
+    view_height: int = const(288, "pixels per view")
+    closeup_m: float = const(0.45, "distance of the close-up camera from the hand centroid (m)")
+    mp4_crf: int = const(28, "H.264 constant rate factor of the MP4s (higher: smaller files)")
+    gif_stride: int = const(3, "policy frames per GIF frame")
+    gif_scale: float = const(0.6, "GIF size relative to one view (the GIF shows the rollout's hand-and-object view)")
+    gif_colors: int = const(48, "GIF palette size (one palette for all frames)")
+    max_bytes: int = const(3_000_000, "largest total size of one split's renders (MP4 + GIF + PNG) the stage accepts")
+    force_scale_m_per_n: float = const(0.01, "arrow length per newton of contact force in the rerun recordings")
+
+
+@dataclass
 class Config:
     profile: str = scale("smoke", "name of the scale profile")
     run: RunConfig = field(default_factory=RunConfig)
@@ -429,3 +443,4 @@ class Config:
     report: ReportConfig = field(default_factory=ReportConfig)
     prior_eval: PriorEvalConfig = field(default_factory=PriorEvalConfig)
     variant: VariantConfig = field(default_factory=VariantConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
