@@ -40,11 +40,11 @@ data:
     walk_speed: 0.9               # m/s
     turn_seconds: 0.5
     hip_amplitude: 0.35           # rad
-    knee_amplitude: 0.6           # rad
+    foot_lift_m: 0.05             # m, swing foot lift (foot-space gait with stance phases, issue 18)
     arm_swing: 0.25               # rad
     arm_down_angle: 1.3           # rad from the T-pose
     elbow_rest: 0.25              # rad
-    bob_amplitude: 0.02           # m
+    bob_amplitude: 0.02           # m, walking hip height below the straight leg at the longest step
     pelvis_drop: 0.0              # m (the bob lowers the pelvis from its standing height)
     reach_seconds: 1.0
     close_seconds: 0.4

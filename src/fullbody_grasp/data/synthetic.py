@@ -4,10 +4,13 @@ Per sequence (world z up, floor z = 0, table top at ``table_height``, person wal
 
 1. **Walk**: the pelvis follows a quadratic Bezier path from a start 1-2 m from the final
    standing point, with a minimum-jerk speed profile; heading = path tangent, blended into the
-   final heading. Gait: hip flexion ``+-A_hip sin(2 pi phase)``, knee flexion on the swing half,
-   opposite arm swing, pelvis bob ``A_bob cos(4 pi phase)``; phase advances with distance over
-   the stride (2 steps of ``2 L_leg sin A_hip``), amplitudes scale with speed, so the gait fades
-   as the person stops. Feet are not IK-planted (a kinematic stand-in: expect some foot skate).
+   final heading. Gait in foot space, with stance phases: each ankle moves back under the hip at
+   the pelvis speed for half a cycle (stance, on the floor) and swings forward, lifted
+   ``foot_lift_m``, for the other half; hip and knee from a sagittal two-link IK, the ankle keeps
+   the sole level; opposite arm swing. The phase advances one step (``2 L_leg sin A_hip``) per half
+   cycle of pelvis travel; amplitudes scale with speed, so the gait fades as the person stops.
+   Feet are planted (``plant_feet``): the root is moved so that the lowest
+   foot vertex (the stance contact) does not slide and stands on the floor.
 2. **Reach**: IK keyframes (pre-grasp 8 cm off the object, then the grasp) for spine, right
    collar, shoulder, elbow and wrist (gradient IK on the exact SMPL-X joint chain), slerped.
    Grasp: a side grasp (palm facing the object, thumb up) for objects taller than
@@ -45,7 +48,7 @@ from .objects import object_mesh, object_sdf, surface_points, table_mesh
 log = get_logger("data.synthetic")
 
 # SMPL-X joint ids (NOTES.md "SMPL-X model file")
-PELVIS, L_HIP, R_HIP, SPINE1, L_KNEE, R_KNEE, SPINE2, SPINE3 = 0, 1, 2, 3, 4, 5, 6, 9
+PELVIS, L_HIP, R_HIP, SPINE1, L_KNEE, R_KNEE, SPINE2, L_ANKLE, R_ANKLE, SPINE3 = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 R_COLLAR, L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW, R_WRIST = 14, 16, 17, 18, 19, 21
 R_FINGERS = {"index": (40, 41, 42), "middle": (43, 44, 45), "pinky": (46, 47, 48),
              "ring": (49, 50, 51), "thumb": (52, 53, 54)}
@@ -162,27 +165,75 @@ def _walk(sc, scene: Scene, subj: Subject, T: int, fps: float, t_stop: float):
     tangent[speed < 1e-3] = scene.heading
     blend = K.smoothstep((t - (t_stop - sc.turn_seconds)) / sc.turn_seconds)
     heading = (1 - blend) * tangent + blend * (scene.heading + np.round((tangent[-1] - scene.heading) / (2 * np.pi)) * 2 * np.pi)
-    leg = subj.J[L_HIP, 1] - subj.vtemp[:, 1].min()
-    step = 2 * leg * np.sin(sc.hip_amplitude)
-    phase = np.cumsum(speed) / fps / (2 * step)
     g = np.clip(speed / max(speed.max(), 1e-6), 0, 1)
-    s = np.sin(2 * np.pi * phase)
     pose = np.zeros((T, 21, 3))
-    hip = sc.hip_amplitude * g * s
-    pose[:, L_HIP - 1] = np.stack([-hip, 0 * hip, 0 * hip], 1)          # Rx(-a): leg forward
-    pose[:, R_HIP - 1] = np.stack([hip, 0 * hip, 0 * hip], 1)
-    pose[:, L_KNEE - 1, 0] = sc.knee_amplitude * g * np.maximum(0, s)
-    pose[:, R_KNEE - 1, 0] = sc.knee_amplitude * g * np.maximum(0, -s)
+    Lt = float(np.linalg.norm(subj.J[L_KNEE] - subj.J[L_HIP]))
+    Ls = float(np.linalg.norm(subj.J[L_ANKLE] - subj.J[L_KNEE]))
+    # foot-space gait: step length 2 (Lt + Ls) sin A (scaled with the speed, floored so the gait
+    # ends in a few steps), the phase advancing one step per half cycle of pelvis travel
+    stride = 2 * (Lt + Ls) * np.sin(sc.hip_amplitude) * np.maximum(g, 0.15)
+    phase = np.cumsum(speed / (2 * stride)) / fps
+    H = (Lt + Ls) * np.cos(sc.hip_amplitude) - sc.bob_amplitude * g       # hip above the ankle
+    for leg, (hip_j, knee_j, ankle_j) in enumerate(((L_HIP, L_KNEE, L_ANKLE), (R_HIP, R_KNEE, R_ANKLE))):
+        psi = np.mod(phase + 0.5 * leg, 1.0)
+        stance = psi < 0.5
+        p = np.where(stance, psi / 0.5, (psi - 0.5) / 0.5)
+        half = 0.5 * stride
+        x = np.where(stance, half * (1 - 2 * p), -half * np.cos(np.pi * p))    # ankle ahead of the hip
+        z = np.where(stance, 0.0, sc.foot_lift_m * g * np.sin(np.pi * p))       # swing foot lifted
+        a, k = _leg_ik(x, H - z, Lt, Ls)
+        pose[:, hip_j - 1, 0] = -a            # Rx(-a): thigh forward
+        pose[:, knee_j - 1, 0] = k            # Rx(+k): knee flexed
+        pose[:, ankle_j - 1, 0] = a - k       # sole level
+    s = np.sin(2 * np.pi * phase)
     down = sc.arm_down_angle
     for j, side, swing in ((L_SHOULDER, -1, sc.arm_swing * g * s), (R_SHOULDER, 1, -sc.arm_swing * g * s)):
         Rs = K.rot("x", swing) @ K.rot("z", side * down)
         pose[:, j - 1] = _rotvec(Rs)
     pose[:, L_ELBOW - 1, 1] = -sc.elbow_rest
     pose[:, R_ELBOW - 1, 1] = sc.elbow_rest
-    pelvis_h = subj.J[PELVIS, 1] - subj.vtemp[:, 1].min() - sc.pelvis_drop
-    z = pelvis_h - sc.bob_amplitude * g * 0.5 * (1 - np.cos(4 * np.pi * phase))   # highest at mid-stance
-    pelvis = np.concatenate([xy, z[:, None]], 1)
+    z = subj.J[PELVIS, 1] - subj.vtemp[:, 1].min() - sc.pelvis_drop     # replaced by plant_feet's floor contact
+    pelvis = np.concatenate([xy, np.full((T, 1), z)], 1)
     return pelvis, heading, pose.reshape(T, 63)
+
+
+def _leg_ik(x, h, Lt: float, Ls: float):
+    """Sagittal two-link leg: thigh angle a (forward) and knee flexion k >= 0 that put the ankle
+    ``x`` ahead of and ``h`` below the hip (thigh Lt, shank Ls; out of reach: the straight leg)."""
+    d = np.clip(np.hypot(x, h), 1e-6, Lt + Ls - 1e-6)
+    k = np.pi - np.arccos(np.clip((Lt ** 2 + Ls ** 2 - d ** 2) / (2 * Lt * Ls), -1, 1))
+    a = np.arctan2(x, h) + np.arccos(np.clip((Lt ** 2 + d ** 2 - Ls ** 2) / (2 * Lt * d), -1, 1))
+    return a, k
+
+
+FOOT_JOINTS = (7, 8, 10, 11)      # SMPL-X left/right ankle, left/right foot
+
+
+def plant_feet(buf, subj: Subject, global_orient: np.ndarray, body_pose: np.ndarray, transl: np.ndarray) -> np.ndarray:
+    """Root translation (T, 3) under which the walk does not skate: the body's lowest foot vertex
+    (the contact point the FS metric follows, ``eval.metrics.foot_skating``) stays where it is from
+    each frame to the next, and stands on the floor (z = 0).
+
+    The pose is unchanged, only the root moves: a pure translation moves every vertex alike, so
+    cancelling the contact vertex's horizontal step exactly (``c[i+1] = c[i] - step_i``) leaves it
+    at rest in the world while the legs swing (stance), and the body advances by what the stance
+    leg sweeps. The gait of ``_walk`` sweeps one step per half cycle, so the planted path stays
+    close to the planned one; the remaining offset is removed by one constant shift that puts the
+    final frame (the standing point the reach was planned for) where the plan put it."""
+    owner = buf["weights"].numpy().argmax(1)
+    ids = np.where(np.isin(owner, FOOT_JOINTS))[0]
+    T = len(transl)
+    fp = np.zeros((T, 165))
+    fp[:, :3], fp[:, 3:66] = global_orient, body_pose
+    v = K.smplx_vertices_subset(buf, subj.vtemp, fp, ids) + transl[:, None]
+    j = v[:, :, 2].argmin(1)
+    t = np.arange(T - 1)
+    step = v[t + 1, j[:-1], :2] - v[t, j[:-1], :2]
+    c = np.zeros((T, 3))
+    c[1:, :2] = -np.cumsum(step, axis=0)
+    c[:, :2] -= c[-1, :2]
+    c[:, 2] = -v[np.arange(T), j, 2]
+    return transl + c
 
 
 def _rotvec(R):
@@ -304,7 +355,7 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
     times = np.arange(T) / fps
     root_R = np.stack([_root_R(h) for h in heading])
     go = _rotvec(root_R)
-    transl = pelvis - subj.J[PELVIS]
+    transl = plant_feet(buf, subj, go, body_pose, pelvis - subj.J[PELVIS])
 
     # object pose on the table
     Ro = K.rot("z", scene.obj_yaw)
