@@ -24,6 +24,7 @@ data:
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
     workers: 1                    # scale; processes generating sequences (output independent of it)
+    grasp_check_attempts: 4       # each candidate's grasp held in the simulator (eval.hold protocol) before it is kept; redrawn up to 4 times, then dropped (issue 18; 0 = no check)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
     betas_std: 1.0                # subject betas ~ N(0, 1), the SMPL-X shape prior
     object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
@@ -57,14 +58,14 @@ data:
     top_grasp_below_m: 0.065      # lower objects: top grasp
     side_grasp_azimuth: 0.35      # rad
     grasp_height_fraction: 0.1
-    palm_gap_m: 0.003
+    palm_gap_m: 0.0               # palm on the surface (issue 18: a backed-off palm cannot hold)
     pregrasp_offset_m: 0.08
     pregrasp_lift_m: 0.05
     finger_flex: [1.0, 1.2, 0.9]  # rad, segments 1-3
     thumb_flex: [0.5, 0.6, 0.6]   # rad
     closure_steps: 24
     closure_bisections: 4
-    touch_m: 0.002                # finger stops within 2 mm of the surface
+    touch_m: -0.0005              # a finger stops 0.5 mm into the surface: in contact, no gap (issue 18)
     contact_m: 0.005              # contact labels within 5 mm (supp. Metric details)
     ik_iterations: 150
     ik_lr: 0.05
@@ -156,7 +157,7 @@ humanoid:
     ring: [[-15, 15], [-10, 10], [-110, 10]]
     thumb: [[-90, 90], [-90, 90], [-90, 90]]
   limit_stat: minmax       # the data's min/max hinge angles (+ margin); 'percentile' uses pose_stats' 1/99 %
-  pd_gain_mode: natural_frequency   # k_p, k_d not given (SPEC d.3): kp = I w^2, kd = 2 zeta I w (humanoid/gains.py)
+  pd_gain_mode: fixed   # k_p, k_d not given (SPEC d.3): ProtoMotions-like per-group kp_body/kd_body/kp_hand/kd_hand (issue 18: the natural-frequency gains, kp = I w^2, let the wrist sag 8-28 cm in 0.5 s and the fingers exert ~0.6 N m/rad; grasp-physics owns the final gains)
   pd_omega_body: 25.0      # rad/s; hips get ~900 N m/rad (ProtoMotions legs: 800, NOTES.md); chosen
   pd_omega_hand: 25.0      # rad/s, fingers (chosen)
   pd_zeta: 1.0             # critical damping (chosen)
@@ -335,6 +336,8 @@ eval:                      # supp. Metric details
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
   hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
+  hold_close_offset_rad: 0.15   # the held grip: finger PD targets closed 0.15 rad beyond the pose (a pose in contact has no PD force otherwise; chosen, docs/decisions.md "Ground-truth hold")
+  hold_grasp_frame: reference   # approaching success holds the clip's best hand reference frame (the grasping pose, supp. Metric details), not the first-contact frame; 'boundary' = first contact (chosen, docs/decisions.md)
 
 report:                    # reports/<p>/report.md (presentation only: no effect on any number)
   video_clips: 3           # scale; rollouts per test split in reports/<p>/videos/<split>.gif

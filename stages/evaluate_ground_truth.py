@@ -4,7 +4,8 @@
 Reads ``results/<p>/body_model/`` (SMPL-X), ``results/<p>/preprocessed/`` (test clips) and
 ``results/<p>/dataset/`` (object meshes); writes ``results/<p>/eval/ground_truth/<split>/`` with
 ``metrics.json`` (layout: ``fullbody_grasp.eval.results``), ``per_clip.json`` and
-``provenance.json``. Success: each phase's last frame held with PD for 0.5 s in the simulator
+``provenance.json``. Success: the grasp frame (approaching) and the last frame (manipulation)
+held with PD for 0.5 s in the simulator (``eval.hold``, docs/decisions.md "Ground-truth hold")
 without a table (needs ``results/<p>/{humanoid,objects}``; ``--no-success`` skips it); TTR does
 not apply to the ground truth.
 """
@@ -57,12 +58,14 @@ def main(argv=None) -> None:
             meshes[c.object_name] = load_object_mesh(root / "dataset", c.object_name)
         seqs.append(ground_truth_sequence(c, model, hand, *meshes[c.object_name], cfg.sim.policy_hz))
     _, _, scored = summarise(seqs, cfg.eval, progress=lambda xs: progress(xs, desc=f"GT {args.split}"))
-    protocol = "phase's last frame held with PD for %.1f s in the simulator, no table" % cfg.eval.success_hold_seconds
+    protocol = ("grasp frame (%s) / last frame held with PD for %.1f s in the simulator, no table, root free, "
+                "finger targets closed %.2f rad" % (cfg.eval.hold_grasp_frame, cfg.eval.success_hold_seconds,
+                                                    cfg.eval.hold_close_offset_rad))
     if args.no_success:
         protocol = "not computed (--no-success)"
     else:   # success: the simulator holds each phase's last frame (supp. Metric details)
         items = [(k, ph, it) for k, (c, sc) in enumerate(zip(clips, scored))
-                 for ph, it in hold_items(at_policy_rate(c, cfg.sim.policy_hz), sc)]
+                 for ph, it in hold_items(at_policy_rate(c, cfg.sim.policy_hz), sc, cfg.eval.hold_grasp_frame)]
         ok = kinematic_success(cfg, root / "humanoid", root / "objects", [it for _, _, it in items], cfg.run.device)
         for (k, ph, _), s in zip(items, ok):
             scored[k][ph]["success"] = s

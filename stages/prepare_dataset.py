@@ -52,13 +52,20 @@ def main(argv=None) -> None:
             entries = index_grab(root, progress)
             copy_object_meshes(root, tmp)
             grab_root, subject_model, model_file = str(root), "gendered", None
+            check = {"checked": False}
         else:
             from fullbody_grasp.bodymodel.model import resolve_model_dir
             from fullbody_grasp.data.synthetic import generate_dataset
 
             model_file, model_source = resolve_model_dir(cfg, results_dir(cfg) / "body_model")
+            check = {}
             rows = generate_dataset(model_file, d.synthetic, cfg.run.seed, cfg.sim.table_height,
-                                    float(d.framerate), tmp, progress)
+                                    float(d.framerate), tmp, progress, check_cfg=cfg,
+                                    work_dir=results_dir(cfg) / ".cache" / "grasp_check", report=check,
+                                    cache_dir=results_dir(cfg) / ".cache" / "coacd")
+            if check.get("checked"):
+                log.info("grasp check: %d of %d candidates held (acceptance %.2f); %d of %d planned sequences kept",
+                         check["kept"], check["candidates"], check["acceptance_rate"], check["kept"], check["planned"])
             entries = []
             for r in rows:       # re-read every file: what we index is what the GRAB reader sees
                 seq = read_sequence(r["path"], tmp)
@@ -69,10 +76,10 @@ def main(argv=None) -> None:
         manifest = {"format": "grab", "data_source": source, "grab_root": grab_root,
                     "subject_model": subject_model, "framerate": d.framerate,
                     "goal_test_objects": list(d.goal_test_objects), "imos_test_subject": d.imos_test_subject,
-                    "split_counts": counts, "sequences": entries}
+                    "split_counts": counts, "grasp_check": check, "sequences": entries}
         write_json(tmp / MANIFEST, manifest)
         write_json(tmp / "provenance.json", provenance(
-            cfg, NAME, source, n_sequences=len(entries), split_counts=counts,
+            cfg, NAME, source, n_sequences=len(entries), split_counts=counts, grasp_check=check,
             grab_root=grab_root if source == "grab" else None,
             body_model=str(model_file) if model_file else None, seconds=round(time.time() - t0, 1)))
     log.info("%d %s sequences (%s) indexed in %s", len(entries), source,

@@ -42,6 +42,7 @@ class SyntheticDataConfig:
     max_objects_per_subject: int = scale(0, "0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const(6.0, "length of a generated sequence")
     workers: int = scale(1, "processes generating sequences (files do not depend on it)")
+    grasp_check_attempts: int = const(4, "candidates per planned sequence checked in the simulator before it is dropped (0: no check)")
     intents: list = const(["lift", "pass", "offhand", "use"], "GRAB motion intents drawn per sequence")
     betas_std: float = const(1.0, "synthetic subject betas ~ N(0, std)")
     object_pitch_m: float = const(0.002, "SDF grid pitch for the procedural object meshes")
@@ -77,14 +78,14 @@ class SyntheticDataConfig:
     top_grasp_below_m: float = const(0.065, "objects lower than this get a top grasp, others a side grasp")
     side_grasp_azimuth: float = const(0.35, "side grasp palm turned from sideways towards forward (rad)")
     grasp_height_fraction: float = const(0.1, "side grasp height above the object centre, x half height")
-    palm_gap_m: float = const(0.003, "palm surface to object surface at the grasp (m)")
+    palm_gap_m: float = const(0.0, "palm surface to object surface at the grasp (m)")
     pregrasp_offset_m: float = const(0.08, "pre-grasp wrist back along the approach (m)")
     pregrasp_lift_m: float = const(0.05, "pre-grasp wrist raised (m)")
     finger_flex: list = const([1.0, 1.2, 0.9], "max flexion of finger segments 1-3 (rad)")
     thumb_flex: list = const([0.5, 0.6, 0.6], "max flexion of thumb segments 1-3 (rad)")
     closure_steps: int = const(24, "finger closure search steps (SMPL-X forward passes)")
     closure_bisections: int = const(4, "bisection refinements of the closure")
-    touch_m: float = const(0.002, "a finger stops when a vertex is this close to the surface (m)")
+    touch_m: float = const(-0.0005, "a finger stops when a vertex is this close to the surface (m; < 0: that deep inside)")
     contact_m: float = const(0.005, "contact label distance (5 mm, GRAB/supp. Metric details)")
     ik_iterations: int = const(150, "Adam steps of the arm IK")
     ik_lr: float = const(0.05, "Adam step of the arm IK")
@@ -348,6 +349,8 @@ class EvalConfig:
     paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
     geometry_backend: str = scale("warp", "inside tests/distances: 'warp' (BVH, fast) or 'numpy' (reference)")
     hold_table_xy_m: list = const([50.0, 0.0], "kinematic success test: the table moved this far away ('without a table')")
+    hold_close_offset_rad: float = const(0.15, "kinematic success test: finger PD targets closed this far beyond the pose (docs/decisions.md)")
+    hold_grasp_frame: str = const("reference", "kinematic success test, approaching: 'reference' (the clip's best hand reference) or 'boundary' (first contact)")
 
 
 @dataclass

@@ -333,9 +333,10 @@ def _close_fingers(buf, sc, subj: Subject, fullpose: np.ndarray, transl: np.ndar
 
 
 def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: int, sc, seed: int,
-                      table_height: float, fps: float) -> GrabSequence:
-    """One approach-grasp-lift-move sequence of ``subj`` with ``obj_name`` (see module doc)."""
-    rng = _rng(seed, "seq", subj.name, obj_name, intent, k)
+                      table_height: float, fps: float, attempt: int = 0) -> GrabSequence:
+    """One approach-grasp-lift-move sequence of ``subj`` with ``obj_name`` (see module doc);
+    ``attempt`` > 0 draws another scene for a candidate whose grasp failed the simulator check."""
+    rng = _rng(seed, "seq", subj.name, obj_name, intent, k, *(("attempt", attempt) if attempt else ()))
     T = int(round(sc.seq_seconds * fps))
     mesh = object_mesh(obj_name, sc.object_pitch_m, sc.object_max_faces)
     ov = np.asarray(mesh.vertices, np.float64)
@@ -507,8 +508,10 @@ def synthetic_plan(sc, seed: int) -> list[tuple]:
 _SUBJECTS: dict = {}
 
 
-def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item) -> dict:
-    """Generate and write one planned sequence (also the process-pool worker)."""
+def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item, attempt: int = 0) -> dict:
+    """Generate and write one planned sequence (also the process-pool worker). The row carries
+    what the simulator check needs (``grasp_check.GraspChecker.check``): the subject template,
+    the object mesh and the grasp frame (end of closure) and last frame as hold items."""
     from .grab import write_sequence
 
     torch.set_num_threads(1)
@@ -517,26 +520,88 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
     key = (str(model_file), s, seed)
     if key not in _SUBJECTS:
         _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
-    seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps)
+    seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps, attempt)
     path = write_sequence(seq, out_root, model_path=model_file)
+    hold = []
+    for f in (seq.extras["grasp_frame"], seq.n_frames - 1):
+        params = {"transl": seq.transl[f], "global_orient": seq.global_orient[f], "body_pose": seq.body_pose[f],
+                  "right_hand_pose": seq.right_hand_pose[f]}
+        hold.append((o, params, seq.object_transl[f], seq.object_global_orient[f]))
     return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
-            "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"]}
+            "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"], "attempt": attempt,
+            "vtemp": seq.vtemp, "object_mesh": (seq.object_vertices, seq.object_faces), "hold": hold}
 
 
-def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None) -> list:
+def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic sequences") -> list:
+    if workers <= 1 or len(jobs) <= 1:
+        return [job(*a) for a in (progress(jobs, desc=desc) if progress else jobs)]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        it = pool.map(job, *zip(*jobs))
+        return list(progress(it, total=len(jobs), desc=desc) if progress else it)
+
+
+def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,
+                     check_cfg=None, work_dir=None, report: dict | None = None, cache_dir=None) -> list:
     """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
-    one summary dict per sequence, in plan order. ``sc.workers`` > 1 spreads the sequences over
-    processes (each sequence is seeded by its own keys, so the files do not depend on it).
-    ``progress`` wraps the iterable (tqdm) if given."""
+    one summary dict per kept sequence, in plan order. ``sc.workers`` > 1 spreads the sequences
+    over processes (each sequence is seeded by its own keys, so the files do not depend on it).
+    ``progress`` wraps the iterable (tqdm) if given.
+
+    With ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every candidate's
+    grasp is checked in the simulator (``grasp_check``; work files under ``work_dir``, CoACD hulls
+    cached in ``cache_dir``) before it
+    is kept; a failed candidate is deleted and redrawn (``attempt`` 1, 2, ...) up to that many
+    times, then dropped. Each row's ``grasp_check`` says how many candidates it took; ``report``
+    (a dict, if given) receives the totals and the acceptance rate (kept / candidates)."""
     from functools import partial
 
     plan = synthetic_plan(sc, seed)
     job = partial(_generate_one, model_file, sc, seed, table_height, fps, out_root)
-    if sc.workers <= 1:
-        return [job(item) for item in (progress(plan, desc="synthetic sequences") if progress else plan)]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    rows = _run(job, [(item, 0) for item in plan], sc.workers, progress)
+    attempts = max(0, int(sc.grasp_check_attempts)) if check_cfg is not None else 0
+    report = report if report is not None else {}
+    if not attempts:
+        for r in rows:
+            r["grasp_check"] = {"checked": False}
+        report.update({"checked": False, "planned": len(plan), "kept": len(rows)})
+        return rows
+    from pathlib import Path
 
-    with ProcessPoolExecutor(max_workers=sc.workers, mp_context=mp.get_context("spawn")) as pool:
-        it = pool.map(job, plan)
-        return list(progress(it, total=len(plan), desc="synthetic sequences") if progress else it)
+    from .grasp_check import GraspChecker
+
+    checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
+                           cache_dir=cache_dir)
+    final: list = [None] * len(plan)
+    pending = list(range(len(plan)))
+    tries = [0] * len(plan)
+    for attempt in range(attempts):
+        ok = checker.check([rows[i] for i in pending])
+        for i, good in zip(pending, ok):
+            tries[i] = attempt + 1
+            if good:
+                final[i] = rows[i]
+            else:
+                Path(rows[i]["path"]).unlink()
+        pending = [i for i, good in zip(pending, ok) if not good]
+        log.info("grasp check, attempt %d: %d of %d candidates held", attempt + 1, sum(ok), len(ok))
+        if not pending or attempt + 1 == attempts:
+            break
+        redo = _run(job, [(plan[i], attempt + 1) for i in pending], sc.workers, progress, desc="redrawn sequences")
+        for i, r in zip(pending, redo):
+            rows[i] = r
+    for i in pending:
+        log.warning("%s/%s: no grasp held in %d candidates; sequence dropped", plan[i][0], plan[i][1], attempts)
+    out = []
+    for i, r in enumerate(final):
+        if r is not None:
+            r["grasp_check"] = {"checked": True, "candidates": tries[i]}
+            out.append(r)
+    report.update({"checked": True, "planned": len(plan), "kept": len(out), "candidates": int(sum(tries)),
+                   "acceptance_rate": len(out) / max(1, sum(tries)), "max_attempts": attempts,
+                   "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
+                   "protocol": "grasp frame (end of closure) and last frame held with the PD for "
+                               f"{check_cfg.eval.success_hold_seconds} s, table removed (eval.hold)"})
+    return out

@@ -4,8 +4,8 @@ A preprocessed test clip (``data.preprocess_io.Clip``: neutral SMPL-X, feet alig
 by the thumb offset) is subsampled to the policy rate (30 Hz, the rate of our rollouts and of
 GOAL/SAGA's evaluation) and scored on both phases. The phase boundary is the first frame of
 geometric hand-object contact, as for every method (not GRAB's labels), so all rows split alike.
-TTR does not apply (the paper prints "-"). Success needs the simulator (the phase's last frame
-held with PD for 0.5 s without a table, supp. "Metric details"): the caller passes it per clip, or
+TTR does not apply (the paper prints "-"). Success needs the simulator (the grasp frame, resp. the
+clip's last frame, held with PD for 0.5 s without a table, supp. "Metric details"; ``hold_items``): the caller passes it per clip, or
 it stays None ("--").
 """
 from __future__ import annotations
@@ -49,16 +49,30 @@ def at_policy_rate(clip, policy_hz: float):
     return clip.at_policy_rate(policy_step(clip.fps, policy_hz)) if clip.fps != policy_hz else clip
 
 
-def hold_items(clip, scored: dict) -> list:
+def grasp_frame(clip, scored: dict, mode: str = "reference"):
+    """The frame whose pose is the grasp held for approaching success (``cfg.eval.hold_grasp_frame``):
+    'reference' -> the clip's best hand reference (``clip.ref_frames[clip.ref_best]``, the
+    most-contact frame of the window after first contact: the closed grasp, not the first touch),
+    'boundary' -> the phase boundary (first contact). None when the clip has neither."""
+    if mode not in ("reference", "boundary"):
+        raise ValueError(f"eval.hold_grasp_frame = '{mode}': use 'reference' or 'boundary'")
+    refs = getattr(clip, "ref_frames", None)
+    if mode == "reference" and refs is not None and len(refs):
+        return int(np.asarray(refs)[int(clip.ref_best)])
+    return scored.get("boundary")
+
+
+def hold_items(clip, scored: dict, mode: str = "reference") -> list:
     """The frames whose pose is held in the simulator for the success metric, one per scored
-    phase: approaching -> the grasp frame (the phase's last), manipulation -> the clip's last
+    phase: approaching -> the grasp frame (``grasp_frame``), manipulation -> the clip's last
     frame. ``clip`` at the policy rate; returns [(phase, (object_name, params, transl, rotvec))]."""
     out = []
     for phase in ("approaching", "manipulation"):
         if not scored.get(phase):
             continue
         T = clip.transl.shape[0]
-        f = scored["boundary"] if phase == "approaching" and scored.get("boundary") is not None else T - 1
+        g = grasp_frame(clip, scored, mode) if phase == "approaching" else None
+        f = min(int(g), T - 1) if g is not None else T - 1
         params = {k: np.asarray(getattr(clip, k))[f] for k in ("transl", "global_orient", "body_pose", "right_hand_pose")}
         out.append((phase, (clip.object_name, params, np.asarray(clip.object_transl)[f],
                             np.asarray(clip.object_global_orient)[f])))

@@ -5,8 +5,9 @@ humanoid "maintains the grasp via PD-control" (Sec. 5.2).
 
 Protocol: every world of a ``sim.Scene`` is reset to one pose (humanoid joint angles, root and
 object pose; the table moved out of reach, ``cfg.eval.hold_table_xy_m``); each policy step the
-PD targets are the initial joint angles (the action that makes theta_hat = theta_0 under the
-scene's residual PD law); after each step the object is *held* when it touches the hand and its
+PD targets are the initial joint angles, the fingers' closed a little further
+(``cfg.eval.hold_close_offset_rad``, ``close_hand``: a pose in contact has no PD force without
+it) (the action that makes theta_hat = target under the scene's residual PD law); after each step the object is *held* when it touches the hand and its
 lowest point is above the floor (``metrics.held_mask``); success = held for 0.5 s
 (``metrics.grasp_success``), i.e. at every step of the replay.
 """
@@ -42,20 +43,34 @@ def object_lowest_z(object_vertices: np.ndarray, pos: np.ndarray, quat_xyzw: np.
             + np.asarray(pos, float)[:, None, 2]).min(axis=1)
 
 
+def close_hand(right_hand_pose: np.ndarray, offset_rad: float, min_rad: float = 0.05) -> np.ndarray:
+    """The grip's PD target (hold protocol, docs/decisions.md "Ground-truth hold"): every finger
+    joint of an absolute (flat-hand-mean) right-hand pose (..., 45) turned ``offset_rad`` further
+    about its own rotation axis, i.e. a little further closed than the pose; joints nearly straight
+    (< ``min_rad``: no closing direction) keep their angle."""
+    r = np.asarray(right_hand_pose, np.float64).reshape(-1, 15, 3)
+    ang = np.linalg.norm(r, axis=-1, keepdims=True)
+    grow = np.where(ang > min_rad, (ang + offset_rad) / np.maximum(ang, 1e-12), 1.0)
+    return (r * grow).reshape(np.shape(right_hand_pose))
+
+
 def hold_success(scene, joint_q: torch.Tensor, object_pose: torch.Tensor, object_vertices: np.ndarray, ev,
-                 policy_hz: float, root_pose: torch.Tensor | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 policy_hz: float, root_pose: torch.Tensor | None = None,
+                 target_q: torch.Tensor | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Replay the poses (one per world) with PD for ``ev.success_hold_seconds``.
 
     joint_q (W,A) actuated joint angles, object_pose (W,7) and root_pose (W,7) as position +
-    quaternion x,y,z,w (Newton's order), object_vertices (N,3) in the object body's frame.
+    quaternion x,y,z,w (Newton's order), object_vertices (N,3) in the object body's frame;
+    target_q (W,A) the PD targets held throughout (default: joint_q, the pose itself).
     Returns (success (W,) bool, held (steps, W) bool)."""
     W = scene.W
     dev = scene.device
     far = torch.zeros(W, 7, device=dev)
     far[:, 0], far[:, 1] = float(ev.hold_table_xy_m[0]), float(ev.hold_table_xy_m[1])
     far[:, 2], far[:, 6] = float(scene.cfg.sim.table_height), 1.0
-    target = torch.as_tensor(joint_q, dtype=torch.float32, device=dev)
-    scene.reset(root_pose=root_pose, joint_q=target, object_pose=object_pose, table_pose=far)
+    q0 = torch.as_tensor(joint_q, dtype=torch.float32, device=dev)
+    target = q0 if target_q is None else torch.as_tensor(target_q, dtype=torch.float32, device=dev)
+    scene.reset(root_pose=root_pose, joint_q=q0, object_pose=object_pose, table_pose=far)
     n = math.ceil(ev.success_hold_seconds * policy_hz - 1e-9)
     held = []
     for _ in range(n):
@@ -74,7 +89,10 @@ def kinematic_success(cfg, humanoid_dir, objects_dir, items: list, device: str =
     object_rotvec (3,))] with ``params`` one SMPL-X frame (transl, global_orient, body_pose,
     right_hand_pose). One ``sim.Scene`` per object (its worlds = that object's items); the pose
     goes through the humanoid's SMPL-X <-> joint mapping (``humanoid.mapping.PoseMapping``).
-    Returns success per item, in order."""
+    The one hold protocol of every kinematic row (ground truth, GOAL, IMoS; docs/decisions.md
+    "Ground-truth hold"): the world starts in the pose, the root is free (the humanoid stands on
+    its PD), the body's PD targets are the pose, the fingers' are the pose closed by
+    ``cfg.eval.hold_close_offset_rad`` (``close_hand``). Returns success per item, in order."""
     from pathlib import Path
 
     from scipy.spatial.transform import Rotation
@@ -92,15 +110,19 @@ def kinematic_success(cfg, humanoid_dir, objects_dir, items: list, device: str =
         verts = _visual_vertices(obj_dir)
         scene = Scene(cfg, Path(humanoid_dir), obj_dir, len(idx), device)
         order = _dof_order(scene.dof_names, mapping.joint_names)
-        q = np.concatenate([mapping.smplx_to_qpos(items[i][1]["global_orient"], items[i][1]["body_pose"],
-                                                  items[i][1]["right_hand_pose"], items[i][1]["transl"],
-                                                  quat_order="xyzw") for i in idx])
+        def qpos(i, hand):
+            p = items[i][1]
+            return mapping.smplx_to_qpos(p["global_orient"], p["body_pose"], hand, p["transl"], quat_order="xyzw")
+
+        q = np.concatenate([qpos(i, items[i][1]["right_hand_pose"]) for i in idx])
+        q_close = np.concatenate([qpos(i, close_hand(items[i][1]["right_hand_pose"], cfg.eval.hold_close_offset_rad))
+                                  for i in idx])
         obj_pose = np.concatenate([np.concatenate([np.asarray(items[i][2], float).reshape(1, 3),
                                                    Rotation.from_rotvec(np.asarray(items[i][3], float).reshape(1, 3)).as_quat()],
                                                   axis=1) for i in idx])
         t = lambda a: torch.as_tensor(a, dtype=torch.float32, device=scene.device)  # noqa: E731
         succ, _ = hold_success(scene, t(q[:, 7:][:, order]), t(obj_pose), verts, cfg.eval, cfg.sim.policy_hz,
-                               root_pose=t(q[:, :7]))
+                               root_pose=t(q[:, :7]), target_q=t(q_close[:, 7:][:, order]))
         for i, s in zip(idx, succ):
             out[i] = bool(s)
     return out
