@@ -165,6 +165,8 @@ humanoid:
   armature_body: 0.01      # kg m^2, stabilises light distal joints at 120 Hz (chosen)
   armature_hand: 0.001     # kg m^2, fingers: ~0.65 N m/rad per finger joint at w = 25 (chosen)
   rest_contact_margin_m: 0.002   # body pairs touching at rest are excluded from self-collision (chosen)
+  rest_contact_poses_deg:        # body pairs touching in these poses are excluded too: with the arms lowered the fitted upper-arm capsules overlap the torso boxes (2 kN self-contact pushed the grasping hand 7 cm; issue 18, chosen)
+    - {left_shoulder_z: -75.0, right_shoulder_z: 75.0}
 
 sim:
   sim_hz: 120              # supp. Simulation environment
@@ -337,7 +339,7 @@ eval:                      # supp. Metric details
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
   hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
-  hold_close_offset_rad: 0.15   # the held grip: finger PD targets closed 0.15 rad beyond the pose (a pose in contact has no PD force otherwise; chosen, docs/decisions.md "Ground-truth hold")
+  hold_close_offset_rad: 0.4    # the held grip: finger PD targets closed 0.4 rad beyond the pose: the squeeze is kp x offset (a pose in contact has no PD force otherwise; 0.15 held 1 of 6 synthetic frames, 0.4 held 4; chosen, docs/decisions.md "Ground-truth hold")
   hold_grasp_frame: reference   # approaching success holds the clip's best hand reference frame (the grasping pose, supp. Metric details), not the first-contact frame; 'boundary' = first contact (chosen, docs/decisions.md)
 
 report:                    # reports/<p>/report.md (presentation only: no effect on any number)

@@ -156,6 +156,7 @@ class HumanoidConfig:
     armature_body: float = const(0.01, "joint armature of body hinges (kg m^2)")
     armature_hand: float = const(0.001, "joint armature of finger hinges (kg m^2)")
     rest_contact_margin_m: float = const(0.002, "body pairs closer than this at rest never collide")
+    rest_contact_poses_deg: list = const([{"left_shoulder_z": -75.0, "right_shoulder_z": 75.0}], "poses ({hinge: deg}) whose self-contacts are excluded too (arms lowered)")
 
 
 @dataclass
@@ -350,7 +351,7 @@ class EvalConfig:
     paper_reported: str = const("configs/paper_reported.yaml", "the paper's printed numbers")
     geometry_backend: str = scale("warp", "inside tests/distances: 'warp' (BVH, fast) or 'numpy' (reference)")
     hold_table_xy_m: list = const([50.0, 0.0], "kinematic success test: the table moved this far away ('without a table')")
-    hold_close_offset_rad: float = const(0.15, "kinematic success test: finger PD targets closed this far beyond the pose (docs/decisions.md)")
+    hold_close_offset_rad: float = const(0.4, "kinematic success test: finger PD targets closed this far beyond the pose (docs/decisions.md)")
     hold_grasp_frame: str = const("reference", "kinematic success test, approaching: 'reference' (the clip's best hand reference) or 'boundary' (first contact)")
 
 

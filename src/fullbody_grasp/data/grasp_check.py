@@ -4,8 +4,8 @@ Each candidate's grasp frame (end of the finger closure) and last frame are put 
 simulator exactly as the ground-truth check does (``eval.hold.kinematic_success``: the project's
 own PD, table removed, root free, finger targets closed ``cfg.eval.hold_close_offset_rad``), on a
 humanoid built from *that subject's* shaped template (the clip is on the subject's body; the
-neutral conversion happens later, in preprocess) with the anatomical default limits (no data
-yet), and the object prepared as ``prepare_objects`` prepares it (same CoACD cache, so the later
+neutral conversion happens later, in preprocess) with wide-open joint limits (the final
+humanoid's limits contain the whole dataset's pose range, ``humanoid.limits``), and the object prepared as ``prepare_objects`` prepares it (same CoACD cache, so the later
 stage reuses the hulls). A candidate is kept when both frames hold for ``success_hold_seconds``.
 
     checker = GraspChecker(cfg, model_file, work_dir)
@@ -13,6 +13,7 @@ stage reuses the hulls). A candidate is kept when both frames hold for ``success
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -43,7 +44,11 @@ class GraspChecker:
         arrays["v_template"] = np.asarray(vtemp, arrays["v_template"].dtype)
         mfile = d / "SMPLX_SUBJECT.npz"
         np.savez(mfile, **arrays)
-        summary = build_humanoid(mfile, self.cfg.humanoid, d, pose_stats=None)
+        # limits wide open: the final humanoid's limits contain every pose of the dataset (its range
+        # + margin, humanoid.limits), so a limit is not what this check may fail a grasp on
+        wide = {k: [[-179.0, 179.0], [-89.0, 89.0], [-179.0, 179.0]] for k in self.cfg.humanoid.default_limits_deg}
+        hc = dataclasses.replace(self.cfg.humanoid, default_limits_deg=wide)
+        summary = build_humanoid(mfile, hc, d, pose_stats=None)
         (d / "summary.json").write_text(json.dumps(summary))
         self._humanoids[subject] = d
         return d

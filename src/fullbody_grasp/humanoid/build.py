@@ -63,7 +63,8 @@ def build_humanoid(model_file: Path, hc, out_dir: Path, pose_stats: Optional[Pat
             limits[h] = lim55[b.smplx_joint, k].tolist()
             gains[h] = list(g[k])
             groups["hand" if hand_group else "body"].append(h)
-    xml, excludes = write_mjcf(out_dir, bodies, actuated, limits, gains, hc.rest_contact_margin_m)
+    xml, excludes = write_mjcf(out_dir, bodies, actuated, limits, gains, hc.rest_contact_margin_m,
+                               hc.rest_contact_poses_deg)
     pos0, quat0 = root_pose(bodies)
     total = sum(b.mass for b in bodies)
     log.info("humanoid: %d bodies, %d hinges (%d body + %d hand), %.1f kg, limits from %s",

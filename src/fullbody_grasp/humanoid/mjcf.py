@@ -98,23 +98,33 @@ def build_tree(bodies, actuated: list, limits: dict, gains: dict, excludes=()) -
     return ET.ElementTree(root)
 
 
-def rest_contacts(xml_path: Path, margin: float) -> list[tuple[str, str]]:
-    """Body pairs whose geoms are within ``margin`` of each other in MuJoCo's rest pose (qpos0)."""
+def rest_contacts(xml_path: Path, margin: float, poses=()) -> list[tuple[str, str]]:
+    """Body pairs whose geoms are within ``margin`` of each other in MuJoCo's rest pose (qpos0)
+    and in each of ``poses`` ({hinge name: angle in degrees}, e.g. the arms lowered: the fitted
+    upper-arm capsules overlap the torso boxes there, and the PD would fight a 2 kN self-contact
+    that pushes the hand 7 cm sideways; issue 18)."""
     import mujoco
 
     m = mujoco.MjModel.from_xml_path(str(xml_path))
     m.geom_margin[:] = margin
     d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
     pairs = set()
-    for c in d.contact[: d.ncon]:
-        b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
-        n1, n2 = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b1), mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b2)
-        pairs.add(tuple(sorted((n1, n2))))
+    for pose in [{}] + [dict(p) for p in poses]:
+        d.qpos[:] = m.qpos0
+        for name, deg in pose.items():
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if j < 0:
+                raise ValueError(f"humanoid.rest_contact_poses_deg: no hinge '{name}' (use names like 'right_shoulder_z')")
+            d.qpos[m.jnt_qposadr[j]] = np.deg2rad(deg)
+        mujoco.mj_forward(m, d)
+        for c in d.contact[: d.ncon]:
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            n1, n2 = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b1), mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b2)
+            pairs.add(tuple(sorted((n1, n2))))
     return sorted(pairs)
 
 
-def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: float) -> tuple[Path, list]:
+def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: float, contact_poses=()) -> tuple[Path, list]:
     """Write ``out_dir/humanoid.xml`` and ``out_dir/meshes/*.stl``; returns (xml path, excluded pairs)."""
     import trimesh
 
@@ -125,6 +135,6 @@ def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: floa
             trimesh.Trimesh(b.hull_vertices, b.hull_faces, process=False).export(out_dir / "meshes" / f"{b.name}.stl")
     xml = out_dir / "humanoid.xml"
     build_tree(bodies, actuated, limits, gains).write(xml)
-    excludes = rest_contacts(xml, rest_margin)
+    excludes = rest_contacts(xml, rest_margin, contact_poses)
     build_tree(bodies, actuated, limits, gains, excludes).write(xml)
     return xml, excludes
