@@ -81,8 +81,9 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
         mesh = load_object_mesh(root / "dataset", obj)
         common = (rec, starts, mapping, env.scene.dof_names, model, hand, mesh,
                   _visual_vertices(root / "objects" / obj), table["extents"], cfg.eval, fps, (points, rows))
-        s, j = R.to_sequences(*common, smooth=True)
-        u, _ = R.to_sequences(*common, smooth=False)
+        wrist_row = env.scene.body_names.index(cfg.sim.hand_root_body)   # TTR on the simulated wrist
+        s, j = R.to_sequences(*common, smooth=True, wrist_row=wrist_row)
+        u, _ = R.to_sequences(*common, smooth=False, wrist_row=wrist_row)
         for k, i in enumerate(idx):
             seqs[i], raw[i], joints[i] = s[k], u[k], j[k]
         recs[obj] = (idx, rec)

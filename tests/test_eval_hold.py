@@ -48,3 +48,30 @@ def test_box_on_the_palm_is_held_a_box_beside_it_drops(tmp_path):
     assert succ.tolist() == [True, False]
     assert held.shape == (15, 2) and held[:, 0].all() and not held[:, 1].any()
     assert abs(sc.state()["table_pos"][0, 0].item() - cfg.eval.hold_table_xy_m[0]) < 1e-6   # no table in reach
+
+
+def test_close_hand_turns_each_bent_finger_joint_further_about_its_axis():
+    from fullbody_grasp.eval.hold import close_hand
+
+    r = np.zeros((2, 45))
+    r[0, 0:3] = [0.0, 0.0, 0.6]          # index1 bent 0.6 rad about z
+    r[0, 3:6] = [0.3, 0.4, 0.0]          # index2 bent 0.5 rad about (0.6, 0.8, 0)
+    r[0, 6:9] = [0.0, 0.01, 0.0]         # nearly straight: no closing direction, kept
+    out = close_hand(r, 0.4)
+    assert out.shape == r.shape
+    assert np.allclose(out[0, 0:3], [0.0, 0.0, 1.0])
+    assert np.allclose(out[0, 3:6], np.array([0.6, 0.8, 0.0]) * 0.9)
+    assert np.allclose(out[0, 6:9], r[0, 6:9]) and np.allclose(out[1], 0.0)
+
+
+def test_grasp_frame_is_the_best_reference_unless_boundary_is_asked():
+    from types import SimpleNamespace
+
+    from fullbody_grasp.eval.ground_truth import grasp_frame
+
+    clip = SimpleNamespace(ref_frames=np.array([10, 14, 18]), ref_best=2)
+    assert grasp_frame(clip, {"boundary": 9}) == 18
+    assert grasp_frame(clip, {"boundary": 9}, "boundary") == 9
+    assert grasp_frame(SimpleNamespace(ref_frames=np.zeros(0, int), ref_best=0), {"boundary": 9}) == 9
+    with pytest.raises(ValueError, match="hold_grasp_frame"):
+        grasp_frame(clip, {}, "last")

@@ -153,3 +153,31 @@ def test_warp_backend_agrees_with_numpy():
     ins2 = geometry_warp.inside(pts, v, f[keep], 0.5)
     clear2 = np.abs(w2 - 0.5) > 0.05
     assert (ins2[clear2] == (w2[clear2] > 0.5)).all() and len(boundary_loops(f[keep])) == 1
+
+
+def test_rollout_that_never_touches_fails_and_cannot_be_bold():
+    """A 'hand' that stays 1 m from the object: IV/ID 0 over what it did (one approaching phase),
+    but success False even when the simulator flag says True, n_touched 0, and the tables do not
+    bold its (unbeatable) IV/ID; a row that touched keeps its bold."""
+    from fullbody_grasp.report.latex import Column, Row, _best, _row_cells, bold_eligible
+
+    T = 12
+    sv, hand = _sphere_hand()
+    box = trimesh.creation.box(extents=[0.04] * 3)
+    centre = np.tile([1.0, 0.0, 1.0], (T, 1))
+    seq = EvalSequence(name="far", object_name="cube", fps=30.0, body_vertices=sv[None] + centre[:, None], hand=hand,
+                       object_vertices=np.asarray(box.vertices), object_faces=np.asarray(box.faces),
+                       object_rot=np.tile(np.eye(3), (T, 1, 1)), object_transl=np.tile([0.0, 0.0, 1.0], (T, 1)),
+                       success={"approaching": True, "manipulation": True})
+    s = score_sequence(seq, EV)
+    assert s["touched"] is False and s["manipulation"] is None
+    ap = s["approaching"]
+    assert ap["iv"] == 0.0 and ap["id"] == 0.0 and ap["success"] is False
+    agg = aggregate([s], "approaching")
+    assert agg["success"] == 0.0 and agg["n_touched"] == 0 and agg["n_sequences"] == 1
+    assert not bold_eligible(agg) and bold_eligible({"iv": 1.0})      # kinematic rows (no key) stay eligible
+    col = Column("iv", "IV", 2, "lower")
+    far, near = Row(["far"], {**agg, "iv": 0.0}), Row(["near"], {"iv": 2.0, "n_touched": 3})
+    assert _best(col, [far, near]) == 2.0
+    assert _row_cells(far, [col], {"iv": 2.0}, False) == ["0.00"]
+    assert _row_cells(near, [col], {"iv": 2.0}, False) == [r"\textbf{2.00}"]

@@ -13,7 +13,7 @@ A metrics document (``SCHEMA``)::
      "data_source": "synthetic"|"grab", "provided": true,
      "units": {"success": "rate", "gd": "mm", "gd_sim": "mm", "fs": "%", "iv": "cm^3", "id": "mm",
                "ttr": "ratio", "cr": "ratio"},
-     "phases": {"approaching": {metric: value|null, ..., "n_sequences": n},
+     "phases": {"approaching": {metric: value|null, ..., "n_sequences": n, "n_touched": m},
                 "manipulation": {...}},
      "phases_unsmoothed": {...} (ours: the same without Gaussian smoothing, Tab. 4; else absent),
      "per_object": {"apple": {"success": .., "ttr": .., "n_sequences": n}, ...} (optional, Tab. 5)}
@@ -88,7 +88,7 @@ def validate(doc: dict, source: str) -> dict:
             if vals is None:
                 continue
             for k, v in vals.items():
-                if k not in METRIC_KEYS and k != "n_sequences":
+                if k not in METRIC_KEYS and k not in ("n_sequences", "n_touched"):
                     raise ValueError(f"{source}: {group}.{phase}.{k}: unknown metric, expected {METRIC_KEYS}")
                 if v is not None and not isinstance(v, (int, float)):
                     raise ValueError(f"{source}: {group}.{phase}.{k} = {v!r} is not a number or null")

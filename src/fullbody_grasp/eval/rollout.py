@@ -180,11 +180,13 @@ def sim_success(rec: dict, w: int, object_vertices: np.ndarray, table_extents, e
 
 def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model, hand, object_mesh: tuple,
                  object_vertices_sim: np.ndarray, table_extents, ev, fps: float, geometry: Optional[tuple] = None,
-                 smooth: bool = True) -> tuple[list, list]:
+                 smooth: bool = True, wrist_row: Optional[int] = None) -> tuple[list, list]:
     """The ``EvalSequence`` of each world (smoothed when ``smooth``) and its SMPL-X joints
     (T, 55, 3) for figures. ``geometry`` = (points per summary body, row of each in body_pos)
     for ``gd_sim``; ``object_mesh`` = full-resolution (vertices, faces) for the metrics,
-    ``object_vertices_sim`` the simulated object's mesh for the success test."""
+    ``object_vertices_sim`` the simulated object's mesh for the success test. ``wrist_row``: the
+    simulated right wrist's row in ``body_pos``; TTR is then measured on the simulated wrist (as the
+    paper does), not on the (smoothed) SMPL-X joint, so smoothing cannot move a wrist into a target."""
     order = _dof_order(scene_dof_names, mapping.joint_names)
     seqs, joints = [], []
     for w, st in enumerate(starts):
@@ -205,7 +207,8 @@ def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model,
                             Rotation.from_quat(rec["object_quat"][w, :n].astype(float)).as_rotvec(), fps,
                             success={"approaching": ok, "manipulation": ok}, sim_lowest_z=low,
                             targets=np.asarray(c.wrist_target_pos)[keep] if keep.any() else None,
-                            target_frames=tf[keep] if keep.any() else None)
+                            target_frames=tf[keep] if keep.any() else None,
+                            **({"wrist": rec["body_pos"][w, :n, wrist_row].astype(float)} if wrist_row is not None else {}))
         seqs.append(seq)
         joints.append(smplx_forward(model, params)[1][:, :55].astype(np.float32) if smooth else None)
     return seqs, joints

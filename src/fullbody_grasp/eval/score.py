@@ -5,6 +5,13 @@ the ground-truth test clips and the baselines' outputs alike: one code path for 
 Tab. 1. Per phase it gives GD and FS over the phase's frames, IV and ID averaged over the
 phase's five interpenetration frames, CR averaged over the phase's frames, TTR (manipulation
 only, when targets are given) and the grasp success measured in the simulator by the caller.
+
+A sequence whose hand never touches the object (no frame with a hand vertex within
+``contact_m``) is scored as what it did: one approaching phase over its whole length (its IV/ID
+are 0, nothing was grasped), success False whatever the simulator said, flagged
+``touched: False``; ``aggregate`` counts ``n_touched``, and the tables never bold a row whose
+phase has no touching sequence (``report.latex.bold_eligible``), so a policy that stays away
+cannot win the interpenetration columns.
 """
 from __future__ import annotations
 
@@ -61,13 +68,14 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
     dist = surface_distance(hand_obj.reshape(-1, 3), seq.object_vertices, seq.object_faces, ev.contact_m, be)
     contact = (dist.reshape(T, H) <= ev.contact_m).mean(axis=1)
     boundary = seq.boundary if seq.boundary is not None else first_contact_frame(contact > 0)
+    touched = bool((contact > 0).any())
     ranges = phase_ranges(T, boundary)
     cache = voxel_cache if voxel_cache is not None else {}
     if seq.object_name not in cache:
         cache[seq.object_name] = voxel_centres_inside(seq.object_vertices, seq.object_faces,
                                                       ev.voxel_pitch_m, ev.winding_threshold, be)
     voxels = cache[seq.object_name]
-    out = {"boundary": boundary}
+    out = {"boundary": boundary, "touched": touched}
     for phase in seq.phases:
         r = ranges.get(phase)
         if r is None or r[1] - r[0] < 2:
@@ -91,7 +99,9 @@ def score_sequence(seq: EvalSequence, ev, voxel_cache: Optional[dict] = None) ->
                "fs": M.foot_skating(body, ev.foot_skate_m_per_frame, seq.fps, ev.fs_reference_fps),
                "iv": float(np.mean(ivs)), "id": float(np.mean(ids)),
                "cr": float(contact[a:b].mean()),
-               "success": seq.success.get(phase), "ttr": None, "ttr_counts": None}
+               "success": seq.success.get(phase), "ttr": None, "ttr_counts": None, "touched": touched}
+        if not touched and res["success"] is not None:
+            res["success"] = False   # never touched the object: a failed grasp, whatever the simulator flag
         if phase == "manipulation" and seq.targets is not None and seq.wrist is not None:
             counts = _ttr_counts(seq, ev, a)
             res["ttr_counts"] = list(counts)
@@ -118,7 +128,10 @@ def aggregate(scored: list[dict], phase: str) -> dict:
     grasped) adds its targets as failed, and a rollout with a simulator success flag that never
     grasped adds its (failed) success. A metric no sequence has is None ("-" in the tables)."""
     rows = [s[phase] for s in scored if s.get(phase)]
-    out: dict = {"n_sequences": len(rows)}
+    out: dict = {"n_sequences": len(rows),
+                 # sequences of this phase whose hand never came within contact_m of the object: their
+                 # IV/ID are 0 because nothing was grasped (report.latex never bolds a row with none touched)
+                 "n_touched": sum(1 for r in rows if r.get("touched", True))}
     for k, (_, factor) in UNITS.items():
         if k == "ttr":
             counts = [r["ttr_counts"] for r in rows if r.get("ttr_counts")]

@@ -63,11 +63,18 @@ def _cell_text(col: Column, values: Optional[dict]) -> Optional[str]:
     return fmt(values.get(col.key), col.decimals)
 
 
+def bold_eligible(values: Optional[dict]) -> bool:
+    """A row may be bold only if some of its sequences touched the object (``n_touched`` of
+    ``eval.score.aggregate``; absent = a kinematic row, eligible): a policy that never touched it
+    has IV/ID 0 and a 'best' it did not earn."""
+    return values is not None and values.get("n_touched", 1) != 0
+
+
 def _best(col: Column, group: list) -> Optional[float]:
     if col.better is None or len(group) < 2:
         return None
     printed = [float(fmt(r.values[col.key], col.decimals)) for r in group
-               if r.values is not None and r.values.get(col.key) is not None]
+               if bold_eligible(r.values) and r.values.get(col.key) is not None]
     if not printed:
         return None
     return max(printed) if col.better == "higher" else min(printed)
@@ -118,7 +125,7 @@ def _row_cells(row: Row, columns: list, best: dict, with_paper: bool) -> list:
         else:
             b = best[c.key]
             v = row.values.get(c.key)
-            is_best = b is not None and v is not None and float(fmt(v, c.decimals)) == b
+            is_best = b is not None and v is not None and bold_eligible(row.values) and float(fmt(v, c.decimals)) == b
             ours = f"\\textbf{{{text}}}" if is_best else text
         cells.append(ours)
         if with_paper:

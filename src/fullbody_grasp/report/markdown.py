@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Optional
 
 from . import tables as T
-from .latex import MISSING, NOT_PROVIDED, Row, _best, fmt
+from .latex import MISSING, NOT_PROVIDED, Row, _best, bold_eligible, fmt
 
 _HEAD = {"success": "Success ↑", "gd": "GD [mm] ↓", "fs": "FS [%] ↓", "iv": "IV [cm³] ↓", "id": "ID [mm] ↓",
          "ttr": "TTR ↑", "cr": "CR"}
@@ -33,7 +33,7 @@ def _cells(ours: Optional[dict], paper: Optional[dict], cols: list, provided: bo
         o = _num(ours, c) if provided else None
         if o is not None:
             v, b = ours.get(c.key), best.get(c.key)
-            if b is not None and v is not None and float(fmt(v, c.decimals)) == b:
+            if b is not None and v is not None and bold_eligible(ours) and float(fmt(v, c.decimals)) == b:
                 o = f"**{o}**"
         p = _num(paper, c) if paper is not None else None
         out += [o if o is not None else MISSING, p if p is not None else MISSING]
