@@ -132,6 +132,26 @@ def test_fingers_touch_without_deep_penetration(buf, seq):
     d = object_sdf("mug", SC.object_pitch_m, SC.object_max_faces)((v - seq.object_transl[g]) @ R)
     assert d.min() > -0.006                                         # at most a few mm inside
     assert (d < SC.contact_m).sum() >= 10
+    # issue 18: every finger that closed onto the object is in contact, a fraction of a mm deep
+    # (no 2 mm gap), and the palm touches the surface (no backed-off palm)
+    closure = seq.extras["closure"]
+    vids = {n: np.where(np.isin(ids, np.where(np.isin(owner, j))[0]))[0] for n, j in R_FINGERS.items()}
+    touching = [n for n in R_FINGERS if closure[n] < 1.0]
+    assert len(touching) >= 3
+    for n in touching:
+        assert -0.002 < d[vids[n]].min() < 0.0, (n, d[vids[n]].min())
+
+
+def test_walk_is_foot_planted(buf, seq):
+    """Ground-truth foot skating (the FS metric at 30 fps) of the walk <= 10 % (issue 18; the
+    unplanted gait had 35-42 %), and the planted walk still covers most of the planned path."""
+    from fullbody_grasp.eval.metrics import foot_skating
+
+    w = seq.extras["walk_end_frame"]
+    v = K.smplx_vertices(buf, seq.vtemp, np.ascontiguousarray(seq.fullpose[:w + 8:4])) + seq.transl[:w + 8:4, None]
+    assert foot_skating(v, CFG.eval.foot_skate_m_per_frame, 30.0, CFG.eval.fs_reference_fps) <= 0.10
+    assert np.abs(v[:, :, 2].min(1)).max() < 1e-3                   # a foot on the floor every frame
+    assert np.linalg.norm(seq.transl[0, :2] - seq.transl[w, :2]) > 0.8
 
 
 @pytest.mark.slow
