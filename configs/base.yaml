@@ -24,9 +24,9 @@ data:
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
     workers: 1                    # scale; processes generating sequences (output independent of it)
-    grasp_check_attempts: 4       # each candidate's grasp held in the simulator (eval.hold protocol) before it is kept; redrawn up to 4 times, then dropped (issue 18; 0 = no check)
+    grasp_check_attempts: 5       # each candidate's grasp, as preprocessing will put it on the neutral body, held in the simulator (eval.hold protocol) before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
-    betas_std: 1.0                # subject betas ~ N(0, 1), the SMPL-X shape prior
+    betas_std: 0.3                # subject betas ~ N(0, 0.3^2): a real shape difference for the neutral conversion, small enough that a grasp survives it (issue 18: at 1.0 the neutral body's arm carries the hand centimetres off the object once it moves; chosen)
     object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
     object_max_faces: 3000        # decimation target
     table_size: [0.6, 1.0, 0.05]  # table box x, y, thickness (m)

@@ -1,15 +1,19 @@
 """Simulator check of generated grasps: a synthetic sequence is kept only if its grasp holds.
 
-Each candidate's grasp frame (end of the finger closure) and last frame are put into the
-simulator exactly as the ground-truth check does (``eval.hold.kinematic_success``: the project's
-own PD, table removed, root free, finger targets closed ``cfg.eval.hold_close_offset_rad``), on a
-humanoid built from *that subject's* shaped template (the clip is on the subject's body; the
-neutral conversion happens later, in preprocess) with wide-open joint limits (the final
-humanoid's limits contain the whole dataset's pose range, ``humanoid.limits``), and the object prepared as ``prepare_objects`` prepares it (same CoACD cache, so the later
-stage reuses the hulls). A candidate is kept when both frames hold for ``success_hold_seconds``.
+The check tests the grasp the way the ground-truth rows will see it: the candidate is put on
+the neutral body exactly as ``preprocess`` will put it (pose kept, pelvis kept
+(``neutral_transl``), feet on the floor (``ground_offsets``), object moved by the thumb-joint
+offset at the best reference frame (``thumb_offset``, ``reference_frame``)), and its best
+reference frame (the approaching grasp) and last frame (manipulation) go through the one PD hold
+of every kinematic row (``eval.hold.kinematic_success``: the project's own PD, table removed,
+root free, finger targets closed ``cfg.eval.hold_close_offset_rad``), on the neutral humanoid
+with wide-open joint limits (the final humanoid's limits contain the whole dataset's pose range,
+``humanoid.limits``) and the object prepared as ``prepare_objects`` prepares it (same CoACD
+cache, so that stage reuses the hulls). A candidate is kept when both frames hold for
+``success_hold_seconds``.
 
     checker = GraspChecker(cfg, model_file, work_dir)
-    ok = checker.check(rows)      # rows: generator summaries with their 'hold' items
+    ok = checker.check(rows)      # rows: ``synthetic._generate_one`` summaries
 """
 from __future__ import annotations
 
@@ -18,39 +22,40 @@ import json
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from ..log import get_logger
 
 log = get_logger("data.grasp_check")
+THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
 
 
 class GraspChecker:
     def __init__(self, cfg, model_file, work_dir, cache_dir=None):
+        from . import kinematics as K
+
         self.cfg, self.model_file, self.work = cfg, Path(model_file), Path(work_dir)
         self.cache = Path(cache_dir) if cache_dir else None
-        self._humanoids: dict = {}
+        self._humanoid = None
         self._objects: set = set()
+        self.buf = K.load_smplx_buffers(str(model_file))
+        self.vt_n = self.buf["v_template"].numpy().astype(np.float64)
 
-    def humanoid(self, subject: str, vtemp: np.ndarray) -> Path:
-        """The humanoid of the subject's template (built once per subject)."""
-        if subject in self._humanoids:
-            return self._humanoids[subject]
+    def humanoid(self) -> Path:
+        """The neutral humanoid (built once), joint limits wide open."""
+        if self._humanoid is not None:
+            return self._humanoid
         from ..humanoid.build import build_humanoid
 
-        d = self.work / "humanoids" / subject
+        d = self.work / "humanoid"
         d.mkdir(parents=True, exist_ok=True)
-        with np.load(self.model_file, allow_pickle=True) as z:
-            arrays = {k: z[k] for k in z.files}
-        arrays["v_template"] = np.asarray(vtemp, arrays["v_template"].dtype)
-        mfile = d / "SMPLX_SUBJECT.npz"
-        np.savez(mfile, **arrays)
         # limits wide open: the final humanoid's limits contain every pose of the dataset (its range
         # + margin, humanoid.limits), so a limit is not what this check may fail a grasp on
         wide = {k: [[-179.0, 179.0], [-89.0, 89.0], [-179.0, 179.0]] for k in self.cfg.humanoid.default_limits_deg}
         hc = dataclasses.replace(self.cfg.humanoid, default_limits_deg=wide)
-        summary = build_humanoid(mfile, hc, d, pose_stats=None)
+        summary = build_humanoid(self.model_file, hc, d, pose_stats=None)
         (d / "summary.json").write_text(json.dumps(summary))
-        self._humanoids[subject] = d
+        self._humanoid = d
         return d
 
     def object(self, name: str, vertices: np.ndarray, faces: np.ndarray) -> Path:
@@ -68,25 +73,59 @@ class GraspChecker:
             self._objects.add(name)
         return root
 
+    def neutral_items(self, row: dict) -> list:
+        """The candidate's hold items as preprocessing will present them on the neutral body:
+        [(object, params, object_transl, object_rotvec)] at the best reference frame and the last."""
+        from . import kinematics as K
+        from .preprocess_align import ground_offsets, neutral_transl, thumb_offset
+        from .preprocess_refs import first_contact_frame, frames_per, reference_frame
+
+        pc, m = self.cfg.preprocess, row["motion"]
+        fp = np.asarray(m["fullpose"], np.float64)
+        T = len(fp)
+        f0 = first_contact_frame(m["counts"])
+        if f0 is None:
+            return []
+        best = reference_frame(m["counts"], f0, frames_per(pc.reference_window_seconds, m["fps"], "reference_window_seconds"),
+                               pc.reference_frame_step)
+        J_s = (self.buf["J_regressor"].numpy() @ np.asarray(row["vtemp"], np.float64))
+        J_n = self.buf["J_regressor"].numpy() @ self.vt_n
+        tn = neutral_transl(m["transl"], J_s[0], J_n[0])
+        frames = [best, T - 1]
+        v = K.smplx_vertices(self.buf, self.vt_n, np.ascontiguousarray(fp[frames])) + tn[frames][:, None]
+        dz = ground_offsets(v)
+        par = [int(p) for p in self.buf["parents"]]
+        R = K.aa_to_mat_t(torch.as_tensor(fp[[best]], dtype=torch.float32).reshape(1, 55, 3))
+        up = np.array([0.0, 0.0, dz[0]])
+        _, jn = K.fk_joints(R, torch.as_tensor(J_n, dtype=torch.float32), par, torch.as_tensor(tn[[best]] + up, dtype=torch.float32))
+        _, js = K.fk_joints(R, torch.as_tensor(J_s, dtype=torch.float32), par,
+                            torch.as_tensor(np.asarray(m["transl"])[[best]], dtype=torch.float32))
+        off = thumb_offset(jn[0, pc.align_joint].numpy(), js[0, pc.align_joint].numpy())
+        out = []
+        for f, z in zip(frames, dz):
+            params = {"transl": tn[f] + np.array([0.0, 0.0, z]), "global_orient": fp[f, :3], "body_pose": fp[f, 3:66],
+                      "right_hand_pose": fp[f, 120:165]}
+            out.append((row["object"], params, np.asarray(m["object_transl"][f], np.float64) + off,
+                        np.asarray(m["object_global_orient"][f], np.float64)))
+        return out
+
     def check(self, rows: list) -> list:
-        """Hold success per row (both of its frames held). Each row carries ``subject``,
-        ``object``, ``vtemp``, ``object_mesh`` (vertices, faces) and ``hold``: a list of
-        (object_name, params, object_transl, object_rotvec) items (``eval.hold.kinematic_success``)."""
+        """Hold success per row (both of its frames held)."""
         from ..eval.hold import kinematic_success
 
-        out = [False] * len(rows)
-        by_subject: dict = {}
+        hdir = self.humanoid()
+        items, owner = [], []
+        odir = None
         for i, r in enumerate(rows):
-            by_subject.setdefault(r["subject"], []).append(i)
-        for subj, idx in sorted(by_subject.items()):
-            hdir = self.humanoid(subj, rows[idx[0]]["vtemp"])
-            items, owner = [], []
-            for i in idx:
-                odir = self.object(rows[i]["object"], *rows[i]["object_mesh"])
-                for it in rows[i]["hold"]:
-                    items.append(it)
-                    owner.append(i)
-            ok = kinematic_success(self.cfg, hdir, odir, items, self.cfg.run.device)
-            for i in idx:
-                out[i] = all(s for s, o in zip(ok, owner) if o == i)
+            odir = self.object(r["object"], *r["object_mesh"])
+            for it in self.neutral_items(r):
+                items.append(it)
+                owner.append(i)
+        if not items:
+            return [False] * len(rows)
+        ok = kinematic_success(self.cfg, hdir, odir, items, self.cfg.run.device)
+        out = [False] * len(rows)
+        for i in range(len(rows)):
+            got = [s for s, o in zip(ok, owner) if o == i]
+            out[i] = bool(got) and all(got)
         return out

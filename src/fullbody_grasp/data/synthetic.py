@@ -513,7 +513,7 @@ _SUBJECTS: dict = {}
 def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item, attempt: int = 0) -> dict:
     """Generate and write one planned sequence (also the process-pool worker). The row carries
     what the simulator check needs (``grasp_check.GraspChecker.check``): the subject template,
-    the object mesh and the grasp frame (end of closure) and last frame as hold items."""
+    the object mesh, the motion and the per-frame hand contact counts."""
     from .grab import write_sequence
 
     torch.set_num_threads(1)
@@ -524,14 +524,14 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
         _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
     seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps, attempt)
     path = write_sequence(seq, out_root, model_path=model_file)
-    hold = []
-    for f in (seq.extras["grasp_frame"], seq.n_frames - 1):
-        params = {"transl": seq.transl[f], "global_orient": seq.global_orient[f], "body_pose": seq.body_pose[f],
-                  "right_hand_pose": seq.right_hand_pose[f]}
-        hold.append((o, params, seq.object_transl[f], seq.object_global_orient[f]))
+    from .preprocess_refs import hand_contact_counts
+
     return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
             "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"], "attempt": attempt,
-            "vtemp": seq.vtemp, "object_mesh": (seq.object_vertices, seq.object_faces), "hold": hold}
+            "vtemp": seq.vtemp, "object_mesh": (seq.object_vertices, seq.object_faces),
+            "motion": {"fullpose": seq.fullpose.astype(np.float32), "transl": seq.transl,
+                       "object_transl": seq.object_transl, "object_global_orient": seq.object_global_orient,
+                       "counts": hand_contact_counts(seq.contact_object), "fps": float(seq.framerate)}}
 
 
 def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic sequences") -> list:
