@@ -27,11 +27,20 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/data
+    - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/objects
+    - src/fullbody_grasp/sim
+    - src/fullbody_grasp/eval/hold.py
     - results/smoke/body_model
     params:
     - configs/base.yaml:
       - data
       - run
+      - humanoid
+      - objects
+      - sim
+      - eval
+      - preprocess
     outs:
     - results/smoke/dataset:
         cache: false

@@ -82,9 +82,12 @@ STAGES: list[Stage] = [
     Stage(
         name="prepare_dataset",
         doc="GRAB sequences: index the user's GRAB tree, or generate GRAB-format synthetic sequences",
-        deps=["src/fullbody_grasp/data", "results/{p}/body_model/"],
+        # the synthetic generator checks each grasp in the simulator (data/grasp_check.py: humanoid,
+        # objects, sim, eval.hold and their config)
+        deps=["src/fullbody_grasp/data", "src/fullbody_grasp/humanoid", "src/fullbody_grasp/objects",
+              "src/fullbody_grasp/sim", "src/fullbody_grasp/eval/hold.py", "results/{p}/body_model/"],
         outs=["results/{p}/dataset/"],
-        config_keys=["data", "run"],
+        config_keys=["data", "run", "humanoid", "objects", "sim", "eval", "preprocess"],
     ),
     Stage(
         name="preprocess",
