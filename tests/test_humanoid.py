@@ -224,3 +224,21 @@ def test_render_is_byte_stable(built, tmp_path):
     out, s = built
     a = render_humanoid(s, out, tmp_path / "a.png").read_bytes()
     assert a == render_humanoid(s, out, tmp_path / "b.png").read_bytes() and len(a) > 10000
+
+
+def test_rest_contacts_include_the_given_poses(tmp_path):
+    """A pair that touches only once a hinge turns (an 'arm' lowered against a 'torso') is
+    excluded when that pose is listed, and not at rest alone (issue 18: arms-lowered self-contact)."""
+    from fullbody_grasp.humanoid.mjcf import rest_contacts
+
+    xml = tmp_path / "m.xml"
+    xml.write_text("""<mujoco><worldbody>
+      <body name="torso"><geom type="box" size="0.1 0.1 0.3"/></body>
+      <body name="base" pos="0.13 0 0.45">
+        <body name="arm"><joint name="arm_z" type="hinge" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.04"/></body></body>
+    </worldbody></mujoco>""")
+    assert ("arm", "torso") not in rest_contacts(xml, 0.002)
+    assert ("arm", "torso") in rest_contacts(xml, 0.002, [{"arm_z": 90.0}])
+    with pytest.raises(ValueError, match="rest_contact_poses_deg"):
+        rest_contacts(xml, 0.002, [{"nope": 1.0}])
