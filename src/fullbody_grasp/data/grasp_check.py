@@ -4,7 +4,8 @@ The check tests the grasp the way the ground-truth rows will see it: the candida
 the neutral body exactly as ``preprocess`` will put it (pose kept, pelvis kept
 (``neutral_transl``), feet on the floor (``ground_offsets``), object moved by the thumb-joint
 offset at the best reference frame (``thumb_offset``, ``reference_frame``)), and its best
-reference frame (the approaching grasp) and last frame (manipulation) go through the one PD hold
+reference frame (the approaching grasp) and the last frame of its test clip (manipulation,
+``preprocess.clip_windows``) go through the one PD hold
 of every kinematic row (``eval.hold.kinematic_success``: the project's own PD, table removed,
 root free, finger targets closed ``cfg.eval.hold_close_offset_rad``), on the neutral humanoid
 with wide-open joint limits (the final humanoid's limits contain the whole dataset's pose range,
@@ -75,10 +76,11 @@ class GraspChecker:
 
     def neutral_items(self, row: dict) -> list:
         """The candidate's hold items as preprocessing will present them on the neutral body:
-        [(object, params, object_transl, object_rotvec)] at the best reference frame and the last."""
+        [(object, params, object_transl, object_rotvec)] at the best reference frame and at the last
+        frame of the test clip preprocessing will cut from it (the frames the ground-truth check holds)."""
         from . import kinematics as K
         from .preprocess_align import ground_offsets, neutral_transl, thumb_offset
-        from .preprocess_refs import first_contact_frame, frames_per, reference_frame
+        from .preprocess_refs import eval_clip_start, first_contact_frame, frames_per, reference_frame
 
         pc, m = self.cfg.preprocess, row["motion"]
         fp = np.asarray(m["fullpose"], np.float64)
@@ -88,10 +90,17 @@ class GraspChecker:
             return []
         best = reference_frame(m["counts"], f0, frames_per(pc.reference_window_seconds, m["fps"], "reference_window_seconds"),
                                pc.reference_frame_step)
+        # the test clip preprocessing will cut ([start, start + W), preprocess.clip_windows) and its
+        # last frame on the policy grid: the manipulation frame the ground-truth check holds
+        W = frames_per(min(pc.window_seconds, pc.max_clip_seconds), m["fps"], "window_seconds")
+        start = eval_clip_start(f0, best, frames_per(pc.test_approach_seconds, m["fps"], "test_approach_seconds"), W,
+                                frames_per(pc.target_dt, m["fps"], "target_dt"))
+        k = max(1, int(round(m["fps"] / self.cfg.sim.policy_hz)))
+        last = start + ((min(start + W, T) - start - 1) // k) * k
         J_s = (self.buf["J_regressor"].numpy() @ np.asarray(row["vtemp"], np.float64))
         J_n = self.buf["J_regressor"].numpy() @ self.vt_n
         tn = neutral_transl(m["transl"], J_s[0], J_n[0])
-        frames = [best, T - 1]
+        frames = [best, last]
         v = K.smplx_vertices(self.buf, self.vt_n, np.ascontiguousarray(fp[frames])) + tn[frames][:, None]
         dz = ground_offsets(v)
         par = [int(p) for p in self.buf["parents"]]
