@@ -141,7 +141,7 @@ def test_evaluate_stand_in_policy_writes_complete_metrics(eval_root):
     results.validate(doc, "test")
     for group in ("phases", "phases_unsmoothed"):
         assert set(doc[group]) == {"approaching", "manipulation"}
-        assert set(doc[group]["approaching"]) == set(METRIC_KEYS) | {"n_sequences"}
+        assert set(doc[group]["approaching"]) == set(METRIC_KEYS) | {"n_sequences", "n_touched"}
     a = doc["phases"]["approaching"]
     assert a["n_sequences"] == 2 and a["success"] == 0.0          # the object is never picked up
     assert a["gd"] is not None and a["gd_sim"] is not None and a["fs"] is not None
