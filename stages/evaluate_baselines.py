@@ -61,7 +61,8 @@ def score_baseline(cfg, root: Path, name: str, phase: str, split: str, files: li
         for sc, ok in zip(scored, kinematic_success(cfg, root / "humanoid", root / "objects", items, cfg.run.device)):
             if sc.get(phase):
                 sc[phase]["success"] = ok
-        protocol = "last frame held with PD for %.1f s in the simulator, no table" % cfg.eval.success_hold_seconds
+        protocol = ("last frame held with PD for %.1f s in the simulator, no table, root free, finger targets "
+                    "closed %.2f rad (eval.hold)" % (cfg.eval.success_hold_seconds, cfg.eval.hold_close_offset_rad))
     source = read_index(root / "preprocessed").get("data_source", "unknown")
     doc = results.metrics_doc(name, split, cfg.profile, source, {phase: aggregate(scored, phase)},
                               n_clips=len(clips), success_protocol=protocol,
