@@ -604,6 +604,8 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     report.update({"checked": True, "planned": len(plan), "kept": len(out), "candidates": int(sum(tries)),
                    "acceptance_rate": len(out) / max(1, sum(tries)), "max_attempts": attempts,
                    "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
-                   "protocol": "grasp frame (end of closure) and last frame held with the PD for "
-                               f"{check_cfg.eval.success_hold_seconds} s, table removed (eval.hold)"})
+                   "protocol": "on the neutral body as preprocess presents it: best reference frame and the test "
+                               f"clip's last frame held with the PD for {check_cfg.eval.success_hold_seconds} s, "
+                               "table removed, root free, finger targets closed "
+                               f"{check_cfg.eval.hold_close_offset_rad} rad (eval.hold, data/grasp_check.py)"})
     return out
