@@ -24,8 +24,9 @@ data:
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
     workers: 1                    # scale; processes generating sequences (output independent of it)
+    grasp_check_attempts: 5       # each candidate's grasp, as preprocessing will put it on the neutral body, held in the simulator (eval.hold protocol) before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
-    betas_std: 1.0                # subject betas ~ N(0, 1), the SMPL-X shape prior
+    betas_std: 0.3                # subject betas ~ N(0, 0.3^2): a real shape difference for the neutral conversion, small enough that a grasp survives it (issue 18: at 1.0 the neutral body's arm carries the hand centimetres off the object once it moves; chosen)
     object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
     object_max_faces: 3000        # decimation target
     table_size: [0.6, 1.0, 0.05]  # table box x, y, thickness (m)
@@ -40,11 +41,11 @@ data:
     walk_speed: 0.9               # m/s
     turn_seconds: 0.5
     hip_amplitude: 0.35           # rad
-    knee_amplitude: 0.6           # rad
+    foot_lift_m: 0.05             # m, swing foot lift (foot-space gait with stance phases, issue 18)
     arm_swing: 0.25               # rad
     arm_down_angle: 1.3           # rad from the T-pose
     elbow_rest: 0.25              # rad
-    bob_amplitude: 0.02           # m
+    bob_amplitude: 0.02           # m, walking hip height below the straight leg at the longest step
     pelvis_drop: 0.0              # m (the bob lowers the pelvis from its standing height)
     reach_seconds: 1.0
     close_seconds: 0.4
@@ -57,14 +58,14 @@ data:
     top_grasp_below_m: 0.065      # lower objects: top grasp
     side_grasp_azimuth: 0.35      # rad
     grasp_height_fraction: 0.1
-    palm_gap_m: 0.003
+    palm_gap_m: 0.0               # palm on the surface (issue 18: a backed-off palm cannot hold)
     pregrasp_offset_m: 0.08
     pregrasp_lift_m: 0.05
     finger_flex: [1.0, 1.2, 0.9]  # rad, segments 1-3
     thumb_flex: [0.5, 0.6, 0.6]   # rad
     closure_steps: 24
     closure_bisections: 4
-    touch_m: 0.002                # finger stops within 2 mm of the surface
+    touch_m: -0.0005              # a finger stops 0.5 mm into the surface: in contact, no gap (issue 18)
     contact_m: 0.005              # contact labels within 5 mm (supp. Metric details)
     ik_iterations: 150
     ik_lr: 0.05
@@ -165,6 +166,8 @@ humanoid:
   armature_body: 0.01      # kg m^2, stabilises light distal joints at 120 Hz (chosen)
   armature_hand: 0.001     # kg m^2, fingers: ~0.65 N m/rad per finger joint at w = 25 (chosen)
   rest_contact_margin_m: 0.002   # body pairs touching at rest are excluded from self-collision (chosen)
+  rest_contact_poses_deg:        # body pairs touching in these poses are excluded too: with the arms lowered the fitted upper-arm capsules overlap the torso boxes (2 kN self-contact pushed the grasping hand 7 cm; issue 18, chosen)
+    - {left_shoulder_z: -75.0, right_shoulder_z: 75.0}
 
 sim:
   sim_hz: 120              # supp. Simulation environment
@@ -355,6 +358,8 @@ eval:                      # supp. Metric details
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
   hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
+  hold_close_offset_rad: 0.4    # the held grip: finger PD targets closed 0.4 rad beyond the pose: the squeeze is kp x offset (a pose in contact has no PD force otherwise; 0.15 held 1 of 6 synthetic frames, 0.4 held 4; chosen, docs/decisions.md "Ground-truth hold")
+  hold_grasp_frame: reference   # approaching success holds the clip's best hand reference frame (the grasping pose, supp. Metric details), not the first-contact frame; 'boundary' = first contact (chosen, docs/decisions.md)
 
 report:                    # reports/<p>/report.md (presentation only: no effect on any number)
   video_clips: 3           # scale; rollouts per test split in reports/<p>/videos/<split>.gif

@@ -4,10 +4,13 @@ Per sequence (world z up, floor z = 0, table top at ``table_height``, person wal
 
 1. **Walk**: the pelvis follows a quadratic Bezier path from a start 1-2 m from the final
    standing point, with a minimum-jerk speed profile; heading = path tangent, blended into the
-   final heading. Gait: hip flexion ``+-A_hip sin(2 pi phase)``, knee flexion on the swing half,
-   opposite arm swing, pelvis bob ``A_bob cos(4 pi phase)``; phase advances with distance over
-   the stride (2 steps of ``2 L_leg sin A_hip``), amplitudes scale with speed, so the gait fades
-   as the person stops. Feet are not IK-planted (a kinematic stand-in: expect some foot skate).
+   final heading. Gait in foot space, with stance phases: each ankle moves back under the hip at
+   the pelvis speed for half a cycle (stance, on the floor) and swings forward, lifted
+   ``foot_lift_m``, for the other half; hip and knee from a sagittal two-link IK, the ankle keeps
+   the sole level; opposite arm swing. The phase advances one step (``2 L_leg sin A_hip``) per half
+   cycle of pelvis travel; amplitudes scale with speed, so the gait fades as the person stops.
+   Feet are planted (``plant_feet``): the root is moved so that the lowest
+   foot vertex (the stance contact) does not slide and stands on the floor.
 2. **Reach**: IK keyframes (pre-grasp 8 cm off the object, then the grasp) for spine, right
    collar, shoulder, elbow and wrist (gradient IK on the exact SMPL-X joint chain), slerped.
    Grasp: a side grasp (palm facing the object, thumb up) for objects taller than
@@ -45,7 +48,7 @@ from .objects import object_mesh, object_sdf, surface_points, table_mesh
 log = get_logger("data.synthetic")
 
 # SMPL-X joint ids (NOTES.md "SMPL-X model file")
-PELVIS, L_HIP, R_HIP, SPINE1, L_KNEE, R_KNEE, SPINE2, SPINE3 = 0, 1, 2, 3, 4, 5, 6, 9
+PELVIS, L_HIP, R_HIP, SPINE1, L_KNEE, R_KNEE, SPINE2, L_ANKLE, R_ANKLE, SPINE3 = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 R_COLLAR, L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW, R_WRIST = 14, 16, 17, 18, 19, 21
 R_FINGERS = {"index": (40, 41, 42), "middle": (43, 44, 45), "pinky": (46, 47, 48),
              "ring": (49, 50, 51), "thumb": (52, 53, 54)}
@@ -162,27 +165,75 @@ def _walk(sc, scene: Scene, subj: Subject, T: int, fps: float, t_stop: float):
     tangent[speed < 1e-3] = scene.heading
     blend = K.smoothstep((t - (t_stop - sc.turn_seconds)) / sc.turn_seconds)
     heading = (1 - blend) * tangent + blend * (scene.heading + np.round((tangent[-1] - scene.heading) / (2 * np.pi)) * 2 * np.pi)
-    leg = subj.J[L_HIP, 1] - subj.vtemp[:, 1].min()
-    step = 2 * leg * np.sin(sc.hip_amplitude)
-    phase = np.cumsum(speed) / fps / (2 * step)
     g = np.clip(speed / max(speed.max(), 1e-6), 0, 1)
-    s = np.sin(2 * np.pi * phase)
     pose = np.zeros((T, 21, 3))
-    hip = sc.hip_amplitude * g * s
-    pose[:, L_HIP - 1] = np.stack([-hip, 0 * hip, 0 * hip], 1)          # Rx(-a): leg forward
-    pose[:, R_HIP - 1] = np.stack([hip, 0 * hip, 0 * hip], 1)
-    pose[:, L_KNEE - 1, 0] = sc.knee_amplitude * g * np.maximum(0, s)
-    pose[:, R_KNEE - 1, 0] = sc.knee_amplitude * g * np.maximum(0, -s)
+    Lt = float(np.linalg.norm(subj.J[L_KNEE] - subj.J[L_HIP]))
+    Ls = float(np.linalg.norm(subj.J[L_ANKLE] - subj.J[L_KNEE]))
+    # foot-space gait: step length 2 (Lt + Ls) sin A (scaled with the speed, floored so the gait
+    # ends in a few steps), the phase advancing one step per half cycle of pelvis travel
+    stride = 2 * (Lt + Ls) * np.sin(sc.hip_amplitude) * np.maximum(g, 0.15)
+    phase = np.cumsum(speed / (2 * stride)) / fps
+    H = (Lt + Ls) * np.cos(sc.hip_amplitude) - sc.bob_amplitude * g       # hip above the ankle
+    for leg, (hip_j, knee_j, ankle_j) in enumerate(((L_HIP, L_KNEE, L_ANKLE), (R_HIP, R_KNEE, R_ANKLE))):
+        psi = np.mod(phase + 0.5 * leg, 1.0)
+        stance = psi < 0.5
+        p = np.where(stance, psi / 0.5, (psi - 0.5) / 0.5)
+        half = 0.5 * stride
+        x = np.where(stance, half * (1 - 2 * p), -half * np.cos(np.pi * p))    # ankle ahead of the hip
+        z = np.where(stance, 0.0, sc.foot_lift_m * g * np.sin(np.pi * p))       # swing foot lifted
+        a, k = _leg_ik(x, H - z, Lt, Ls)
+        pose[:, hip_j - 1, 0] = -a            # Rx(-a): thigh forward
+        pose[:, knee_j - 1, 0] = k            # Rx(+k): knee flexed
+        pose[:, ankle_j - 1, 0] = a - k       # sole level
+    s = np.sin(2 * np.pi * phase)
     down = sc.arm_down_angle
     for j, side, swing in ((L_SHOULDER, -1, sc.arm_swing * g * s), (R_SHOULDER, 1, -sc.arm_swing * g * s)):
         Rs = K.rot("x", swing) @ K.rot("z", side * down)
         pose[:, j - 1] = _rotvec(Rs)
     pose[:, L_ELBOW - 1, 1] = -sc.elbow_rest
     pose[:, R_ELBOW - 1, 1] = sc.elbow_rest
-    pelvis_h = subj.J[PELVIS, 1] - subj.vtemp[:, 1].min() - sc.pelvis_drop
-    z = pelvis_h - sc.bob_amplitude * g * 0.5 * (1 - np.cos(4 * np.pi * phase))   # highest at mid-stance
-    pelvis = np.concatenate([xy, z[:, None]], 1)
+    z = subj.J[PELVIS, 1] - subj.vtemp[:, 1].min() - sc.pelvis_drop     # replaced by plant_feet's floor contact
+    pelvis = np.concatenate([xy, np.full((T, 1), z)], 1)
     return pelvis, heading, pose.reshape(T, 63)
+
+
+def _leg_ik(x, h, Lt: float, Ls: float):
+    """Sagittal two-link leg: thigh angle a (forward) and knee flexion k >= 0 that put the ankle
+    ``x`` ahead of and ``h`` below the hip (thigh Lt, shank Ls; out of reach: the straight leg)."""
+    d = np.clip(np.hypot(x, h), 1e-6, Lt + Ls - 1e-6)
+    k = np.pi - np.arccos(np.clip((Lt ** 2 + Ls ** 2 - d ** 2) / (2 * Lt * Ls), -1, 1))
+    a = np.arctan2(x, h) + np.arccos(np.clip((Lt ** 2 + d ** 2 - Ls ** 2) / (2 * Lt * d), -1, 1))
+    return a, k
+
+
+FOOT_JOINTS = (7, 8, 10, 11)      # SMPL-X left/right ankle, left/right foot
+
+
+def plant_feet(buf, subj: Subject, global_orient: np.ndarray, body_pose: np.ndarray, transl: np.ndarray) -> np.ndarray:
+    """Root translation (T, 3) under which the walk does not skate: the body's lowest foot vertex
+    (the contact point the FS metric follows, ``eval.metrics.foot_skating``) stays where it is from
+    each frame to the next, and stands on the floor (z = 0).
+
+    The pose is unchanged, only the root moves: a pure translation moves every vertex alike, so
+    cancelling the contact vertex's horizontal step exactly (``c[i+1] = c[i] - step_i``) leaves it
+    at rest in the world while the legs swing (stance), and the body advances by what the stance
+    leg sweeps. The gait of ``_walk`` sweeps one step per half cycle, so the planted path stays
+    close to the planned one; the remaining offset is removed by one constant shift that puts the
+    final frame (the standing point the reach was planned for) where the plan put it."""
+    owner = buf["weights"].numpy().argmax(1)
+    ids = np.where(np.isin(owner, FOOT_JOINTS))[0]
+    T = len(transl)
+    fp = np.zeros((T, 165))
+    fp[:, :3], fp[:, 3:66] = global_orient, body_pose
+    v = K.smplx_vertices_subset(buf, subj.vtemp, fp, ids) + transl[:, None]
+    j = v[:, :, 2].argmin(1)
+    t = np.arange(T - 1)
+    step = v[t + 1, j[:-1], :2] - v[t, j[:-1], :2]
+    c = np.zeros((T, 3))
+    c[1:, :2] = -np.cumsum(step, axis=0)
+    c[:, :2] -= c[-1, :2]
+    c[:, 2] = -v[np.arange(T), j, 2]
+    return transl + c
 
 
 def _rotvec(R):
@@ -282,9 +333,10 @@ def _close_fingers(buf, sc, subj: Subject, fullpose: np.ndarray, transl: np.ndar
 
 
 def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: int, sc, seed: int,
-                      table_height: float, fps: float) -> GrabSequence:
-    """One approach-grasp-lift-move sequence of ``subj`` with ``obj_name`` (see module doc)."""
-    rng = _rng(seed, "seq", subj.name, obj_name, intent, k)
+                      table_height: float, fps: float, attempt: int = 0) -> GrabSequence:
+    """One approach-grasp-lift-move sequence of ``subj`` with ``obj_name`` (see module doc);
+    ``attempt`` > 0 draws another scene for a candidate whose grasp failed the simulator check."""
+    rng = _rng(seed, "seq", subj.name, obj_name, intent, k, *(("attempt", attempt) if attempt else ()))
     T = int(round(sc.seq_seconds * fps))
     mesh = object_mesh(obj_name, sc.object_pitch_m, sc.object_max_faces)
     ov = np.asarray(mesh.vertices, np.float64)
@@ -304,7 +356,7 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
     times = np.arange(T) / fps
     root_R = np.stack([_root_R(h) for h in heading])
     go = _rotvec(root_R)
-    transl = pelvis - subj.J[PELVIS]
+    transl = plant_feet(buf, subj, go, body_pose, pelvis - subj.J[PELVIS])
 
     # object pose on the table
     Ro = K.rot("z", scene.obj_yaw)
@@ -458,8 +510,10 @@ def synthetic_plan(sc, seed: int) -> list[tuple]:
 _SUBJECTS: dict = {}
 
 
-def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item) -> dict:
-    """Generate and write one planned sequence (also the process-pool worker)."""
+def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item, attempt: int = 0) -> dict:
+    """Generate and write one planned sequence (also the process-pool worker). The row carries
+    what the simulator check needs (``grasp_check.GraspChecker.check``): the subject template,
+    the object mesh, the motion and the per-frame hand contact counts."""
     from .grab import write_sequence
 
     torch.set_num_threads(1)
@@ -468,26 +522,90 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
     key = (str(model_file), s, seed)
     if key not in _SUBJECTS:
         _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
-    seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps)
+    seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps, attempt)
     path = write_sequence(seq, out_root, model_path=model_file)
+    from .preprocess_refs import hand_contact_counts
+
     return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
-            "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"]}
+            "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"], "attempt": attempt,
+            "vtemp": seq.vtemp, "object_mesh": (seq.object_vertices, seq.object_faces),
+            "motion": {"fullpose": seq.fullpose.astype(np.float32), "transl": seq.transl,
+                       "object_transl": seq.object_transl, "object_global_orient": seq.object_global_orient,
+                       "counts": hand_contact_counts(seq.contact_object), "fps": float(seq.framerate)}}
 
 
-def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None) -> list:
+def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic sequences") -> list:
+    if workers <= 1 or len(jobs) <= 1:
+        return [job(*a) for a in (progress(jobs, desc=desc) if progress else jobs)]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        it = pool.map(job, *zip(*jobs))
+        return list(progress(it, total=len(jobs), desc=desc) if progress else it)
+
+
+def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,
+                     check_cfg=None, work_dir=None, report: dict | None = None, cache_dir=None) -> list:
     """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
-    one summary dict per sequence, in plan order. ``sc.workers`` > 1 spreads the sequences over
-    processes (each sequence is seeded by its own keys, so the files do not depend on it).
-    ``progress`` wraps the iterable (tqdm) if given."""
+    one summary dict per kept sequence, in plan order. ``sc.workers`` > 1 spreads the sequences
+    over processes (each sequence is seeded by its own keys, so the files do not depend on it).
+    ``progress`` wraps the iterable (tqdm) if given.
+
+    With ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every candidate's
+    grasp is checked in the simulator (``grasp_check``; work files under ``work_dir``, CoACD hulls
+    cached in ``cache_dir``) before it
+    is kept; a failed candidate is deleted and redrawn (``attempt`` 1, 2, ...) up to that many
+    times, then dropped. Each row's ``grasp_check`` says how many candidates it took; ``report``
+    (a dict, if given) receives the totals and the acceptance rate (kept / candidates)."""
     from functools import partial
 
     plan = synthetic_plan(sc, seed)
     job = partial(_generate_one, model_file, sc, seed, table_height, fps, out_root)
-    if sc.workers <= 1:
-        return [job(item) for item in (progress(plan, desc="synthetic sequences") if progress else plan)]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    rows = _run(job, [(item, 0) for item in plan], sc.workers, progress)
+    attempts = max(0, int(sc.grasp_check_attempts)) if check_cfg is not None else 0
+    report = report if report is not None else {}
+    if not attempts:
+        for r in rows:
+            r["grasp_check"] = {"checked": False}
+        report.update({"checked": False, "planned": len(plan), "kept": len(rows)})
+        return rows
+    from pathlib import Path
 
-    with ProcessPoolExecutor(max_workers=sc.workers, mp_context=mp.get_context("spawn")) as pool:
-        it = pool.map(job, plan)
-        return list(progress(it, total=len(plan), desc="synthetic sequences") if progress else it)
+    from .grasp_check import GraspChecker
+
+    checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
+                           cache_dir=cache_dir)
+    final: list = [None] * len(plan)
+    pending = list(range(len(plan)))
+    tries = [0] * len(plan)
+    for attempt in range(attempts):
+        ok = checker.check([rows[i] for i in pending])
+        for i, good in zip(pending, ok):
+            tries[i] = attempt + 1
+            if good:
+                final[i] = rows[i]
+            else:
+                Path(rows[i]["path"]).unlink()
+        pending = [i for i, good in zip(pending, ok) if not good]
+        log.info("grasp check, attempt %d: %d of %d candidates held", attempt + 1, sum(ok), len(ok))
+        if not pending or attempt + 1 == attempts:
+            break
+        redo = _run(job, [(plan[i], attempt + 1) for i in pending], sc.workers, progress, desc="redrawn sequences")
+        for i, r in zip(pending, redo):
+            rows[i] = r
+    for i in pending:
+        log.warning("%s/%s: no grasp held in %d candidates; sequence dropped", plan[i][0], plan[i][1], attempts)
+    out = []
+    for i, r in enumerate(final):
+        if r is not None:
+            r["grasp_check"] = {"checked": True, "candidates": tries[i]}
+            out.append(r)
+    report.update({"checked": True, "planned": len(plan), "kept": len(out), "candidates": int(sum(tries)),
+                   "acceptance_rate": len(out) / max(1, sum(tries)), "max_attempts": attempts,
+                   "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
+                   "protocol": "on the neutral body as preprocess presents it: best reference frame and the test "
+                               f"clip's last frame held with the PD for {check_cfg.eval.success_hold_seconds} s, "
+                               "table removed, root free, finger targets closed "
+                               f"{check_cfg.eval.hold_close_offset_rad} rad (eval.hold, data/grasp_check.py)"})
+    return out
