@@ -146,9 +146,10 @@ def test_render_is_byte_stable(body, arrays, tmp_path):
 
 def test_resolve_model_dir(model_dir, tmp_path):
     from fullbody_grasp.bodymodel.model import resolve_model_dir
-    from fullbody_grasp.config.schema import Config
+    from fullbody_grasp.config import load_config
 
-    cfg = Config()
+    cfg = load_config("smoke", None)
+    cfg.data.smplx_model_dir = None
     path, source = resolve_model_dir(cfg, synthetic_dir=model_dir)
     assert source == "synthetic" and path.name == "SMPLX_NEUTRAL.npz"
     cfg.data.smplx_model_dir = str(model_dir)

@@ -1,6 +1,7 @@
 """The typed config: every profile x variant validates; typos and wrong types fail early and clearly."""
 import dataclasses
 import itertools
+import typing
 import subprocess
 import sys
 from pathlib import Path
@@ -121,3 +122,134 @@ def test_cli_typo_fails_before_work():
     r = subprocess.run([sys.executable, "-m", "fullbody_grasp.cli", "config", "--set", "hand_prior.lr_typo=1"],
                        cwd=REPO_ROOT, capture_output=True, text=True)
     assert r.returncode == 2 and "hand_prior.lr_typo" in r.stderr
+
+
+# ---- one source for each value: base.yaml holds it, the schema declares type/permission/help -----
+
+def _schema_fields(cls=None, prefix=""):
+    from fullbody_grasp.config.schema import Config
+    cls = cls or Config
+    for f in dataclasses.fields(cls):
+        tp = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(tp):
+            yield from _schema_fields(tp, prefix + f.name + ".")
+        else:
+            yield prefix + f.name, f
+
+
+def test_schema_holds_no_values():
+    """No field of the schema carries a value (a default, a default_factory or an old-style const(value, help)):
+    the only value of every constant is the one in configs/base.yaml."""
+    from fullbody_grasp.config.schema import LEGACY, Config
+    from fullbody_grasp.config.loader import build  # noqa: F401  (the loader builds Config from base.yaml)
+
+    def walk(cls, prefix=""):
+        for f in dataclasses.fields(cls):
+            yield prefix + f.name, f
+            tp = typing.get_type_hints(cls)[f.name]
+            if dataclasses.is_dataclass(tp):
+                yield from walk(tp, prefix + f.name + ".")
+
+    with_value = [k for k, f in walk(Config) if f.default is not dataclasses.MISSING
+                  or f.default_factory is not dataclasses.MISSING or LEGACY in f.metadata]
+    assert not with_value, (f"schema.py fields with a value (also in configs/base.yaml): {with_value}; run "
+                            f"`python scripts/schema_values_to_yaml.py` to keep only base.yaml's")
+    assert all(("scale" in f.metadata and "help" in f.metadata) for _, f in _schema_fields()), \
+        "every leaf field is declared with const(\"help\") or scale(\"help\")"
+
+
+def test_schema_source_has_no_values_and_script_agrees():
+    """The same from the source text (also catches a class not reachable from Config): the conversion
+    script finds nothing to move and nothing that disagrees."""
+    r = subprocess.run([sys.executable, "scripts/schema_values_to_yaml.py", "--check"], cwd=REPO_ROOT,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_help_is_not_a_value():
+    """const("relu") in the new style reads as help; it must not be the value itself (an old-style field
+    without help would be misread so)."""
+    base = load_config("smoke", None)
+    clash = []
+    for key, f in _schema_fields():
+        obj = base
+        for k in key.split("."):
+            obj = getattr(obj, k)
+        if isinstance(obj, str) and obj and f.metadata["help"] == obj:
+            clash.append(key)
+    assert not clash, f"help text equals the value for {clash}: write const(\"<what it means>\")"
+
+
+def test_base_yaml_missing_field_names_file_key_and_fix(tmp_path):
+    d = _write_cfg_tree(tmp_path)
+    text = (d / "base.yaml").read_text()
+    assert "  impratio: 10.0" in text
+    (d / "base.yaml").write_text(text.replace("  impratio: 10.0", "  # impratio removed"))
+    with pytest.raises(ConfigError) as e:
+        load_config("p", "v", config_dir=d)
+    msg = str(e.value)
+    assert "base.yaml" in msg and "missing config key 'sim.impratio'" in msg and "add `impratio:" in msg
+
+
+def test_base_yaml_unknown_field_names_file_key_and_fix(tmp_path):
+    d = _write_cfg_tree(tmp_path)
+    (d / "base.yaml").write_text((d / "base.yaml").read_text().replace("  impratio: 10.0", "  impratio: 10.0\n  imp_ratio: 1.0"))
+    with pytest.raises(ConfigError) as e:
+        load_config("p", "v", config_dir=d)
+    msg = str(e.value)
+    assert "base.yaml" in msg and "unknown config key 'sim.imp_ratio'" in msg and "Did you mean 'sim.impratio'" in msg
+
+
+def _run_script(tmp_path, schema_text, base_text, *args):
+    (tmp_path / "schema.py").write_text(schema_text)
+    (tmp_path / "base.yaml").write_text(base_text)
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "scripts/schema_values_to_yaml.py"), "--schema",
+                        str(tmp_path / "schema.py"), "--base", str(tmp_path / "base.yaml"), *args],
+                       capture_output=True, text=True)
+    return r, (tmp_path / "schema.py").read_text()
+
+
+_OLD = '''from dataclasses import dataclass, field
+from .schema_helpers import const, scale
+
+
+@dataclass
+class PPO:
+    lr: float = const(2e-5, "Adam (Sec. 5.1)")
+    dims: list = const([256, 128],
+                       "hidden " "sizes")
+    n: int = scale(8, "worlds")
+    ok: float = const("already new")
+
+
+@dataclass
+class Config:
+    profile: str = scale("smoke", "profile")
+    a: PPO = field(default_factory=PPO)
+    b: PPO = field(default_factory=PPO)
+'''
+
+
+def test_script_moves_values_idempotently(tmp_path):
+    base = "profile: smoke\na: {lr: 2.0e-5, dims: [256, 128], n: 8, ok: 1.0}\nb: {lr: 2.0e-5, dims: [256, 128], n: 4, ok: 1.0}\n"
+    r, new = _run_script(tmp_path, _OLD, base)
+    assert r.returncode == 1, r.stdout     # one disagreement (below): reported, the rest converted
+    assert 'lr: float = const("Adam (Sec. 5.1)")' in new and 'dims: list = const("hidden sizes")' in new
+    assert "a: PPO\n" in new and "default_factory" not in new and "2e-5" not in new
+    assert 'profile: str = scale("profile")' in new
+    # b.n = 4 in base.yaml: the schema's 8 is only a default that never ran; every key that uses the class is checked
+    assert 'n: int = scale(8, "worlds")' in new and "DISAGREE b.n" in r.stdout
+    r2, new2 = _run_script(tmp_path, new, base.replace("n: 4", "n: 8"))
+    assert r2.returncode == 0 and 'n: int = scale("worlds")' in new2
+    r3, new3 = _run_script(tmp_path, new2, base)      # idempotent: nothing left to move
+    assert new3 == new2 and "0 field key(s) moved" in r3.stdout
+    compile(new3, "schema.py", "exec")
+
+
+def test_script_reports_missing_and_accepts_yaml(tmp_path):
+    base = "profile: smoke\na: {lr: 1.0e-3, dims: [256, 128], ok: 1.0}\nb: {lr: 1.0e-3, dims: [256, 128], n: 8, ok: 1.0}\n"
+    r, new = _run_script(tmp_path, _OLD, base, "--check")
+    assert r.returncode == 1 and new == _OLD
+    assert "MISSING a.n" in r.stdout and "DISAGREE a.lr" in r.stdout
+    r, new = _run_script(tmp_path, _OLD, base, "--accept-yaml")
+    assert r.returncode == 1 and 'lr: float = const("Adam (Sec. 5.1)")' in new and 'scale(8, "worlds")' in new

@@ -1,11 +1,14 @@
 """Load base + scale profile + ablation variant into the typed ``Config``.
 
-Merging is strict: an unknown key, a value of the wrong type, a profile that touches a
+``configs/base.yaml`` is the one source of every value: the typed ``Config`` is built from it
+(``build``), and it must set every field the schema declares, no more (a missing or unknown key
+fails naming the file, the dotted key and the fix). Merging on top of it is strict: an unknown key, a value of the wrong type, a profile that touches a
 non-scale key, or a variant that touches anything but ``variant`` fails *before any work*, with
 the file, the dotted key and the fix in the message.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import difflib
 import typing
@@ -84,6 +87,50 @@ def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None
         setattr(obj, key, value)
 
 
+def _help(f) -> str:
+    h = f.metadata.get("help", "")
+    return f" ({h})" if h else ""
+
+
+def build(cls: type, data: Any, source: str, prefix: str = "") -> Any:
+    """An instance of dataclass ``cls`` from ``data`` (base.yaml's mapping), every field required."""
+    where = prefix.rstrip(".") or "<top>"
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: '{where}' must be a mapping of the fields of {cls.__name__}, got "
+                          f"{type(data).__name__}. Fix it in {source}.")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        key = str(unknown[0])
+        close = difflib.get_close_matches(key, list(fields), n=1)
+        hint = f" Did you mean '{prefix}{close[0]}'?" if close else ""
+        raise ConfigError(
+            f"{source}: unknown config key '{prefix}{key}'.{hint} The schema "
+            f"(src/fullbody_grasp/config/schema.py, {cls.__name__}) declares: {', '.join(sorted(fields))}. Fix or "
+            f"remove it, or declare the field there (`{key}: <type> = const(\"help\")`).")
+    missing = [n for n in fields if n not in data]
+    if missing:
+        f = fields[missing[0]]
+        raise ConfigError(
+            f"{source}: missing config key '{prefix}{f.name}'{_help(f)}"
+            + (f" and {len(missing) - 1} more ({', '.join(prefix + m for m in missing[1:])})" if len(missing) > 1 else "")
+            + f". base.yaml holds the value of every field of the schema ({cls.__name__}): add "
+            f"`{f.name}: <value>  # <its source>` under '{where}' in {source}.")
+    kwargs = {}
+    for name, f in fields.items():
+        tp, value = hints[name], data[name]
+        if dataclasses.is_dataclass(tp):
+            kwargs[name] = build(tp, value, source, f"{prefix}{name}.")
+            continue
+        if not _type_ok(value, tp):
+            raise ConfigError(
+                f"{source}: '{prefix}{name}' = {value!r} has type {type(value).__name__}, expected {tp}. "
+                f"Fix the value in {source}.")
+        kwargs[name] = float(value) if tp is float and isinstance(value, int) else copy.deepcopy(value)
+    return cls(**kwargs)
+
+
 def _read_yaml(path: Path) -> dict:
     if not path.is_file():
         raise ConfigError(f"{path}: config file not found. Available: "
@@ -112,9 +159,8 @@ def load_config(profile: str = "smoke", variant: Optional[str] = "full",
                 overrides: Optional[list[str]] = None, config_dir: Optional[Path] = None) -> Config:
     """base.yaml <- profiles/<profile>.yaml <- ablations/<variant>.yaml <- key=value overrides."""
     cdir = Path(config_dir) if config_dir else CONFIG_DIR
-    cfg = Config()
     base = cdir / "base.yaml"
-    _merge(cfg, _read_yaml(base), str(base), "", "all")
+    cfg = build(Config, _read_yaml(base), str(base))
     prof = cdir / "profiles" / f"{profile}.yaml"
     _merge(cfg, _read_yaml(prof), str(prof), "", "scale")
     cfg.profile = profile
