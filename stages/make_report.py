@@ -3,7 +3,7 @@
 
 Reads the metrics files (``results/<p>/eval/**/metrics.json``, missing ones read "not provided"),
 the paper's numbers (``eval.paper_reported``), the training-curve PNGs the training stages wrote
-(``reports/<p>/figures/train_*.png``), the policy rollouts of variant full
+(``reports/<p>/figures/train_*.png``), the policy rollouts of the main variant (base.yaml's, full)
 (``results/<p>/eval/full/<split>/rollouts.npz``) or, where those are missing, the ground-truth
 test clips (``results/<p>/preprocessed``), labelled as such. Writes ``reports/<p>/report.md``
 (tables as Markdown, the same numbers as ``paper_tables/<p>/``; relative links),
@@ -18,11 +18,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
+from fullbody_grasp.pipeline.registry import MAIN_VARIANT, TEST_SPLITS  # noqa: E402
 from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 
 NAME = "make_report"
-SPLITS = ["goal_test", "s10_test"]
-VIDEO_VARIANT = "full"
+SPLITS = TEST_SPLITS              # a GIF per test split
+VIDEO_VARIANT = MAIN_VARIANT      # rollouts of the method itself (base.yaml's variant)
 
 
 def parse(argv=None):
@@ -134,7 +135,7 @@ def main(argv=None) -> None:
     with atomic_dir(rep / "figures" / "eval") as tmp:
         pngs = write_eval_figures(ms, paper, tmp)
     evaluation = [Figure(rep / "figures" / "eval" / p.name, c) for p, c in zip(pngs, (
-        f"Success and TTR per object, GOAL test set, variant full ({cap}); grey: the paper (GRAB)",
+        f"Success and TTR per object, GOAL test set, variant {VIDEO_VARIANT} ({cap}); grey: the paper (GRAB)",
         f"Tab. 1 metrics per row ({cap}); grey: the paper (GRAB); n/a: not computed or not provided"))]
     training = [Figure(p, f"Training curves: {p.stem[len('train_'):]} ({cap})")
                 for p in sorted((rep / "figures").glob("train_*.png"))]

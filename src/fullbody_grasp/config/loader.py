@@ -19,6 +19,7 @@ import yaml
 
 from .schema import Config
 
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when built: same YAML, ~10x faster
 REPO_ROOT = Path(__file__).resolve().parents[3]
 CONFIG_DIR = REPO_ROOT / "configs"
 
@@ -136,7 +137,7 @@ def _read_yaml(path: Path) -> dict:
         raise ConfigError(f"{path}: config file not found. Available: "
                           f"{', '.join(sorted(p.stem for p in path.parent.glob('*.yaml'))) or 'none'}")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.load(path.read_text(), Loader=_YAML_LOADER) or {}
     except yaml.YAMLError as e:
         raise ConfigError(f"{path}: not valid YAML ({e}). Fix the syntax.") from e
     if not isinstance(data, dict):

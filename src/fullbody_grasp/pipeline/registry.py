@@ -8,17 +8,48 @@ variants/splits expands into one concrete stage per combination.
 To add a stage: write ``stages/<name>.py`` (a thin command: read config, call the library, write
 outputs), append a ``Stage`` to ``STAGES`` below, run ``fbg dvc-gen`` and commit ``dvc.yaml``.
 ``tests/test_pipeline.py`` fails while ``dvc.yaml`` is stale.
+
+To add an ablation variant: write ``configs/ablations/<name>.yaml`` (its ``variant`` switches), run
+``fbg dvc-gen``: the variants, their prior dependencies (``variant.decoupling``), the DAG, dvc.yaml,
+the tables and the report all derive from the variant files (``tests/test_pipeline_variants.py``).
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from typing import Optional
 
+from ..config.loader import available, load_config
+from ..data.splits import SPLITS as DATA_SPLITS
+
 # the profile whose stages dvc.yaml records (the default job; see README "DVC")
 DVC_PROFILE = "smoke"
-VARIANTS = ["none", "decoupling", "no_tguid", "full"]
-TEST_SPLITS = ["goal_test", "s10_test"]
+
+
+def _variant_sections() -> dict:
+    """Every ablation variant (configs/ablations/*.yaml) -> its resolved ``variant`` section, in the order of
+    Tab. 3: fewer switches on first (the ablation adds the method's parts one by one), then by switches, name."""
+    secs = {v: load_config(DVC_PROFILE, v).variant for v in available("ablations")}
+
+    def key(item):
+        flags = tuple(getattr(item[1], f.name) for f in dataclasses.fields(item[1]) if f.type in (bool, "bool"))
+        return sum(flags), flags, item[0]
+
+    return dict(sorted(secs.items(), key=key))
+
+
+VARIANT_SWITCHES = _variant_sections()            # name -> VariantConfig (decoupling, two_stage, target_guidance)
+VARIANTS = list(VARIANT_SWITCHES)
+# the method itself: base.yaml's variant (Tab. 1/4/5 rows "Ours", the report's videos)
+_BASE = load_config(DVC_PROFILE, None)
+MAIN_VARIANT = _BASE.variant.name
+if MAIN_VARIANT not in VARIANT_SWITCHES:
+    raise RuntimeError(f"configs/base.yaml: variant.name = {MAIN_VARIANT!r} has no configs/ablations/{MAIN_VARIANT}.yaml "
+                       f"(variants: {', '.join(VARIANTS) or 'none'}); add the file or fix variant.name")
+# the test splits (data/splits.py) and the kinematic baseline scored on each (base.yaml eval.baselines, Tab. 1)
+TEST_SPLITS = [s for s in DATA_SPLITS if s != "train"]
+BASELINE_OF_SPLIT = {split: name for name, _phase, split in _BASE.eval.baselines}
 COMMON_DEPS = ["configs/base.yaml", "configs/profiles/{p}.yaml", "src/fullbody_grasp/config"]
 
 
@@ -62,8 +93,8 @@ class ConcreteStage:
 
 
 # the frozen priors each HOI variant drives (variant.decoupling: body + hand, else the full-body prior)
-HOI_PRIOR_DEPS = {v: (["results/{p}/priors/fullbody/"] if v == "none" else
-                      ["results/{p}/priors/body/", "results/{p}/priors/hand/"]) for v in VARIANTS}
+HOI_PRIOR_DEPS = {v: (["results/{p}/priors/body/", "results/{p}/priors/hand/"] if sec.decoupling else
+                      ["results/{p}/priors/fullbody/"]) for v, sec in VARIANT_SWITCHES.items()}
 
 
 def _script(name: str) -> str:
@@ -167,9 +198,9 @@ STAGES: list[Stage] = [
 ]
 
 # ---- evaluation and reporting (Sec. 5.2-5.3, Tabs. 1-5) -----------------------------------------
-# Tab. 1 compares one baseline per test split (must match cfg.eval.baselines; evaluate_baselines
-# checks): GOAL on the GOAL object split, IMoS on subject s10. "{b}" in a path = the split's baseline.
-BASELINE_OF_SPLIT = {"goal_test": "goal", "s10_test": "imos"}
+# Tab. 1 compares one baseline per test split (BASELINE_OF_SPLIT, from cfg.eval.baselines; evaluate_baselines
+# checks a run's config against it): GOAL on the GOAL object split, IMoS on subject s10. "{b}" in a path = the
+# split's baseline.
 _EVAL_CODE = ["src/fullbody_grasp/eval", "src/fullbody_grasp/sim", "src/fullbody_grasp/humanoid"]
 _EVAL_DATA = ["results/{p}/body_model/", "results/{p}/preprocessed/", "results/{p}/dataset/",
               "results/{p}/humanoid/", "results/{p}/objects/"]
@@ -238,7 +269,7 @@ STAGES += [
         deps=["src/fullbody_grasp/report", "src/fullbody_grasp/eval/results.py", "src/fullbody_grasp/eval/rollout.py",
               "configs/paper_reported.yaml", "results/{p}/preprocessed/", "results/{p}/objects/"]
         + _eval_metrics()
-        + ([f"results/{{p}}/eval/full/{s}/rollouts.npz" for s in TEST_SPLITS] if _HAS_EVALUATE else [])
+        + ([f"results/{{p}}/eval/{MAIN_VARIANT}/{s}/rollouts.npz" for s in TEST_SPLITS] if _HAS_EVALUATE else [])
         + [pl.replace("{v}", v) for st in STAGES if st.name.startswith("train_") for pl in st.plots
            for v in (VARIANTS if "{v}" in pl else [""])],
         outs=["reports/{p}/report.md", "reports/{p}/videos/"],

@@ -82,7 +82,7 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     best = {k: _block_best(cols, b) for k, b in blocks.items()}
     rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc), best[(sec, g)])
             for sec, g, name, doc, values, pv in spec]
-    note = ("Ours = variant full. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
+    note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
             "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
     return (_caption("Tab. 1, evaluation.", ms, [d for _s, _g, _n, d, _v, _p in spec], "Tab. 1", note)
             + _table(_header(["Method"], cols), rows))
@@ -93,8 +93,9 @@ def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
     vals = [T._values(d, "manipulation") for d in docs]
     best = _block_best(T.SUCCESS_TTR, vals)
     rows = []
-    for v, p, doc, val in zip(T.VARIANTS, paper["tab_ablation"], docs, vals):
-        flags = ["✓" if p[k] else "✗" for k in ("decoupling", "two_stage", "target_guidance")]
+    for v, doc, val in zip(T.VARIANTS, docs, vals):
+        p = T.paper_ablation_row(paper, v)
+        flags = ["✓" if f else "✗" for f in T.variant_flags(v)]
         rows.append([_label(f"`{v}`", _provided(doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
     return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.")
             + _table(_header(["Variant", "decoupling", "two-stage", "t-guid."], T.SUCCESS_TTR), rows))
@@ -127,7 +128,7 @@ def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
             + _cells(ours.get(o), P.get(o), T.SUCCESS_TTR, _provided(doc) and o in ours, {})   # the paper bolds none
             for o in sorted(set(P) | set(ours))]
     return (_caption("Tab. 5 (supp.), per object.", ms, [doc], "supp. Tab. 5",
-                     f"Ours: variant full, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
+                     f"Ours: variant {T.OURS}, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
             + _table(_header(["Object"], T.SUCCESS_TTR), rows))
 
 

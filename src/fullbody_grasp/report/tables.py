@@ -22,11 +22,25 @@ from typing import Optional
 import yaml
 
 from ..eval import results
+from ..pipeline.registry import MAIN_VARIANT, TEST_SPLITS, VARIANT_SWITCHES
 from .latex import Column, Row, Section, document, escape, fmt, render
 
-VARIANTS = ["none", "decoupling", "no_tguid", "full"]          # Tab. 3 rows, in order
-SPLITS = ["goal_test", "s10_test"]
-OURS = "full"
+VARIANTS = list(VARIANT_SWITCHES)    # Tab. 3 rows, in order: every configs/ablations/*.yaml (pipeline.registry)
+SPLITS = list(TEST_SPLITS)
+OURS = MAIN_VARIANT                   # "Ours" in Tabs. 1, 4, 5: base.yaml's variant (the full method)
+SWITCHES = ("decoupling", "two_stage", "target_guidance")   # Tab. 3's columns
+
+
+def variant_flags(v: str) -> list:
+    """Tab. 3's check marks of variant ``v``: its own switches (configs/ablations/<v>.yaml)."""
+    return [bool(getattr(VARIANT_SWITCHES[v], k)) for k in SWITCHES]
+
+
+def paper_ablation_row(paper: dict, v: str) -> Optional[dict]:
+    """The paper's Tab. 3 row with the same switches as variant ``v`` (None: the paper has no such row)."""
+    flags = variant_flags(v)
+    rows = [r for r in paper["tab_ablation"] if [bool(r[k]) for k in SWITCHES] == flags]
+    return rows[0] if rows else None
 ABLATION_SPLIT = "goal_test"     # Tab. 3's full row (0.79 / 0.85) is Tab. 1's GOAL-test manipulation row
 PER_OBJECT_SPLIT = "goal_test"   # Tab. 5: "our method on the GOAL test set"
 TABLES = ["tab_evaluation", "tab_ablation", "tab_no_smoothing", "tab_trajectory_per_object"]
@@ -142,7 +156,7 @@ def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str
         while len(groups) <= g:
             groups.append([])
         groups[g].append(Row([label], values, pv))
-    note = ("Ours: variant full. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
+    note = (f"Ours: variant {escape(OURS)}. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
             "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
     cap = _caption("Evaluation (Tab. 1).", ms, docs, "Tab. 1", with_paper, note)
     return render(EVAL_COLUMNS, ["Method"], [Section(t, gs) for t, gs in sections.items()], cap,
@@ -155,11 +169,11 @@ _CHECK, _CROSS = r"$\checkmark$", r"$\times$"
 def tab_ablation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
     """Tab. 3: the four variants' success and TTR (GOAL test set, manipulation)."""
     rows, docs = [], []
-    for v, p in zip(VARIANTS, paper["tab_ablation"]):
+    for v in VARIANTS:
         doc = ms.ours.get((v, ABLATION_SPLIT))
         docs.append(doc)
-        flags = [p["decoupling"], p["two_stage"], p["target_guidance"]]
-        rows.append(Row([_CHECK if f else _CROSS for f in flags], _values(doc, "manipulation"), p))
+        rows.append(Row([_CHECK if f else _CROSS for f in variant_flags(v)], _values(doc, "manipulation"),
+                        paper_ablation_row(paper, v)))
     note = (f"Rows: variants {escape(', '.join(VARIANTS))} (configs/ablations/), {escape(ABLATION_SPLIT)} split, "
             "manipulation phase.")
     cap = _caption("Ablations (Tab. 3).", ms, docs, "Tab. 3", with_paper, note)
@@ -194,7 +208,7 @@ def tab_trajectory_per_object(ms: MetricsSet, paper: dict, with_paper: bool = Fa
     rows = [[Row([escape(o)], None if ours is None else dict(ours.get(o) or {}), P.get(o))] for o in objects]
     cols = [Column(c.key, c.header, c.decimals, None) for c in SUCCESS_TTR]   # the paper bolds nothing here
     cap = _caption("Success and trajectory targets reached per object (Tab. 5, supp.).", ms, [doc],
-                   "supp. Tab. 5", with_paper, f"Ours: variant full, {escape(PER_OBJECT_SPLIT)} split.")
+                   "supp. Tab. 5", with_paper, f"Ours: variant {escape(OURS)}, {escape(PER_OBJECT_SPLIT)} split.")
     return render(cols, ["Object"], [Section(None, rows)], cap,
                   "tab:trajectory_per_object" + ("_vs_paper" if with_paper else ""), with_paper)
 
