@@ -202,11 +202,25 @@ objects:                   # supp.: decimated meshes, convex decomposition, mass
 hand_prior: &prior
   num_envs: 8192           # scale; Sec. 5.1
   max_iterations: 40000    # scale; Sec. 5.1 ("40k epochs")
-  steps_per_env: 32        # Sec. 5.1
-  learning_rate: 2.0e-5    # Sec. 5.1 (fixed; rsl-rl's adaptive schedule is off)
-  gamma: 0.99              # Sec. 5.1
-  lam: 0.95                # ASE default
-  actor_hidden: [1024, 1024, 512, 512]   # Sec. 4.1
+  ppo:                     # PPO as rsl-rl runs it; keys named as rsl-rl's config keys (rl.train.build_train_cfg)
+    num_steps_per_env: 32        # Sec. 5.1
+    save_interval: 500       # scale
+    learning_rate: 2.0e-5    # Sec. 5.1 (fixed; rsl-rl's adaptive schedule is off)
+    schedule: fixed        # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
+    gamma: 0.99              # Sec. 5.1
+    lam: 0.95                # ASE default
+    num_learning_epochs: 6   # ASE default
+    num_mini_batches: 16     # scale; 8192*32/16 = 16384 samples per minibatch (ASE)
+    clip_param: 0.2          # ASE e_clip
+    value_loss_coef: 5.0     # ASE critic_coef
+    entropy_coef: 0.0        # ASE (rsl-rl default 0.01 is off)
+    max_grad_norm: 1.0       # ASE grad_norm (rsl-rl always clips)
+    use_clipped_value_loss: false  # ASE clip_value
+    actor_hidden_dims: [1024, 1024, 512, 512]   # Sec. 4.1
+    critic_hidden_dims: [1024, 1024, 512, 512]  # ASE: critic as large as the actor (paper silent)
+    activation: relu         # Sec. 4.3, ReLU after every layer
+    obs_normalization: true  # ASE normalize_input
+    init_std: 0.0550       # exp(-2.9), constant (paper "constant variance"; value ASE's)
   disc_hidden: [1024, 1024, 512]         # Sec. 4.1, shared by discriminator and encoder
   latent_dim: 64           # ASE default (SPEC d.3)
   latent_steps_min: 1      # ASE: resampled every randint(1, 150) steps
@@ -219,18 +233,6 @@ hand_prior: &prior
   disc_coef: 5.0           # ASE default
   enc_coef: 5.0            # ASE default
   diversity_bonus: 0.01    # ASE default
-  action_std: 0.0550       # exp(-2.9), constant (paper "constant variance"; value ASE's)
-  num_mini_batches: 16     # scale; 8192*32/16 = 16384 samples per minibatch (ASE)
-  num_learning_epochs: 6   # ASE default
-  save_interval: 500       # scale
-  critic_hidden: [1024, 1024, 512, 512]  # ASE: critic as large as the actor (paper silent)
-  activation: relu         # Sec. 4.3, ReLU after every layer
-  obs_normalization: true  # ASE normalize_input
-  clip_param: 0.2          # ASE e_clip
-  value_loss_coef: 5.0     # ASE critic_coef
-  use_clipped_value_loss: false  # ASE clip_value
-  entropy_coef: 0.0        # ASE (rsl-rl default 0.01 is off)
-  max_grad_norm: 1.0       # ASE grad_norm (rsl-rl always clips)
   task_reward_weight: 1.0  # supp. r_b = r_xi^b + r_reg^b - log(1-D) + beta log q: task terms unweighted
   disc_reward_scale: 2.0   # ASE; x disc_reward_weight 0.5 = the paper's unit weight on -log(1-D)
   enc_reward_scale: 1.0    # ASE
@@ -264,27 +266,30 @@ prior_env:                 # skill-prior environments (tasks/envs)
 hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   num_envs: 2048           # scale; Sec. 5.1
   max_iterations: 190000   # scale; Sec. 5.1 ("190k epochs")
+  ppo:                     # PPO as rsl-rl runs it; keys named as rsl-rl's config keys (rl.train.build_train_cfg)
+    num_steps_per_env: 32        # Sec. 5.1
+    save_interval: 500       # scale
+    learning_rate: 2.0e-5    # Sec. 5.1
+    schedule: fixed        # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
+    gamma: 0.99              # Sec. 5.1
+    lam: 0.95                # GAE lambda (ASE default)
+    num_learning_epochs: 6   # ASE default
+    num_mini_batches: 4      # scale; 2048*32/4 = 16384 samples per minibatch
+    clip_param: 0.2          # ASE e_clip
+    value_loss_coef: 5.0     # ASE critic_coef
+    entropy_coef: 0.0        # ASE
+    max_grad_norm: 1.0       # ASE grad_norm
+    use_clipped_value_loss: true   # rsl-rl's default, which the HOI policy always ran with (the priors: false, ASE)
+    actor_hidden_dims: [1024, 512, 256]   # "3-layer MLP" (sizes not given: ASE's high-level policy)
+    critic_hidden_dims: [1024, 512, 256]  # chosen: as the actor
+    activation: relu         # chosen, as the priors (Sec. 4.3)
+    obs_normalization: true  # ASE normalize_input
+    init_std: 0.1          # constant std (Sec. 4.3 "constant variance"; value chosen)
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
-  steps_per_env: 32        # Sec. 5.1
-  learning_rate: 2.0e-5    # Sec. 5.1
-  gamma: 0.99              # Sec. 5.1
-  actor_hidden: [1024, 512, 256]   # "3-layer MLP" (sizes not given: ASE's high-level policy)
   reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
   target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
   object_pos_noise_m: 0.05 # scale; not given: chosen
   object_yaw_noise_rad: 0.5  # scale; not given: chosen
-  save_interval: 500       # scale
-  lam: 0.95                # GAE lambda (ASE default)
-  critic_hidden: [1024, 512, 256]  # chosen: as the actor
-  activation: relu         # chosen, as the priors (Sec. 4.3)
-  obs_normalization: true  # ASE normalize_input
-  action_std: 0.1          # constant std (Sec. 4.3 "constant variance"; value chosen)
-  num_mini_batches: 4      # scale; 2048*32/4 = 16384 samples per minibatch
-  num_learning_epochs: 6   # ASE default
-  clip_param: 0.2          # ASE e_clip
-  value_loss_coef: 5.0     # ASE critic_coef
-  entropy_coef: 0.0        # ASE
-  max_grad_norm: 1.0       # ASE grad_norm
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)
   drop_height_m: 0.1       # object 10 cm below its start = dropped -> early termination (chosen; paper silent)

@@ -108,7 +108,7 @@ def run_hoi_stage(name: str, stage: int, argv=None) -> None:
     runner = train_hoi(env, h, work, total, device, resolved, init_checkpoint=init)
     wall = time.time() - t0
     iters = max(total - start, 0)
-    steps = iters * h.num_envs * h.steps_per_env
+    steps = iters * h.num_envs * h.ppo.num_steps_per_env
     last_ck = latest_checkpoint(work)
     if last_ck is None:   # total < save interval and nothing saved: save the final weights
         runner.save(str(work / f"model_{total - 1}.pt"))

@@ -82,7 +82,7 @@ def run_prior_stage(name: str, kind: str, argv=None) -> None:
     runner = train_ase(env, p, work, device=device, resolved_config=resolved)
     wall = time.time() - t0
     iters = max(p.max_iterations - start, 0)
-    steps = iters * p.num_envs * p.steps_per_env
+    steps = iters * p.num_envs * p.ppo.num_steps_per_env
     sc = _scalar_lists(work)
 
     def last(tag):

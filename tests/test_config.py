@@ -40,8 +40,8 @@ def test_ablation_rows_match_tab3():
 def test_paper_constants():
     cfg = load_config("paper", "full")
     assert (cfg.sim.sim_hz, cfg.sim.policy_hz) == (120, 30)
-    assert cfg.hand_prior.actor_hidden == [1024, 1024, 512, 512]
-    assert cfg.hand_prior.learning_rate == 2e-5 and cfg.hoi.gamma == 0.99
+    assert cfg.hand_prior.ppo.actor_hidden_dims == [1024, 1024, 512, 512]
+    assert cfg.hand_prior.ppo.learning_rate == 2e-5 and cfg.hoi.ppo.gamma == 0.99
     assert (cfg.hand_prior.num_envs, cfg.hoi.num_envs) == (8192, 2048)
     assert (cfg.body_prior.max_iterations, cfg.hoi.max_iterations) == (40000, 190000)
     r = cfg.body_prior_reward
@@ -100,7 +100,7 @@ def test_wrong_type_rejected(tmp_path):
 
 
 def test_profile_may_not_change_constants(tmp_path):
-    d = _write_cfg_tree(tmp_path, "hand_prior: {learning_rate: 0.1}\n")
+    d = _write_cfg_tree(tmp_path, "hand_prior: {ppo: {learning_rate: 0.1}}\n")
     with pytest.raises(ConfigError, match="constant of the method"):
         load_config("p", "v", config_dir=d)
 
@@ -253,3 +253,46 @@ def test_script_reports_missing_and_accepts_yaml(tmp_path):
     assert "MISSING a.n" in r.stdout and "DISAGREE a.lr" in r.stdout
     r, new = _run_script(tmp_path, _OLD, base, "--accept-yaml")
     assert r.returncode == 1 and 'lr: float = const("Adam (Sec. 5.1)")' in new and 'scale(8, "worlds")' in new
+
+
+# ---- one PPO section (rsl-rl's key names) and one builder of the rsl-rl train config -----------------
+
+_PPO_PATH = {"actor_hidden_dims": ("actor", "hidden_dims"), "critic_hidden_dims": ("critic", "hidden_dims"),
+             "init_std": ("actor", "distribution_cfg", "init_std"), "activation": ("actor", "activation"),
+             "obs_normalization": ("actor", "obs_normalization"), "num_steps_per_env": ("num_steps_per_env",),
+             "save_interval": ("save_interval",)}
+
+
+def test_one_rsl_rl_builder_for_priors_and_hoi():
+    import inspect
+
+    from rsl_rl.algorithms import PPO
+
+    from fullbody_grasp.config import replace
+    from fullbody_grasp.config.schema import PPOConfig
+    from fullbody_grasp.rl.train import hoi_train_cfg, rsl_train_cfg
+
+    cfg = load_config("paper", "full")
+    ppo_args = set(inspect.signature(PPO.__init__).parameters)
+    for built, sec in ((rsl_train_cfg(cfg.hand_prior), cfg.hand_prior), (hoi_train_cfg(cfg.hoi, 64, 64), cfg.hoi)):
+        for f in dataclasses.fields(PPOConfig):       # every PPO field lands at rsl-rl's key of the same name
+            node = built
+            for k in _PPO_PATH.get(f.name, ("algorithm", f.name)):
+                node = node[k]
+            assert node == getattr(sec.ppo, f.name), f.name
+        extra = set(built["algorithm"]) - {"class_name", "ase_cfg", "tguid_cfg"}
+        assert extra <= ppo_args, f"not rsl-rl PPO arguments: {extra - ppo_args}"
+    a, b = rsl_train_cfg(cfg.hand_prior), hoi_train_cfg(cfg.hoi, 64, 64)
+    assert set(a) == set(b) and set(a["algorithm"]) - {"ase_cfg"} == set(b["algorithm"]) - {"tguid_cfg"}
+    h = replace(cfg.hoi, num_envs=3, learning_rate=1e-3)   # reaches hoi.ppo
+    assert (h.num_envs, h.ppo.learning_rate, cfg.hoi.ppo.learning_rate) == (3, 1e-3, 2e-5)
+    assert hoi_train_cfg(h, 1, 1)["algorithm"]["learning_rate"] == 1e-3
+    with pytest.raises(TypeError, match="lr_typo"):
+        replace(cfg.hoi, lr_typo=1)
+
+
+def test_ppo_scale_keys_from_profiles():
+    smoke, paper = load_config("smoke", "full"), load_config("paper", "full")
+    assert (smoke.hand_prior.ppo.num_mini_batches, smoke.hoi.ppo.save_interval) == (2, 2)
+    assert (paper.body_prior.ppo.num_mini_batches, paper.hoi.ppo.num_mini_batches) == (16, 4)
+    assert paper.hoi.ppo.num_steps_per_env == paper.hand_prior.ppo.num_steps_per_env == 32     # Sec. 5.1

@@ -4,7 +4,6 @@ the reference frame and the reference object/table pose, reward terms wired (con
 position reward at their maxima), pinned vs free object and the drop termination, the style
 reward from the discriminators, and the must-show learning test: a tiny stage-1 run (object pinned)
 raises the contact-mask reward."""
-import dataclasses
 import math
 
 import numpy as np
@@ -12,6 +11,7 @@ import pytest
 import torch
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
 from fullbody_grasp.sim.testing import primitive_object
 from fullbody_grasp.tasks.envs.kinematics import ChainFK
 from fullbody_grasp.tasks.envs.motion_lib import MotionLib, Segment
@@ -26,7 +26,7 @@ def _cfg(**hoi):
     cfg = load_config("smoke")
     h = dict(reference_noise_m=0.0, target_noise_m=0.0, object_pos_noise_m=0.0, object_yaw_noise_rad=0.0)
     h.update(hoi)
-    cfg.hoi = dataclasses.replace(cfg.hoi, **h)
+    cfg.hoi = cfg_replace(cfg.hoi, **h)
     return cfg
 
 
@@ -314,8 +314,8 @@ def test_stage1_learns_to_touch_the_object(assets, tmp_path):
     base = _make(assets, cfg, n=16, gap=0.01, fixed=True, wrist_only=True)
     assert base.pinned
     env = HOIHierarchicalEnv(base, *_test_priors(base), 1.0, 0.0, 1e-4)
-    h = dataclasses.replace(cfg.hoi, actor_hidden=[64, 64], critic_hidden=[64, 64], learning_rate=3e-3,
-                            action_std=0.3, steps_per_env=8, num_mini_batches=2, num_learning_epochs=4,
+    h = cfg_replace(cfg.hoi, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], learning_rate=3e-3,
+                            init_std=0.3, num_steps_per_env=8, num_mini_batches=2, num_learning_epochs=4,
                             gamma=0.9, save_interval=100)
     n = 20
     train_hoi(env, h, tmp_path / "s1", total=n)
@@ -331,7 +331,7 @@ def test_stage_split_and_pinning_per_variant():
     from fullbody_grasp.rl.hoi import stage_iterations
     from fullbody_grasp.tasks.envs.hoi_env import object_pinned
 
-    h = dataclasses.replace(load_config("smoke").hoi, max_iterations=10, stage1_fraction=0.3)
+    h = cfg_replace(load_config("smoke").hoi, max_iterations=10, stage1_fraction=0.3)
     assert (stage_iterations(h, 1), stage_iterations(h, 2)) == (3, 7)
     pinned = {v: (object_pinned(load_config("smoke", v).variant, 1), object_pinned(load_config("smoke", v).variant, 2))
               for v in ("none", "decoupling", "no_tguid", "full")}
@@ -351,7 +351,7 @@ def test_load_hoi_policy_round_trip(env, tmp_path):
     h_env = HOIHierarchicalEnv(env, *_test_priors(env), 0.9, 0.1, 1e-4)
     h_env.meta = {"object": "box", "num_obs": int(env.obs_policy.shape[-1])}
     cfg = load_config("smoke")
-    h = dataclasses.replace(cfg.hoi, actor_hidden=[32], critic_hidden=[32], steps_per_env=4, num_mini_batches=1,
+    h = cfg_replace(cfg.hoi, actor_hidden_dims=[32], critic_hidden_dims=[32], num_steps_per_env=4, num_mini_batches=1,
                             num_learning_epochs=1, save_interval=100)
     runner = train_hoi(h_env, h, stage_dir, total=1)
     ck = sorted(stage_dir.glob("model_*.pt"))[-1]

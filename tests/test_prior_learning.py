@@ -18,7 +18,6 @@ for the policy to imitate the reference motions.
 A broken encoder input (disc pairs not depending on the action/latent), an encoder or discriminator
 that does not learn, or style rewards not computed from the discriminator fail here.
 """
-import dataclasses
 import math
 import time
 
@@ -26,6 +25,7 @@ import pytest
 import torch
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
 from fullbody_grasp.report.figures import read_scalars
 from fullbody_grasp.rl.train import train_ase
 from fullbody_grasp.sim.testing import hand_mjcf, primitive_object
@@ -39,9 +39,9 @@ ITERS = 40
 # small networks and a higher learning rate than the paper's 2e-5 so that a few dozen iterations
 # show learning; latent_dim 8 instead of 64 (fewer directions for the encoder to resolve from 256
 # transitions per iteration); ASE's reward weights, gradient penalty and latent schedule unchanged
-SMALL = dict(num_envs=32, steps_per_env=8, max_iterations=ITERS, save_interval=10 * ITERS,
-             actor_hidden=[128, 128], critic_hidden=[128, 128], disc_hidden=[128, 128], latent_dim=8,
-             learning_rate=3e-3, action_std=0.1, num_learning_epochs=4, num_mini_batches=2,
+SMALL = dict(num_envs=32, num_steps_per_env=8, max_iterations=ITERS, save_interval=10 * ITERS,
+             actor_hidden_dims=[128, 128], critic_hidden_dims=[128, 128], disc_hidden=[128, 128], latent_dim=8,
+             learning_rate=3e-3, init_std=0.1, num_learning_epochs=4, num_mini_batches=2,
              demo_buffer_size=10000, replay_buffer_size=10000)
 
 
@@ -64,7 +64,7 @@ def hand_prior_env(tmp_path, cfg, num_envs, seed):
 def test_hand_prior_ase_raises_encoder_reward_and_discriminator_learns(tmp_path):
     t0 = time.time()
     cfg = load_config("smoke")
-    p = dataclasses.replace(cfg.hand_prior, **SMALL)
+    p = cfg_replace(cfg.hand_prior, **SMALL)
     torch.manual_seed(SEED)
     env = hand_prior_env(tmp_path / "assets", cfg, p.num_envs, SEED)
     torch.manual_seed(SEED)

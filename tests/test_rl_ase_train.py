@@ -1,11 +1,11 @@
 """ASE on rsl-rl against the toy circle env: learning threshold, resume, latent resampling."""
-import dataclasses
 
 import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
 from fullbody_grasp.rl.toy_env import CircleToyEnv
 from fullbody_grasp.rl.train import latest_checkpoint, train_ase
 
@@ -13,13 +13,13 @@ torch.set_num_threads(1)
 
 # small networks and a higher learning rate so the toy learns in seconds; the gradient penalty is
 # lowered because ASE's 5.0 flattens a 64-unit discriminator on this 8-D input to logits ~ 0
-TOY = dict(num_envs=64, actor_hidden=[64, 64], critic_hidden=[64, 64], disc_hidden=[64, 64, 32], latent_dim=4,
-           learning_rate=3e-3, action_std=0.1, num_mini_batches=4, num_learning_epochs=4, gamma=0.95,
+TOY = dict(num_envs=64, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64], disc_hidden=[64, 64, 32], latent_dim=4,
+           learning_rate=3e-3, init_std=0.1, num_mini_batches=4, num_learning_epochs=4, gamma=0.95,
            gradient_penalty=0.1, demo_buffer_size=10000, replay_buffer_size=10000)
 
 
 def toy_prior(**kw):
-    return dataclasses.replace(load_config("smoke").hand_prior, **{**TOY, **kw})
+    return cfg_replace(load_config("smoke").hand_prior, **{**TOY, **kw})
 
 
 def scalars(log_dir, tag):
@@ -51,11 +51,11 @@ def test_toy_training_raises_encoder_and_style_reward(tmp_path):
 
 def test_resume_continues_from_checkpoint(tmp_path):
     torch.manual_seed(0)
-    p = toy_prior(max_iterations=4, save_interval=2, actor_hidden=[16], critic_hidden=[16], disc_hidden=[16])
+    p = toy_prior(max_iterations=4, save_interval=2, actor_hidden_dims=[16], critic_hidden_dims=[16], disc_hidden=[16])
     train_ase(CircleToyEnv(num_envs=16, seed=0), p, tmp_path, resume=True)
     assert latest_checkpoint(tmp_path).name == "model_3.pt"
     assert (tmp_path / "config.yaml").is_file()
-    r2 = train_ase(CircleToyEnv(num_envs=16, seed=1), dataclasses.replace(p, max_iterations=7), tmp_path)
+    r2 = train_ase(CircleToyEnv(num_envs=16, seed=1), cfg_replace(p, max_iterations=7), tmp_path)
     assert r2.current_learning_iteration == 6
     assert latest_checkpoint(tmp_path).name == "model_6.pt"
     assert torch.load(tmp_path / "model_6.pt", weights_only=False)["iter"] == 6
@@ -63,7 +63,7 @@ def test_resume_continues_from_checkpoint(tmp_path):
     steps = sorted({int(s) for s in _steps(tmp_path, "Loss/encoder_reward")})
     assert steps == list(range(7))
     # a finished run resumes to "done" and holds the checkpoint's weights
-    r3 = train_ase(CircleToyEnv(num_envs=16, seed=2), dataclasses.replace(p, max_iterations=7), tmp_path)
+    r3 = train_ase(CircleToyEnv(num_envs=16, seed=2), cfg_replace(p, max_iterations=7), tmp_path)
     saved = torch.load(tmp_path / "model_6.pt", weights_only=False)
     for k, v in saved["disc_state_dict"].items():
         assert torch.equal(r3.alg.disc.state_dict()[k], v)
@@ -80,7 +80,7 @@ def test_latents_resampled_on_reset_and_timer():
     from fullbody_grasp.rl.train import rsl_train_cfg
 
     torch.manual_seed(0)
-    p = toy_prior(actor_hidden=[8], critic_hidden=[8], disc_hidden=[8], latent_steps_min=3, latent_steps_max=3)
+    p = toy_prior(actor_hidden_dims=[8], critic_hidden_dims=[8], disc_hidden=[8], latent_steps_min=3, latent_steps_max=3)
     env = CircleToyEnv(num_envs=8, seed=0)
     alg = ASERunner(env, rsl_train_cfg(p), log_dir=None).alg
     z0 = alg.latents.clone()

@@ -1,10 +1,10 @@
 """Hierarchical pieces: action split, target guidance, frozen priors, HOI PPO on the toy task."""
-import dataclasses
 
 import pytest
 import torch
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
 from fullbody_grasp.rl import hierarchical as Hh
 
 torch.set_num_threads(1)
@@ -38,7 +38,7 @@ def test_target_guidance_loss_hand_computed():
 
 def _toy_hoi_cfg(**kw):
     h = load_config("smoke").hoi
-    return dataclasses.replace(h, **{**dict(num_envs=64, learning_rate=3e-3, action_std=0.3, gamma=0.95,
+    return cfg_replace(h, **{**dict(num_envs=64, learning_rate=3e-3, init_std=0.3, gamma=0.95,
                                             num_mini_batches=4, num_learning_epochs=4, save_interval=100), **kw})
 
 
@@ -49,7 +49,7 @@ def test_stage2_starts_from_stage1_weights(tmp_path):
     torch.manual_seed(0)
     prior = Hh.FrozenPrior(obs_dim=4, latent_dim=4, num_actions=2, hidden=[8], activation="relu",
                            obs_normalization=False)
-    h = _toy_hoi_cfg(actor_hidden=[8], critic_hidden=[8], save_interval=1)
+    h = _toy_hoi_cfg(actor_hidden_dims=[8], critic_hidden_dims=[8], save_interval=1)
     env = lambda: Hh.HierarchicalVecEnv(CircleTaskEnv(num_envs=8, seed=0), prior, body_takes_targets=False)
     run_training(env(), hoi_train_cfg(h, 4, 0), tmp_path / "s1", total=2)
     s1 = latest_checkpoint(tmp_path / "s1")
@@ -68,8 +68,8 @@ def test_hoi_policy_over_frozen_toy_prior_learns_task(tmp_path):
 
     torch.manual_seed(0)
     base = load_config("smoke").hand_prior
-    p = dataclasses.replace(base, num_envs=64, max_iterations=30, actor_hidden=[64, 64], critic_hidden=[64, 64],
-                            disc_hidden=[64, 64, 32], latent_dim=4, learning_rate=3e-3, action_std=0.1,
+    p = cfg_replace(base, num_envs=64, max_iterations=30, actor_hidden_dims=[64, 64], critic_hidden_dims=[64, 64],
+                            disc_hidden=[64, 64, 32], latent_dim=4, learning_rate=3e-3, init_std=0.1,
                             num_mini_batches=4, num_learning_epochs=4, gamma=0.95, gradient_penalty=0.1,
                             demo_buffer_size=10000, replay_buffer_size=10000, save_interval=100)
     train_ase(CircleToyEnv(num_envs=64, seed=0), p, tmp_path / "prior", resume=False)
@@ -79,7 +79,7 @@ def test_hoi_policy_over_frozen_toy_prior_learns_task(tmp_path):
     disc = Hh.FrozenDiscriminator.from_checkpoint(ckpt, disc_obs_dim=8, hidden=[64, 64, 32], latent_dim=4)
     env = Hh.HierarchicalVecEnv(CircleTaskEnv(num_envs=64, seed=3), prior, body_takes_targets=False)
     assert env.num_actions == 4 + 6
-    hl = _toy_hoi_cfg(actor_hidden=[32, 32], critic_hidden=[32, 32])
+    hl = _toy_hoi_cfg(actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32])
     cfg = hoi_train_cfg(hl, latent_b=4, latent_h=0)
     assert cfg["algorithm"]["tguid_cfg"]["target_slice"] == [4, 10]
     runner = ASERunner(env, cfg, log_dir=str(tmp_path / "hl"), device="cpu")

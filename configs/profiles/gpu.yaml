@@ -3,8 +3,8 @@ run: {device: cuda}
 data:
   synthetic: {n_subjects: 10, sequences_per_object: 3, max_objects_per_subject: 0, workers: 14}
 preprocess: {refine_iterations: 100}
-hand_prior: &prior {num_envs: 4096, max_iterations: 300, num_mini_batches: 8, save_interval: 50}
+hand_prior: &prior {num_envs: 4096, max_iterations: 300, ppo: {num_mini_batches: 8, save_interval: 50}}
 body_prior: *prior
 fullbody_prior: *prior
-hoi: {num_envs: 4096, max_iterations: 120, num_mini_batches: 8, save_interval: 20}   # 60 iterations per HOI stage, 131k samples each
+hoi: {num_envs: 4096, max_iterations: 120, ppo: {num_mini_batches: 8, save_interval: 20}}   # 60 iterations per HOI stage, 131k samples each
 eval: {max_test_clips: 0}

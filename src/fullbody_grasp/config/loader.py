@@ -180,6 +180,22 @@ def load_config(profile: str = "smoke", variant: Optional[str] = "full",
     return cfg
 
 
+def replace(section: Any, **changes: Any) -> Any:
+    """``dataclasses.replace`` that also reaches a section's ``ppo`` subsection: ``replace(cfg.hoi, num_envs=8,
+    learning_rate=1e-3)`` sets hoi.num_envs and hoi.ppo.learning_rate (tests and benchmarks shrink runs so)."""
+    names = {f.name for f in dataclasses.fields(section)}
+    own = {k: v for k, v in changes.items() if k in names}
+    rest = {k: v for k, v in changes.items() if k not in names}
+    if rest:
+        ppo = getattr(section, "ppo", None)
+        ppo_names = {f.name for f in dataclasses.fields(ppo)} if ppo is not None else set()
+        bad = sorted(set(rest) - ppo_names)
+        if bad:
+            raise TypeError(f"{type(section).__name__} has no field {', '.join(bad)} (nor its ppo section)")
+        own["ppo"] = dataclasses.replace(own.get("ppo", ppo), **rest)
+    return dataclasses.replace(section, **own)
+
+
 def to_dict(cfg: Any) -> dict:
     return dataclasses.asdict(cfg)
 

@@ -9,7 +9,6 @@ numbers say what training costs apart from the simulator.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import time
 
@@ -27,7 +26,7 @@ def main(argv=None) -> None:
     ap.add_argument("--mini-batch", type=int, default=16384, help="samples per minibatch (ASE 16384)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    from ..config import load_config
+    from ..config import load_config, replace
     from .runner import ASERunner
     from .toy_env import ShapeEnv
     from .train import rsl_train_cfg
@@ -36,7 +35,7 @@ def main(argv=None) -> None:
     results = []
     for n in args.num_envs:
         p = load_config(args.profile, overrides=[f"run.device={device}"]).body_prior
-        p = dataclasses.replace(p, num_envs=n, num_mini_batches=max(1, n * p.steps_per_env // args.mini_batch))
+        p = replace(p, num_envs=n, num_mini_batches=max(1, n * p.ppo.num_steps_per_env // args.mini_batch))
         env = ShapeEnv(n, args.obs_dim, args.actions, args.disc_obs_dim, device=device)
         runner = ASERunner(env, rsl_train_cfg(p), log_dir=None, device=device)
         runner.learn(1)  # warm-up (allocations, cuBLAS heuristics)
@@ -47,10 +46,10 @@ def main(argv=None) -> None:
         if device == "cuda":
             torch.cuda.synchronize()
         dt = (time.time() - t) / args.iterations
-        samples = n * p.steps_per_env
+        samples = n * p.ppo.num_steps_per_env
         results.append({"num_envs": n, "samples_per_iter": samples, "s_per_iter": round(dt, 3),
-                        "learner_env_steps_per_s": round(samples / dt), "num_mini_batches": p.num_mini_batches,
-                        "epochs": p.num_learning_epochs, "device": torch.cuda.get_device_name() if device == "cuda" else "cpu"})
+                        "learner_env_steps_per_s": round(samples / dt), "num_mini_batches": p.ppo.num_mini_batches,
+                        "epochs": p.ppo.num_learning_epochs, "device": torch.cuda.get_device_name() if device == "cuda" else "cpu"})
         print(json.dumps(results[-1]), flush=True)
         del runner, env
         if device == "cuda":

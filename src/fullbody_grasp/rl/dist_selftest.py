@@ -11,7 +11,6 @@ were averaged.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 from pathlib import Path
 
@@ -25,7 +24,7 @@ def main(argv=None) -> None:
     ap.add_argument("--iterations", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    from ..config import load_config
+    from ..config import load_config, replace
     from .runner import ASERunner
     from .toy_env import CircleToyEnv
     from .train import rsl_train_cfg
@@ -33,8 +32,8 @@ def main(argv=None) -> None:
     rank = int(os.environ.get("RANK", "0"))
     device = args.device if args.device == "cpu" else f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"
     torch.manual_seed(100 + rank)
-    p = dataclasses.replace(load_config("smoke").hand_prior, actor_hidden=[32, 32], critic_hidden=[32, 32],
-                            disc_hidden=[32, 16], latent_dim=4, learning_rate=1e-3, action_std=0.1,
+    p = replace(load_config("smoke").hand_prior, actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32],
+                            disc_hidden=[32, 16], latent_dim=4, learning_rate=1e-3, init_std=0.1,
                             num_mini_batches=2, num_learning_epochs=2, demo_buffer_size=2048,
                             replay_buffer_size=2048)
     env = CircleToyEnv(num_envs=32, seed=rank, device=device)

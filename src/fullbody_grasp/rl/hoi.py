@@ -59,8 +59,8 @@ def policy_env_json(env, h, variant, stage: int, checkpoint: str, results_dir) -
         "policy": {"checkpoint": checkpoint, "num_obs": meta.get("num_obs"), "num_actions": env.num_actions,
                    "latent_b": env.latent_b, "latent_h": env.latent_h, "target_slice":
                        [env.latent_b + env.latent_h, env.latent_b + env.latent_h + 6],
-                   "actor_hidden": list(h.actor_hidden), "activation": h.activation,
-                   "obs_normalization": bool(h.obs_normalization), "obs_group": "policy"},
+                   "actor_hidden": list(h.ppo.actor_hidden_dims), "activation": h.ppo.activation,
+                   "obs_normalization": bool(h.ppo.obs_normalization), "obs_group": "policy"},
         "env": {k: v for k, v in meta.items() if k not in ("num_obs",)},
     }
 

@@ -1,4 +1,4 @@
-"""Build rsl-rl's train config from a ``PriorConfig`` and run ASE with checkpoints and resume.
+"""Build rsl-rl's train config from a section's ``ppo`` (``build_train_cfg``) and run ASE with checkpoints and resume.
 
 On disk, in ``log_dir``: ``model_<it>.pt`` (rsl-rl state dicts: actor, critic, optimiser,
 discriminator-encoder and its optimiser, ``iter``), ``config.yaml`` (the resolved project config,
@@ -16,7 +16,7 @@ from typing import Optional
 
 import yaml
 
-from ..config.schema import HOIConfig, PriorConfig
+from ..config.schema import HOIConfig, PPOConfig, PriorConfig
 from ..log import get_logger
 
 log = get_logger("rl.train")
@@ -27,29 +27,35 @@ ASE_KEYS = ("latent_dim", "latent_steps_min", "latent_steps_max", "disc_hidden",
             "diversity_target", "demo_buffer_size", "replay_buffer_size", "disc_normalize_input")
 
 
-def rsl_train_cfg(p: PriorConfig, obs_groups: Optional[dict] = None) -> dict:
-    """rsl-rl OnPolicyRunner config: fixed lr (no adaptive schedule), constant std, ASE extras."""
-    ase_cfg = {k: getattr(p, k) for k in ASE_KEYS}
-    ase_cfg["disc_learning_rate"] = p.learning_rate
-    dist = {"class_name": "GaussianDistribution", "init_std": p.action_std, "std_type": "scalar", "learn_std": False}
+def build_train_cfg(ppo: PPOConfig, algorithm_class: str, obs_groups: Optional[dict] = None, **algorithm_extra) -> dict:
+    """The one builder of rsl-rl's OnPolicyRunner config from a ``PPOConfig`` (``<section>.ppo``): runner keys,
+    actor/critic MLPs with a constant-std Gaussian, and the PPO algorithm keys (plus ``algorithm_extra``)."""
+    dist = {"class_name": "GaussianDistribution", "init_std": ppo.init_std, "std_type": "scalar", "learn_std": False}
     return {
-        "num_steps_per_env": p.steps_per_env,
-        "save_interval": p.save_interval,
+        "num_steps_per_env": ppo.num_steps_per_env,
+        "save_interval": ppo.save_interval,
         "obs_groups": obs_groups or {"actor": ["policy"], "critic": ["policy"]},
         "check_for_nan": True,
-        "actor": {"class_name": "MLPModel", "hidden_dims": list(p.actor_hidden), "activation": p.activation,
-                  "obs_normalization": p.obs_normalization, "distribution_cfg": dist},
-        "critic": {"class_name": "MLPModel", "hidden_dims": list(p.critic_hidden), "activation": p.activation,
-                   "obs_normalization": p.obs_normalization},
+        "actor": {"class_name": "MLPModel", "hidden_dims": list(ppo.actor_hidden_dims), "activation": ppo.activation,
+                  "obs_normalization": ppo.obs_normalization, "distribution_cfg": dist},
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(ppo.critic_hidden_dims), "activation": ppo.activation,
+                   "obs_normalization": ppo.obs_normalization},
         "algorithm": {
-            "class_name": "fullbody_grasp.rl.ase:ASE",
-            "learning_rate": p.learning_rate, "schedule": "fixed", "gamma": p.gamma, "lam": p.lam,
-            "num_learning_epochs": p.num_learning_epochs, "num_mini_batches": p.num_mini_batches,
-            "clip_param": p.clip_param, "value_loss_coef": p.value_loss_coef, "entropy_coef": p.entropy_coef,
-            "max_grad_norm": p.max_grad_norm, "use_clipped_value_loss": p.use_clipped_value_loss,
-            "ase_cfg": ase_cfg,
+            "class_name": algorithm_class,
+            "learning_rate": ppo.learning_rate, "schedule": ppo.schedule, "gamma": ppo.gamma, "lam": ppo.lam,
+            "num_learning_epochs": ppo.num_learning_epochs, "num_mini_batches": ppo.num_mini_batches,
+            "clip_param": ppo.clip_param, "value_loss_coef": ppo.value_loss_coef, "entropy_coef": ppo.entropy_coef,
+            "max_grad_norm": ppo.max_grad_norm, "use_clipped_value_loss": ppo.use_clipped_value_loss,
+            **algorithm_extra,
         },
     }
+
+
+def rsl_train_cfg(p: PriorConfig, obs_groups: Optional[dict] = None) -> dict:
+    """rsl-rl config of a skill prior: ASE (PPO + discriminator/encoder, ``ase_cfg``)."""
+    ase_cfg = {k: getattr(p, k) for k in ASE_KEYS}
+    ase_cfg["disc_learning_rate"] = p.ppo.learning_rate
+    return build_train_cfg(p.ppo, "fullbody_grasp.rl.ase:ASE", obs_groups, ase_cfg=ase_cfg)
 
 
 def latest_checkpoint(log_dir: Path) -> Optional[Path]:
@@ -59,27 +65,10 @@ def latest_checkpoint(log_dir: Path) -> Optional[Path]:
 
 
 def hoi_train_cfg(h: HOIConfig, latent_b: int, latent_h: int, obs_groups: Optional[dict] = None) -> dict:
-    """rsl-rl config of the hand-object policy: HOIPPO, fixed lr, constant std, L_xi on the targets."""
-    dist = {"class_name": "GaussianDistribution", "init_std": h.action_std, "std_type": "scalar", "learn_std": False}
+    """rsl-rl config of the hand-object policy: HOIPPO (PPO + L_xi on the target actions, ``tguid_cfg``)."""
     start = latent_b + latent_h
-    return {
-        "num_steps_per_env": h.steps_per_env,
-        "save_interval": h.save_interval,
-        "obs_groups": obs_groups or {"actor": ["policy"], "critic": ["policy"]},
-        "check_for_nan": True,
-        "actor": {"class_name": "MLPModel", "hidden_dims": list(h.actor_hidden), "activation": h.activation,
-                  "obs_normalization": h.obs_normalization, "distribution_cfg": dist},
-        "critic": {"class_name": "MLPModel", "hidden_dims": list(h.critic_hidden), "activation": h.activation,
-                   "obs_normalization": h.obs_normalization},
-        "algorithm": {
-            "class_name": "fullbody_grasp.rl.hierarchical:HOIPPO",
-            "learning_rate": h.learning_rate, "schedule": "fixed", "gamma": h.gamma, "lam": h.lam,
-            "num_learning_epochs": h.num_learning_epochs, "num_mini_batches": h.num_mini_batches,
-            "clip_param": h.clip_param, "value_loss_coef": h.value_loss_coef, "entropy_coef": h.entropy_coef,
-            "max_grad_norm": h.max_grad_norm,
-            "tguid_cfg": {"target_slice": [start, start + 6], "weight": h.target_guidance_weight},
-        },
-    }
+    return build_train_cfg(h.ppo, "fullbody_grasp.rl.hierarchical:HOIPPO", obs_groups,
+                           tguid_cfg={"target_slice": [start, start + 6], "weight": h.target_guidance_weight})
 
 
 def train_ase(env, p: PriorConfig, log_dir: Path, device: str = "cpu", resolved_config: Optional[dict] = None,

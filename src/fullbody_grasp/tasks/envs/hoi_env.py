@@ -485,13 +485,19 @@ def load_frozen_prior(prior_dir: Path, cfg_section, device):
     ck = latest_checkpoint(prior_dir)
     if ck is None:
         raise FileNotFoundError(f"{prior_dir}: no model_<it>.pt checkpoint; retrain the {info.get('kind')} prior")
-    p = {f: getattr(cfg_section, f) for f in ("actor_hidden", "activation", "obs_normalization", "disc_hidden",
-                                              "disc_normalize_input", "latent_dim")}
+    ppo = cfg_section.ppo
+    p = {"actor_hidden": ppo.actor_hidden_dims, "activation": ppo.activation, "obs_normalization": ppo.obs_normalization,
+         **{f: getattr(cfg_section, f) for f in ("disc_hidden", "disc_normalize_input", "latent_dim")}}
     cy = prior_dir / "config.yaml"
-    if cy.is_file():
+    if cy.is_file():   # the prior's own trained config wins (a prior trained before the ppo section: flat keys)
         trained = yaml.safe_load(cy.read_text()) or {}
         sec = trained.get(f"{info['kind']}_prior") or trained.get("prior") or {}
-        p.update({k: sec[k] for k in p if k in sec})
+        tp = sec.get("ppo") or {}
+        flat = {"actor_hidden": tp.get("actor_hidden_dims", sec.get("actor_hidden")),
+                "activation": tp.get("activation", sec.get("activation")),
+                "obs_normalization": tp.get("obs_normalization", sec.get("obs_normalization")),
+                **{k: sec.get(k) for k in ("disc_hidden", "disc_normalize_input", "latent_dim")}}
+        p.update({k: v for k, v in flat.items() if v is not None})
     prior = FrozenPrior.from_checkpoint(ck, info["num_obs"], info["latent_dim"], info["num_actions"],
                                         p["actor_hidden"], p["activation"], p["obs_normalization"], map_location="cpu")
     disc = FrozenDiscriminator.from_checkpoint(ck, info["disc_obs_dim"], p["disc_hidden"], info["latent_dim"],
