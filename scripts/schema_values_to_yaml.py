@@ -15,7 +15,8 @@ hand_prior, body_prior and fullbody_prior). A field whose value disagrees with b
 key base.yaml lacks, is reported and left as it is (exit status 1): fix base.yaml (the value that
 ran was always base.yaml's, since the loader reads every field from it), then run the script again.
 ``--accept-yaml`` rewrites disagreeing fields anyway, keeping base.yaml's value (the behaviour of
-every run so far). Floats equal to 1e-9 relative count as equal (``1.0 / 15.0`` vs 0.0666666666666667).
+every run so far). Floats equal to 1e-9 relative count as equal (``1.0 / 15.0`` vs 0.0666666666666667);
+an empty ``{}`` / ``[]`` in the schema where base.yaml has entries is a type placeholder (converted).
 
 Idempotent: a second run changes nothing. It reads schema.py as text (ast), never imports it, so
 it works on a schema that does not import (e.g. right after a merge).
@@ -50,6 +51,7 @@ class Report:
     rounded: list = field(default_factory=list)      # equal up to float rounding
     disagree: list = field(default_factory=list)     # (key, schema value, base.yaml value)
     accepted: list = field(default_factory=list)     # disagreeing, rewritten with --accept-yaml
+    placeholders: list = field(default_factory=list) # schema {} / [] standing for base.yaml's value
     missing: list = field(default_factory=list)      # (key, schema value)
     problems: list = field(default_factory=list)     # free text
     new_style: int = 0
@@ -259,7 +261,9 @@ def convert(src: str, base: dict, accept_yaml: bool = False) -> tuple[str, Repor
                     good = False
                     continue
                 rounded: list = []
-                if not _equal(value, yv, rounded):
+                if value in ({}, []) and yv not in ({}, []):   # an empty container only fixed the type
+                    rep.placeholders.append((key, value, yv))
+                elif not _equal(value, yv, rounded):
                     (rep.accepted if accept_yaml else rep.disagree).append((key, value, yv))
                     good = good and accept_yaml
                 elif rounded:
@@ -301,6 +305,8 @@ def main(argv=None) -> int:
     for key, a, b in rep.disagree:
         print(f"DISAGREE {key}: schema {a!r} != base.yaml {b!r} -> set the intended value in {args.base} "
               f"(it is the one that ran), then re-run (or pass --accept-yaml to keep base.yaml's)")
+    for key, a, b in rep.placeholders:
+        print(f"placeholder: {key}: schema {a!r} only fixed the type; base.yaml's value is kept")
     for key, a, b in rep.accepted:
         print(f"ACCEPTED base.yaml's value for {key}: {b!r} (schema had {a!r})")
     for key, a in rep.missing:
