@@ -55,6 +55,7 @@ class Report:
     missing: list = field(default_factory=list)      # (key, schema value)
     problems: list = field(default_factory=list)     # free text
     new_style: int = 0
+    migrated: list = field(default_factory=list)     # structural steps (migrate)
 
     @property
     def ok(self) -> bool:
@@ -195,12 +196,67 @@ def _line_offsets(src: str) -> list:
     return offs
 
 
+
+# ---- one-time migration of the schema's structure (issue 14), applied before the values are moved --------
+# (idempotent: a schema that has it already is left alone). Running the script on an old-style schema.py
+# (e.g. main's after merging branches that predate issue 14) gives the same file as the branch that made it.
+PREAMBLE = '"""Typed configuration: one dataclass per concern. Types, permissions and help only: no values.\n\nEvery value lives in ``configs/base.yaml``, once, with the paper equation/table (or the decision)\nit comes from; ``config.loader`` builds the typed ``Config`` from it and fails, naming the file and\nthe dotted key, when base.yaml lacks a field or has one the schema does not declare. A field here\nsays only its type, whether a scale profile may change it, and what it means:\n\n    learning_rate: float = const("Adam step (Sec. 5.1)")     # a constant of the method\n    num_envs: int = scale("parallel worlds")                  # a scale key: profiles may change it\n    reward: HOIRewardConfig                                   # a nested section\n\nFields marked ``scale()`` are the only ones a scale profile (``configs/profiles/*.yaml``) may\nchange; ablation variants (``configs/ablations/*.yaml``) may change only the ``variant`` section.\nAn old-style field that still carries a value (``const(0.5, "help")``) loads (base.yaml\'s value is\nthe one used) but fails ``tests/test_config.py``: ``python scripts/schema_values_to_yaml.py``\nmoves it to the new style after checking that base.yaml holds the same value.\n"""\nfrom __future__ import annotations\n\nfrom dataclasses import MISSING, dataclass, field\nfrom typing import Any, Optional\n\nLEGACY = "legacy_value"   # metadata key: the value an old-style field still carries (see the module doc)\n\n\ndef _declare(is_scale: bool, args: tuple, help: Optional[str]) -> Any:\n    """A field with no default: the loader fills every field from configs/base.yaml."""\n    meta: dict = {"scale": is_scale}\n    if help is None and len(args) == 1 and isinstance(args[0], str):\n        help, args = args[0], ()                      # new style: const("help")\n    if len(args) == 2 and help is None:\n        (value, help), args = args, ()                # old style: const(value, "help")\n        meta[LEGACY] = value\n    elif len(args) == 1:                              # old style: const(value) / const(value, help=...)\n        meta[LEGACY] = args[0]\n    elif args:\n        raise TypeError(f"const()/scale() take the help text only (got {len(args)} arguments); the value goes "\n                        "in configs/base.yaml")\n    meta["help"] = help or ""\n    return field(default=MISSING, metadata=meta)\n\n\ndef scale(*args: Any, help: Optional[str] = None) -> Any:\n    """A field a scale profile may override (sizes, counts, iterations, devices): ``scale("help")``."""\n    return _declare(True, args, help)\n\n\ndef const(*args: Any, help: Optional[str] = None) -> Any:\n    """A constant of the method, fixed across profiles: ``const("help")``."""\n    return _declare(False, args, help)\n\n\n'
+PPO_CLASS = '@dataclass\nclass PPOConfig:\n    """PPO as rsl-rl runs it (OnPolicyRunner + PPO): each field is named as rsl-rl\'s own config key. One\n    builder (rl.train.build_train_cfg) turns it into the train config of the priors and of the HOI policy."""\n    num_steps_per_env: int = const("rollout horizon per update (runner key num_steps_per_env)")\n    save_interval: int = scale("checkpoint every N iterations (runner key save_interval)")\n    learning_rate: float = const("Adam step (algorithm key learning_rate)")\n    schedule: str = const("\'fixed\' (the paper\'s constant learning rate) or rsl-rl\'s \'adaptive\' (KL-based)")\n    gamma: float = const("discount")\n    lam: float = const("GAE lambda")\n    num_learning_epochs: int = const("passes over each rollout")\n    num_mini_batches: int = scale("minibatches per epoch (sized with num_envs x num_steps_per_env)")\n    clip_param: float = const("PPO ratio clip")\n    value_loss_coef: float = const("value-loss weight")\n    entropy_coef: float = const("entropy bonus")\n    max_grad_norm: float = const("gradient-norm clip (rsl-rl always clips)")\n    use_clipped_value_loss: bool = const("PPO-clipped value loss")\n    actor_hidden_dims: list = const("actor MLP hidden sizes (actor key hidden_dims)")\n    critic_hidden_dims: list = const("critic MLP hidden sizes (critic key hidden_dims)")\n    activation: str = const("MLP activation (actor/critic key activation)")\n    obs_normalization: bool = const("running mean/std of the policy inputs (actor/critic key obs_normalization)")\n    init_std: float = const("constant action std (distribution_cfg init_std; learn_std off)")\n\n\n'
+PPO_MOVED = ("steps_per_env", "learning_rate", "gamma", "lam", "actor_hidden", "action_std", "num_mini_batches",
+             "num_learning_epochs", "save_interval", "critic_hidden", "activation", "obs_normalization", "clip_param",
+             "value_loss_coef", "use_clipped_value_loss", "entropy_coef", "max_grad_norm")
+PPO_USERS = ("PriorConfig", "HOIConfig")
+VARIANT_HELP = {'name': "the variant's name = its file configs/ablations/<name>.yaml (set by the loader)", 'decoupling': 'Tab. 3: separate body and hand priors (else one full-body prior)', 'two_stage': 'Tab. 3: stage 1 with the object fixed, then stage 2 with it free (else stage 2 only)', 'target_guidance': 'Tab. 3: the target-guidance loss L_xi (Sec. 4.2)'}
+
+
+def migrate(src: str) -> tuple[str, list]:
+    """The new preamble (const/scale without values), PPOConfig and the ``ppo`` sections, the variant helps."""
+    done = []
+    if "def _declare(" not in src:
+        start = src.index("\n@dataclass\n") + 1
+        src = PREAMBLE + src[start:]
+        done.append("preamble: const()/scale() take the help only")
+    if "class PPOConfig" not in src and "@dataclass\nclass PriorConfig:" in src:
+        src = src.replace("@dataclass\nclass PriorConfig:", PPO_CLASS + "@dataclass\nclass PriorConfig:", 1)
+        done.append("PPOConfig added")
+    tree = ast.parse(src)
+    cut, add = [], []
+    for cls in (n for n in tree.body if isinstance(n, ast.ClassDef) and n.name in PPO_USERS):
+        names = [s.target.id for s in _fields(cls)]
+        for s in _fields(cls):
+            if s.target.id in PPO_MOVED:
+                cut.append((s.lineno, s.end_lineno))
+                done.append(f"{cls.name}.{s.target.id} -> {cls.name}.ppo")
+        if "ppo" not in names:
+            after = next((s for s in _fields(cls) if s.target.id == "max_iterations"), _fields(cls)[0])
+            add.append(after.end_lineno)
+    lines = src.splitlines(keepends=True)
+    for ln in sorted(add, reverse=True):
+        lines.insert(ln, "    ppo: PPOConfig\n")
+        cut = [(a + (a > ln), b + (b > ln)) for a, b in cut]
+    for a, b in sorted(cut, reverse=True):
+        del lines[a - 1:b]
+    return "".join(lines), done
+
+
+def fill_helps(src: str, done: list) -> str:
+    """Help of the variant switches (plain defaults before issue 14, so const("") after the conversion)."""
+    for name, text in VARIANT_HELP.items():
+        old = f'    {name}: %s = const("")\n'
+        for tp in ("str", "bool"):
+            if old % tp in src:
+                src = src.replace(old % tp, f"    {name}: {tp} = const({json.dumps(text)})\n")
+                done.append(f"VariantConfig.{name}: help")
+    return src
+
+
 def convert(src: str, base: dict, accept_yaml: bool = False) -> tuple[str, Report]:
     """The new-style schema text and what was done."""
+    src, migrated = migrate(src)
     tree = ast.parse(src)
     classes = _classes(tree)
     paths = _paths(classes)
-    rep = Report()
+    rep = Report(migrated=migrated)
     if "Config" not in classes:
         rep.problems.append("schema has no 'Config' dataclass (the root of the config)")
     offs = _line_offsets(src)
@@ -276,7 +332,7 @@ def convert(src: str, base: dict, accept_yaml: bool = False) -> tuple[str, Repor
             rep.converted.extend(keys)
     for start, end, text in sorted(edits, reverse=True):
         src = src[:start] + text + src[end:]
-    return src, rep
+    return fill_helps(src, rep.migrated), rep
 
 
 def main(argv=None) -> int:
@@ -314,6 +370,8 @@ def main(argv=None) -> int:
               f"{json.dumps(a)}  # <its source>` under '{key.rsplit('.', 1)[0] if '.' in key else '<top>'}', then re-run")
     for p in rep.problems:
         print(f"PROBLEM {p}")
+    for m in rep.migrated:
+        print(f"migrated: {m}")
     changed = new != src
     if args.check:
         print(f"{args.schema}: {len(rep.converted)} field(s) still carry a value, {rep.new_style} in the new style"

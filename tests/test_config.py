@@ -296,3 +296,43 @@ def test_ppo_scale_keys_from_profiles():
     assert (smoke.hand_prior.ppo.num_mini_batches, smoke.hoi.ppo.save_interval) == (2, 2)
     assert (paper.body_prior.ppo.num_mini_batches, paper.hoi.ppo.num_mini_batches) == (16, 4)
     assert paper.hoi.ppo.num_steps_per_env == paper.hand_prior.ppo.num_steps_per_env == 32     # Sec. 5.1
+
+
+def test_script_migrates_ppo_fields_into_the_ppo_section(tmp_path):
+    """An old-style PriorConfig (PPO fields flat, values in the schema) comes out with its PPO fields in
+    PPOConfig (``ppo``), the preamble's const()/scale() without values, and no value left."""
+    old = '''from dataclasses import dataclass, field
+
+
+def const(default, help=""):
+    return field(default=default)
+
+
+def scale(default, help=""):
+    return field(default=default)
+
+
+@dataclass
+class PriorConfig:
+    num_envs: int = scale(8192, "worlds")
+    max_iterations: int = scale(40000, "epochs")
+    learning_rate: float = const(2e-5, "Adam")
+    latent_dim: int = const(64, "ASE")
+    save_interval: int = scale(500, "")
+
+
+@dataclass
+class Config:
+    hand_prior: PriorConfig = field(default_factory=PriorConfig)
+'''
+    base = "hand_prior: {num_envs: 8, max_iterations: 4, latent_dim: 64, ppo: {learning_rate: 2.0e-5}}\n"
+    r, new = _run_script(tmp_path, old, base.replace("num_envs: 8", "num_envs: 8192").replace("max_iterations: 4",
+                                                                                              "max_iterations: 40000"))
+    assert r.returncode == 0, r.stdout
+    assert "class PPOConfig" in new and "    ppo: PPOConfig\n" in new and "learning_rate: float = const(\"Adam\")" not in new
+    assert 'latent_dim: int = const("ASE")' in new and "def _declare(" in new and "hand_prior: PriorConfig\n" in new
+    ns: dict = {}
+    exec(compile(new.replace("from __future__ import annotations\n", ""), "schema.py", "exec"), ns)
+    assert {f.name for f in dataclasses.fields(ns["PriorConfig"])} == {"num_envs", "max_iterations", "latent_dim", "ppo"}
+    r2, new2 = _run_script(tmp_path, new, base)
+    assert new2 == new and r2.returncode == 0
