@@ -203,10 +203,10 @@ hand_prior: &prior
   num_envs: 8192           # scale; Sec. 5.1
   max_iterations: 40000    # scale; Sec. 5.1 ("40k epochs")
   ppo:                     # PPO as rsl-rl runs it; keys named as rsl-rl's config keys (rl.train.build_train_cfg)
-    num_steps_per_env: 32        # Sec. 5.1
+    num_steps_per_env: 32    # Sec. 5.1
     save_interval: 500       # scale
     learning_rate: 2.0e-5    # Sec. 5.1 (fixed; rsl-rl's adaptive schedule is off)
-    schedule: fixed        # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
+    schedule: fixed          # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
     gamma: 0.99              # Sec. 5.1
     lam: 0.95                # ASE default
     num_learning_epochs: 6   # ASE default
@@ -220,7 +220,7 @@ hand_prior: &prior
     critic_hidden_dims: [1024, 1024, 512, 512]  # ASE: critic as large as the actor (paper silent)
     activation: relu         # Sec. 4.3, ReLU after every layer
     obs_normalization: true  # ASE normalize_input
-    init_std: 0.0550       # exp(-2.9), constant (paper "constant variance"; value ASE's)
+    init_std: 0.0550         # exp(-2.9), constant (paper "constant variance"; value ASE's)
   disc_hidden: [1024, 1024, 512]         # Sec. 4.1, shared by discriminator and encoder
   latent_dim: 64           # ASE default (SPEC d.3)
   latent_steps_min: 1      # ASE: resampled every randint(1, 150) steps
@@ -267,10 +267,10 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   num_envs: 2048           # scale; Sec. 5.1
   max_iterations: 190000   # scale; Sec. 5.1 ("190k epochs")
   ppo:                     # PPO as rsl-rl runs it; keys named as rsl-rl's config keys (rl.train.build_train_cfg)
-    num_steps_per_env: 32        # Sec. 5.1
+    num_steps_per_env: 32    # Sec. 5.1
     save_interval: 500       # scale
     learning_rate: 2.0e-5    # Sec. 5.1
-    schedule: fixed        # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
+    schedule: fixed          # Sec. 5.1: a fixed learning rate (rsl-rl's adaptive KL schedule off)
     gamma: 0.99              # Sec. 5.1
     lam: 0.95                # GAE lambda (ASE default)
     num_learning_epochs: 6   # ASE default
@@ -284,7 +284,7 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     critic_hidden_dims: [1024, 512, 256]  # chosen: as the actor
     activation: relu         # chosen, as the priors (Sec. 4.3)
     obs_normalization: true  # ASE normalize_input
-    init_std: 0.1          # constant std (Sec. 4.3 "constant variance"; value chosen)
+    init_std: 0.1            # constant std (Sec. 4.3 "constant variance"; value chosen)
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
   reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
   target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
