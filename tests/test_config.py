@@ -1,6 +1,7 @@
 """The typed config: every profile x variant validates; typos and wrong types fail early and clearly."""
 import dataclasses
 import itertools
+import typing
 import subprocess
 import sys
 from pathlib import Path
@@ -39,8 +40,8 @@ def test_ablation_rows_match_tab3():
 def test_paper_constants():
     cfg = load_config("paper", "full")
     assert (cfg.sim.sim_hz, cfg.sim.policy_hz) == (120, 30)
-    assert cfg.hand_prior.actor_hidden == [1024, 1024, 512, 512]
-    assert cfg.hand_prior.learning_rate == 2e-5 and cfg.hoi.gamma == 0.99
+    assert cfg.hand_prior.ppo.actor_hidden_dims == [1024, 1024, 512, 512]
+    assert cfg.hand_prior.ppo.learning_rate == 2e-5 and cfg.hoi.ppo.gamma == 0.99
     assert (cfg.hand_prior.num_envs, cfg.hoi.num_envs) == (8192, 2048)
     assert (cfg.body_prior.max_iterations, cfg.hoi.max_iterations) == (40000, 190000)
     r = cfg.body_prior_reward
@@ -99,7 +100,7 @@ def test_wrong_type_rejected(tmp_path):
 
 
 def test_profile_may_not_change_constants(tmp_path):
-    d = _write_cfg_tree(tmp_path, "hand_prior: {learning_rate: 0.1}\n")
+    d = _write_cfg_tree(tmp_path, "hand_prior: {ppo: {learning_rate: 0.1}}\n")
     with pytest.raises(ConfigError, match="constant of the method"):
         load_config("p", "v", config_dir=d)
 
@@ -121,3 +122,217 @@ def test_cli_typo_fails_before_work():
     r = subprocess.run([sys.executable, "-m", "fullbody_grasp.cli", "config", "--set", "hand_prior.lr_typo=1"],
                        cwd=REPO_ROOT, capture_output=True, text=True)
     assert r.returncode == 2 and "hand_prior.lr_typo" in r.stderr
+
+
+# ---- one source for each value: base.yaml holds it, the schema declares type/permission/help -----
+
+def _schema_fields(cls=None, prefix=""):
+    from fullbody_grasp.config.schema import Config
+    cls = cls or Config
+    for f in dataclasses.fields(cls):
+        tp = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(tp):
+            yield from _schema_fields(tp, prefix + f.name + ".")
+        else:
+            yield prefix + f.name, f
+
+
+def test_schema_holds_no_values():
+    """No field of the schema carries a value (a default, a default_factory or an old-style const(value, help)):
+    the only value of every constant is the one in configs/base.yaml."""
+    from fullbody_grasp.config.schema import LEGACY, Config
+    from fullbody_grasp.config.loader import build  # noqa: F401  (the loader builds Config from base.yaml)
+
+    def walk(cls, prefix=""):
+        for f in dataclasses.fields(cls):
+            yield prefix + f.name, f
+            tp = typing.get_type_hints(cls)[f.name]
+            if dataclasses.is_dataclass(tp):
+                yield from walk(tp, prefix + f.name + ".")
+
+    with_value = [k for k, f in walk(Config) if f.default is not dataclasses.MISSING
+                  or f.default_factory is not dataclasses.MISSING or LEGACY in f.metadata]
+    assert not with_value, (f"schema.py fields with a value (also in configs/base.yaml): {with_value}; run "
+                            f"`python scripts/schema_values_to_yaml.py` to keep only base.yaml's")
+    assert all(("scale" in f.metadata and "help" in f.metadata) for _, f in _schema_fields()), \
+        "every leaf field is declared with const(\"help\") or scale(\"help\")"
+
+
+def test_schema_source_has_no_values_and_script_agrees():
+    """The same from the source text (also catches a class not reachable from Config): the conversion
+    script finds nothing to move and nothing that disagrees."""
+    r = subprocess.run([sys.executable, "scripts/schema_values_to_yaml.py", "--check"], cwd=REPO_ROOT,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_help_is_not_a_value():
+    """const("relu") in the new style reads as help; it must not be the value itself (an old-style field
+    without help would be misread so)."""
+    base = load_config("smoke", None)
+    clash = []
+    for key, f in _schema_fields():
+        obj = base
+        for k in key.split("."):
+            obj = getattr(obj, k)
+        if isinstance(obj, str) and obj and f.metadata["help"] == obj:
+            clash.append(key)
+    assert not clash, f"help text equals the value for {clash}: write const(\"<what it means>\")"
+
+
+def test_base_yaml_missing_field_names_file_key_and_fix(tmp_path):
+    d = _write_cfg_tree(tmp_path)
+    text = (d / "base.yaml").read_text()
+    assert "  impratio: 10.0" in text
+    (d / "base.yaml").write_text(text.replace("  impratio: 10.0", "  # impratio removed"))
+    with pytest.raises(ConfigError) as e:
+        load_config("p", "v", config_dir=d)
+    msg = str(e.value)
+    assert "base.yaml" in msg and "missing config key 'sim.impratio'" in msg and "add `impratio:" in msg
+
+
+def test_base_yaml_unknown_field_names_file_key_and_fix(tmp_path):
+    d = _write_cfg_tree(tmp_path)
+    (d / "base.yaml").write_text((d / "base.yaml").read_text().replace("  impratio: 10.0", "  impratio: 10.0\n  imp_ratio: 1.0"))
+    with pytest.raises(ConfigError) as e:
+        load_config("p", "v", config_dir=d)
+    msg = str(e.value)
+    assert "base.yaml" in msg and "unknown config key 'sim.imp_ratio'" in msg and "Did you mean 'sim.impratio'" in msg
+
+
+def _run_script(tmp_path, schema_text, base_text, *args):
+    (tmp_path / "schema.py").write_text(schema_text)
+    (tmp_path / "base.yaml").write_text(base_text)
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "scripts/schema_values_to_yaml.py"), "--schema",
+                        str(tmp_path / "schema.py"), "--base", str(tmp_path / "base.yaml"), *args],
+                       capture_output=True, text=True)
+    return r, (tmp_path / "schema.py").read_text()
+
+
+_OLD = '''from dataclasses import dataclass, field
+from .schema_helpers import const, scale
+
+
+@dataclass
+class PPO:
+    lr: float = const(2e-5, "Adam (Sec. 5.1)")
+    dims: list = const([256, 128],
+                       "hidden " "sizes")
+    n: int = scale(8, "worlds")
+    ok: float = const("already new")
+
+
+@dataclass
+class Config:
+    profile: str = scale("smoke", "profile")
+    a: PPO = field(default_factory=PPO)
+    b: PPO = field(default_factory=PPO)
+'''
+
+
+def test_script_moves_values_idempotently(tmp_path):
+    base = "profile: smoke\na: {lr: 2.0e-5, dims: [256, 128], n: 8, ok: 1.0}\nb: {lr: 2.0e-5, dims: [256, 128], n: 4, ok: 1.0}\n"
+    r, new = _run_script(tmp_path, _OLD, base)
+    assert r.returncode == 1, r.stdout     # one disagreement (below): reported, the rest converted
+    assert 'lr: float = const("Adam (Sec. 5.1)")' in new and 'dims: list = const("hidden sizes")' in new
+    assert "a: PPO\n" in new and "default_factory" not in new and "2e-5" not in new
+    assert 'profile: str = scale("profile")' in new
+    # b.n = 4 in base.yaml: the schema's 8 is only a default that never ran; every key that uses the class is checked
+    assert 'n: int = scale(8, "worlds")' in new and "DISAGREE b.n" in r.stdout
+    r2, new2 = _run_script(tmp_path, new, base.replace("n: 4", "n: 8"))
+    assert r2.returncode == 0 and 'n: int = scale("worlds")' in new2
+    r3, new3 = _run_script(tmp_path, new2, base)      # idempotent: nothing left to move
+    assert new3 == new2 and "0 field key(s) moved" in r3.stdout
+    compile(new3, "schema.py", "exec")
+
+
+def test_script_reports_missing_and_accepts_yaml(tmp_path):
+    base = "profile: smoke\na: {lr: 1.0e-3, dims: [256, 128], ok: 1.0}\nb: {lr: 1.0e-3, dims: [256, 128], n: 8, ok: 1.0}\n"
+    r, new = _run_script(tmp_path, _OLD, base, "--check")
+    assert r.returncode == 1 and new == _OLD
+    assert "MISSING a.n" in r.stdout and "DISAGREE a.lr" in r.stdout
+    r, new = _run_script(tmp_path, _OLD, base, "--accept-yaml")
+    assert r.returncode == 1 and 'lr: float = const("Adam (Sec. 5.1)")' in new and 'scale(8, "worlds")' in new
+
+
+# ---- one PPO section (rsl-rl's key names) and one builder of the rsl-rl train config -----------------
+
+_PPO_PATH = {"actor_hidden_dims": ("actor", "hidden_dims"), "critic_hidden_dims": ("critic", "hidden_dims"),
+             "init_std": ("actor", "distribution_cfg", "init_std"), "activation": ("actor", "activation"),
+             "obs_normalization": ("actor", "obs_normalization"), "num_steps_per_env": ("num_steps_per_env",),
+             "save_interval": ("save_interval",)}
+
+
+def test_one_rsl_rl_builder_for_priors_and_hoi():
+    import inspect
+
+    from rsl_rl.algorithms import PPO
+
+    from fullbody_grasp.config import replace
+    from fullbody_grasp.config.schema import PPOConfig
+    from fullbody_grasp.rl.train import hoi_train_cfg, rsl_train_cfg
+
+    cfg = load_config("paper", "full")
+    ppo_args = set(inspect.signature(PPO.__init__).parameters)
+    for built, sec in ((rsl_train_cfg(cfg.hand_prior), cfg.hand_prior), (hoi_train_cfg(cfg.hoi, 64, 64), cfg.hoi)):
+        for f in dataclasses.fields(PPOConfig):       # every PPO field lands at rsl-rl's key of the same name
+            node = built
+            for k in _PPO_PATH.get(f.name, ("algorithm", f.name)):
+                node = node[k]
+            assert node == getattr(sec.ppo, f.name), f.name
+        extra = set(built["algorithm"]) - {"class_name", "ase_cfg", "tguid_cfg"}
+        assert extra <= ppo_args, f"not rsl-rl PPO arguments: {extra - ppo_args}"
+    a, b = rsl_train_cfg(cfg.hand_prior), hoi_train_cfg(cfg.hoi, 64, 64)
+    assert set(a) == set(b) and set(a["algorithm"]) - {"ase_cfg"} == set(b["algorithm"]) - {"tguid_cfg"}
+    h = replace(cfg.hoi, num_envs=3, learning_rate=1e-3)   # reaches hoi.ppo
+    assert (h.num_envs, h.ppo.learning_rate, cfg.hoi.ppo.learning_rate) == (3, 1e-3, 2e-5)
+    assert hoi_train_cfg(h, 1, 1)["algorithm"]["learning_rate"] == 1e-3
+    with pytest.raises(TypeError, match="lr_typo"):
+        replace(cfg.hoi, lr_typo=1)
+
+
+def test_ppo_scale_keys_from_profiles():
+    smoke, paper = load_config("smoke", "full"), load_config("paper", "full")
+    assert (smoke.hand_prior.ppo.num_mini_batches, smoke.hoi.ppo.save_interval) == (2, 2)
+    assert (paper.body_prior.ppo.num_mini_batches, paper.hoi.ppo.num_mini_batches) == (16, 4)
+    assert paper.hoi.ppo.num_steps_per_env == paper.hand_prior.ppo.num_steps_per_env == 32     # Sec. 5.1
+
+
+def test_script_migrates_ppo_fields_into_the_ppo_section(tmp_path):
+    """An old-style PriorConfig (PPO fields flat, values in the schema) comes out with its PPO fields in
+    PPOConfig (``ppo``), the preamble's const()/scale() without values, and no value left."""
+    old = '''from dataclasses import dataclass, field
+
+
+def const(default, help=""):
+    return field(default=default)
+
+
+def scale(default, help=""):
+    return field(default=default)
+
+
+@dataclass
+class PriorConfig:
+    num_envs: int = scale(8192, "worlds")
+    max_iterations: int = scale(40000, "epochs")
+    learning_rate: float = const(2e-5, "Adam")
+    latent_dim: int = const(64, "ASE")
+    save_interval: int = scale(500, "")
+
+
+@dataclass
+class Config:
+    hand_prior: PriorConfig = field(default_factory=PriorConfig)
+'''
+    base = "hand_prior: {num_envs: 8, max_iterations: 4, latent_dim: 64, ppo: {learning_rate: 2.0e-5}}\n"
+    r, new = _run_script(tmp_path, old, base.replace("num_envs: 8", "num_envs: 8192").replace("max_iterations: 4",
+                                                                                              "max_iterations: 40000"))
+    assert r.returncode == 0, r.stdout
+    assert "class PPOConfig" in new and "    ppo: PPOConfig\n" in new and "learning_rate: float = const(\"Adam\")" not in new
+    assert 'latent_dim: int = const("ASE")' in new and "def _declare(" in new and "hand_prior: PriorConfig\n" in new
+    ns: dict = {}
+    exec(compile(new.replace("from __future__ import annotations\n", ""), "schema.py", "exec"), ns)
+    assert {f.name for f in dataclasses.fields(ns["PriorConfig"])} == {"num_envs", "max_iterations", "latent_dim", "ppo"}
+    r2, new2 = _run_script(tmp_path, new, base)
+    assert new2 == new and r2.returncode == 0

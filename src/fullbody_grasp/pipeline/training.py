@@ -191,7 +191,7 @@ def run_prior_training(name: str, kind: str, argv=None) -> None:
     runner = train_ase(env, p, work, device=device, resolved_config=resolved)
     wall = time.time() - t0
     iters = max(p.max_iterations - start, 0)
-    steps = iters * p.num_envs * p.steps_per_env
+    steps = iters * p.num_envs * p.ppo.num_steps_per_env
     try:
         sc = read_scalars(work)
     except FileNotFoundError:
@@ -268,7 +268,7 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
     runner = train_hoi(env, h, work, total, device, resolved, init_checkpoint=init)
     wall = time.time() - t0
     iters = max(total - start, 0)
-    steps = iters * h.num_envs * h.steps_per_env
+    steps = iters * h.num_envs * h.ppo.num_steps_per_env
     last_ck = latest_checkpoint(work)
     if last_ck is None:   # total < save interval and nothing saved: save the final weights
         runner.save(str(work / f"model_{total - 1}.pt"))
