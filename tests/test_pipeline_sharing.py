@@ -119,10 +119,10 @@ run: {device: cpu}
 data:
   synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4}
 preprocess: {refine_iterations: 5, refine_surface_points: 500}
-hand_prior: &prior {num_envs: 4, max_iterations: 2, num_mini_batches: 2, save_interval: 1}
+hand_prior: &prior {num_envs: 4, max_iterations: 2, ppo: {num_mini_batches: 2, save_interval: 1}}
 body_prior: *prior
 fullbody_prior: *prior
-hoi: {num_envs: 4, max_iterations: 2, save_interval: 1}
+hoi: {num_envs: 4, max_iterations: 2, ppo: {save_interval: 1}}
 eval: {max_test_clips: 2}
 objects: {target_faces: 600, coacd_threshold: 0.3, coacd_max_convex_hull: 4, coacd_preprocess_resolution: 20, coacd_resolution: 500, coacd_mcts_iterations: 20}
 """
