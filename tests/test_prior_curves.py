@@ -2,12 +2,12 @@
 ``LOG_KEYS`` mapped to rsl-rl 5.5.1's tensorboard tags by ``pipeline.training.curve_tag``) has data
 after a tiny real training run; a renamed log key or a wrong tag mapping (the old
 ``Episode_Reward/body/r_xi`` for the logged ``/body/r_xi``) fails here."""
-import dataclasses
 
 import pytest
 import torch
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
 from fullbody_grasp.pipeline.training import curve_tag, prior_curve_tags
 from fullbody_grasp.report.figures import read_scalars
 from fullbody_grasp.rl.train import train_ase
@@ -16,9 +16,9 @@ from fullbody_grasp.tasks.envs import ENV_CLASSES, env_from_segments
 from fullbody_grasp.tasks.envs.testing import sine_segments, stick_humanoid_mjcf
 
 torch.set_num_threads(1)
-TINY = dict(num_envs=4, steps_per_env=4, max_iterations=2, save_interval=100, actor_hidden=[16], critic_hidden=[16],
-            disc_hidden=[16], latent_dim=4, num_learning_epochs=1, num_mini_batches=1, demo_buffer_size=64,
-            replay_buffer_size=64)
+TINY = dict(num_envs=4, num_steps_per_env=4, max_iterations=2, save_interval=100, actor_hidden_dims=[16],
+            critic_hidden_dims=[16], disc_hidden=[16], latent_dim=4, num_learning_epochs=1, num_mini_batches=1,
+            demo_buffer_size=64, replay_buffer_size=64)
 
 
 def test_curve_tag_is_what_rsl_rl_writes():
@@ -41,7 +41,7 @@ def test_every_declared_curve_has_data_after_a_tiny_run(kind, tmp_path):
         sc = Scene(cfg, mjcf.parent, obj, TINY["num_envs"], "cpu")
     env = env_from_segments(kind, cfg, sc, mjcf, sine_segments(sc.num_actions, frames=30, amplitude=0.1, seed=1))
     env.max_episode_length = 3          # episodes end within an iteration: Train/mean_* are written too
-    p = dataclasses.replace(getattr(cfg, f"{kind}_prior"), **TINY)
+    p = cfg_replace(getattr(cfg, f"{kind}_prior"), **TINY)
     train_ase(env, p, tmp_path / "run")
     scal = read_scalars(tmp_path / "run")
     tags = prior_curve_tags(ENV_CLASSES[kind])
