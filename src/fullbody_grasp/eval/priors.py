@@ -155,11 +155,11 @@ def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts:
     result = {}
     for mode in ("prior", "open_hand"):
         q0 = torch.zeros(W, sc.num_actions, device=dev)
-        sc.reset(None, joint_q=q0, joint_qd=q0, table_pose=env._park_table)
+        sc.reset(None, joint_q=q0, joint_qd=q0, table_pose=env.park_table_pose)
         s = sc.state()
         wp, wq = s["body_pos"][:, env.spec.wrist], s["body_quat"][:, env.spec.wrist]
         obj = torch.cat([wp + quat_rotate(wq, off[:, :3]), quat_mul(wq, off[:, 3:])], -1)
-        sc.reset(None, joint_q=q0, joint_qd=q0, object_pose=obj, table_pose=env._park_table)
+        sc.reset(None, joint_q=q0, joint_qd=q0, object_pose=obj, table_pose=env.park_table_pose)
         s = sc.state()
         pp, pq = s["body_pos"].clone(), s["body_quat"].clone()
         z = sample_latents(W, prior.latent_dim, dev, gen)
@@ -176,7 +176,7 @@ def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts:
          "mean_finger_contacts": float(result["prior"].double().mean()),
          "mean_finger_contacts_open_hand": float(result["open_hand"].double().mean()),
          "latents": W, "references": int(offsets.shape[0]), "min_contacts": int(min_contacts), "seconds": seconds}
-    env._reset_worlds(torch.ones(W, dtype=torch.bool, device=dev))
+    env.reset_worlds()
     return m, {"contacts": result["prior"].numpy(), "contacts_open": result["open_hand"].numpy()}
 
 

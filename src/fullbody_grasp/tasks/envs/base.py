@@ -22,6 +22,8 @@ Buffers are allocated once; per step only torch temporaries are created.
 """
 from __future__ import annotations
 
+from typing import Optional
+
 import math
 
 import torch
@@ -127,6 +129,16 @@ class PriorEnv(TaskEnv):
         self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"]).clone()
         self.prev_pos.copy_(s["body_pos"])
         self.prev_quat.copy_(s["body_quat"])
+
+    # ---- public API for evaluation (eval/priors.py): no writes to env internals ------------
+    @property
+    def park_table_pose(self) -> torch.Tensor:
+        """(7,) pose the prior scenes park the table at (the prior tasks have no table)."""
+        return self._park_table
+
+    def reset_worlds(self, mask: Optional[torch.Tensor] = None) -> None:
+        """Start fresh episodes (reference-state initialisation) in the masked worlds (None = all)."""
+        self._reset_worlds(self._all if mask is None else mask.to(self.device).bool())
 
     # ---- reference-state initialisation ---------------------------------------------------
     def _reset_worlds(self, mask: torch.Tensor) -> None:
