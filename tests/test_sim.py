@@ -83,6 +83,26 @@ def test_masked_reset_touches_only_masked_worlds(scene):
     assert torch.allclose(after["joint_q"][mask], torch.full((2, scene.num_actions), 0.1))
 
 
+def test_per_world_reset_without_sync_matches_masked_rows_and_survives_inference_mode(scene):
+    """W-row inputs take Scene.reset's torch.where path (no nonzero): only masked worlds change; a
+    step under torch.inference_mode (as rsl-rl's rollout) does not break a later reset outside it."""
+    _box_on_table(scene)
+    with torch.inference_mode():
+        for _ in range(2):
+            scene.step(torch.zeros(W, scene.num_actions))
+    before = {k: v.clone() for k, v in scene.state().items()}
+    mask = torch.tensor([True, False, False, True])
+    obj = torch.tensor([[0.2, 0.1, 1.2, 0, 0, 0, 1.0]]).repeat(W, 1)
+    q = torch.full((W, scene.num_actions), 0.05)
+    scene.reset(mask=mask, object_pose=obj, joint_q=q)        # W rows: the sync-free path
+    after = scene.state()
+    for k in ("object_pos", "joint_q", "root_pos", "body_pos"):
+        assert torch.equal(after[k][~mask], before[k][~mask]), k
+    assert torch.allclose(after["object_pos"][mask], obj[mask, :3])
+    assert torch.allclose(after["joint_q"][mask], q[mask])
+    assert not after["reset_by_guard"].any()
+
+
 def _run(scene, n, nan_world=None):
     _box_on_table(scene)
     torch.manual_seed(0)

@@ -347,7 +347,7 @@ class Scene:
         q, qd = self.jq, self.jqd
         bad = ~(torch.isfinite(q).all(1) & torch.isfinite(qd).all(1))
         bad |= ~(qd.abs().amax(1) <= self.cfg.sim.max_joint_speed)
-        self.last_reset_by_guard = bad
+        self.last_reset_by_guard.copy_(bad)   # in place: a tensor made under inference_mode would break a later reset
         if not self.device.type == "cuda" and not bool(bad.any()):
             return
         self._nan_count += bad.sum()
@@ -511,7 +511,7 @@ class Scene:
             "contact_hand_table": self.f_h_pair[:, self.hand_rows, self.col_table],
             "contact_object_table": self.f_o_pair[:, 0, 0],
             "contact_object": self.f_o_total[:, 0], "contact_table": self.f_o_total[:, 1],
-            "reset_by_guard": self.last_reset_by_guard,
+            "reset_by_guard": self.last_reset_by_guard.clone(),
         }
 
 
