@@ -17,21 +17,13 @@ import pytest
 import torch
 
 from fullbody_grasp.config import load_config
+from fullbody_grasp.sim.grasp_rig import hinge_names  # noqa: F401 (also used by test_sim_contact_stability)
 from fullbody_grasp.sim.testing import primitive_object
 
 torch.set_num_threads(1)
 HOLD_STEPS = 15   # policy steps at 30 Hz = 0.5 s
 REACH = {"right_shoulder_y": 1.0, "right_shoulder_z": 0.4, "right_elbow_y": 0.6, "right_collar_z": 0.1,
          "left_shoulder_z": -1.2, "spine2_x": 0.2, "right_index1_z": 0.5, "right_thumb1_x": 0.4}
-
-
-def hinge_names(dof_names):
-    """Scene coordinate 'right_index1_x_right_index1_y_right_index1_z:k' -> hinge 'right_index1_<xyz[k]>'."""
-    out = []
-    for n in dof_names:
-        label, k = n.rsplit(":", 1)
-        out.append(f"{label.split('_x_')[0]}_{'xyz'[int(k)]}")
-    return out
 
 
 def pin_root(sc) -> None:

@@ -27,7 +27,7 @@ FINGERS = ("index", "middle", "ring", "pinky")
 FLEX = {**{f: "z" for f in FINGERS}, "thumb": "x"}
 
 
-def _hinge_names(dof_names):
+def hinge_names(dof_names):
     """Scene coordinate 'right_index1_x_right_index1_y_right_index1_z:k' -> hinge 'right_index1_<xyz[k]>'."""
     out = []
     for n in dof_names:
@@ -101,7 +101,7 @@ def cylinder_hold(cfg, workdir: Path, model_file: Path | None = None) -> dict:
     quat = Rotation.align_vectors([across], [[0.0, 0.0, 1.0]])[0].as_quat()   # mesh z -> across, xyzw
     pose = torch.tensor(np.concatenate([pos, quat]), dtype=torch.float32)
 
-    hinges = _hinge_names(scene.dof_names)
+    hinges = hinge_names(scene.dof_names)
     missing = set(hinges) - set(summary["joint_names"])
     if missing:
         raise ValueError(f"scene hinges not in the humanoid summary: {sorted(missing)}")
