@@ -99,8 +99,11 @@ class Scene:
                 enable_multiccd=cfg.sim.enable_multiccd)
             self.state_0, self.state_1 = m.state(), m.state()
             self.control = m.control()
+            # the pipeline only provides the Contacts buffer SensorContact reads (MuJoCo computes the
+            # contacts): its triangle-pair buffers are never used, and sized automatically they took
+            # 4.1 GB at 4096 worlds on an H200 (61M pairs); 1e6 is newton's minimum (67 MB)
             self.pipeline = newton.CollisionPipeline(m, rigid_contact_max=self.solver.get_max_contact_count(),
-                                                     soft_contact_max=0)
+                                                     soft_contact_max=0, max_triangle_pairs=1_000_000)
             self.contacts = self.pipeline.contacts()
             glob = lambda local: [w * self.B_local + b for w in range(W) for b in local]  # noqa: E731
             self.sensor_h = SensorContact(m, sensing_bodies=glob(info.humanoid_bodies),
