@@ -97,6 +97,24 @@ def test_latents_resampled_on_reset_and_timer():
     assert int(alg.latent_timer[2]) == 1 and int(alg.latent_timer[0]) == 3
 
 
+def test_sync_free_latent_resampling_changes_only_the_selected_worlds():
+    """The CUDA path (whole-batch draws + torch.where), run on the CPU: same semantics as above."""
+    from fullbody_grasp.rl.runner import ASERunner
+    from fullbody_grasp.rl.train import rsl_train_cfg
+
+    torch.manual_seed(0)
+    p = toy_prior(actor_hidden_dims=[8], critic_hidden_dims=[8], disc_hidden=[8], latent_steps_min=2, latent_steps_max=5)
+    alg = ASERunner(CircleToyEnv(num_envs=8, seed=0), rsl_train_cfg(p), log_dir=None).alg
+    z0, t0 = alg.latents.clone(), alg.latent_timer.clone()
+    sel = torch.tensor([True, False, False, True, False, False, False, True])
+    alg._resample_latents_where(sel)
+    changed = (alg.latents != z0).any(-1)
+    assert changed.tolist() == sel.tolist()
+    assert torch.allclose(alg.latents.norm(dim=-1), torch.ones(8), atol=1e-6)
+    assert torch.equal(alg.latent_timer[~sel], t0[~sel])
+    assert ((alg.latent_timer[sel] >= 2) & (alg.latent_timer[sel] <= 5)).all()
+
+
 def test_curves_png_from_tensorboard(tmp_path):
     from torch.utils.tensorboard import SummaryWriter
 
