@@ -60,12 +60,17 @@ class _Parts:
 
 
 def _label_parts(runner, parts: _Parts) -> None:
+    """Label the loop's parts; for the hand-object policy (``HierarchicalVecEnv``) also the base
+    env's step, the frozen priors (``low_level_actions``) and the frozen discriminators (``style``)."""
     env, alg = runner.env, runner.alg
     parts.wrap(env, "step", "env.step (sim + sensors + obs/reward + resets)")
-    scene = getattr(env, "scene", None)
+    base = getattr(env, "base", None)
+    parts.wrap(base, "step", "env.step/base env step (HOI task env)")
+    parts.wrap(env, "low_level_actions", "env.step/frozen prior inference")
+    for d in ("disc_body", "disc_hand"):
+        parts.wrap(getattr(env, d, None), "style", "env.step/frozen discriminators (r_S)")
+    scene = getattr(env, "scene", None) or getattr(base, "scene", None)
     parts.wrap(scene, "step", "env.step/scene.step (physics: PD + substeps + sensors)")
-    for name in ("_frozen_priors", "frozen_priors", "low_level", "_low_level"):
-        parts.wrap(env, name, "env.step/frozen prior inference")
     parts.wrap(alg, "act", "policy inference (act)")
     parts.wrap(alg, "process_env_step", "process_env_step (style/encoder rewards, storage)")
     parts.wrap(alg, "compute_returns", "compute_returns (GAE)")
