@@ -95,6 +95,7 @@ def table(rows: list) -> str:
 def grasp_rows(cfg, sets: list, out: Path, log) -> list:
     """The hold rig under each setting (CPU): max displacement of the held cylinder over 2 s, the
     drop of the open-hand control, NaN resets; written to ``out/grasp.json`` after each setting."""
+    from bench import device_name
     from fullbody_grasp.sim.grasp_rig import cylinder_hold
 
     rows = []
@@ -110,10 +111,11 @@ def grasp_rows(cfg, sets: list, out: Path, log) -> list:
                          "hand_bodies_in_contact": int((f.norm(dim=1) > 1e-3).sum()), "nan_resets": g["nan"],
                          "wall_s": round(time.perf_counter() - t0, 1)})
             log.info("grasp rig %s: %s", name, rows[-1])
-            (out / "grasp.json").write_text(json.dumps({"rig": "sim.grasp_rig.cylinder_hold (CPU, hand-only "
-                                                        "scene, synthetic SMPL-X, cylinder r 2 cm x 13 cm, 2 s)",
-                                                        "settings": {k: SETTINGS[k] for k in sets},
-                                                        "results": rows}, indent=2) + "\n")
+            (out / "grasp.json").write_text(json.dumps({
+                "rig": "sim.grasp_rig.cylinder_hold (CPU, hand-only scene, cylinder r 2 cm x 13 cm, 2 s)",
+                "profile": cfg.profile, "data": "synthetic SMPL-X model written by the rig (no dataset)",
+                "machine": device_name("cpu"), "settings": {k: SETTINGS[k] for k in sets},
+                "results": rows}, indent=2) + "\n")
     return rows
 
 
