@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from checkout_copy import copy_checkout
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.pipeline.registry import all_outputs
 
@@ -29,18 +30,7 @@ def _run(cmd, cwd, timeout=1800):
 
 @pytest.fixture(scope="module")
 def fresh_copy(tmp_path_factory):
-    dst = tmp_path_factory.mktemp("repo")
-    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO_ROOT,
-                           capture_output=True, text=True, check=True).stdout.split()
-    for f in files:
-        src = REPO_ROOT / f
-        if src.is_file():
-            (dst / f).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, dst / f)
-    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
-                ["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", "copy"]):
-        subprocess.run(cmd, cwd=dst, check=True, capture_output=True)
-    return dst
+    return copy_checkout(tmp_path_factory.mktemp("repo"))
 
 
 def _check_renders(d: Path, report: str) -> None:

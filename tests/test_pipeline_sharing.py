@@ -8,7 +8,6 @@ after one ablation's config changes only that variant's job is planned (DVC agre
 """
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from checkout_copy import copy_checkout, git_commit
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.pipeline import dvcgen
 from fullbody_grasp.pipeline.registry import DVC_PROFILE, concrete_stages, dvc_cache
@@ -179,23 +179,7 @@ def _md5(p: Path) -> str:
 
 @pytest.fixture(scope="module")
 def origin(tmp_path_factory):
-    dst = tmp_path_factory.mktemp("origin")
-    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=REPO_ROOT,
-                           capture_output=True, text=True, check=True).stdout.split()
-    for f in files:
-        if (REPO_ROOT / f).is_file():
-            (dst / f).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(REPO_ROOT / f, dst / f)
-    (dst / f"configs/profiles/{PROFILE}.yaml").write_text(SHARE_PROFILE)
-    _git_commit(dst, "copy", init=True)
-    return dst
-
-
-def _git_commit(cwd, msg, init=False):
-    if init:
-        subprocess.run(["git", "init", "-q"], cwd=cwd, check=True)
-    subprocess.run(["git", "add", "-A"], cwd=cwd, check=True)
-    subprocess.run(["git", "-c", "user.email=ci@x", "-c", "user.name=ci", "commit", "-qm", msg], cwd=cwd, check=True)
+    return copy_checkout(tmp_path_factory.mktemp("origin"), {f"configs/profiles/{PROFILE}.yaml": SHARE_PROFILE})
 
 
 @pytest.mark.slow
@@ -210,7 +194,7 @@ def test_push_clone_pull_then_nothing_to_do_and_one_variant_replans(origin, tmp_
     assert "in sync" in status, status            # the remote holds everything the lock names
     assert _dvc_changed(origin, addrs) == set()
     assert _planned(origin) == set(), _reasons(origin)   # the producer's Snakemake agrees after the push
-    _git_commit(origin, "results of part of the DAG")    # the pipeline file, its dvc.lock, the remote's name
+    git_commit(origin, "results of part of the DAG")    # the pipeline file, its dvc.lock, the remote's name
 
     # what was pushed: a prior's newest checkpoint only; nothing under reports/
     pushed = {p.parent.name + p.name for p in remote.rglob("*") if p.is_file()}
