@@ -6,7 +6,6 @@ Reads ``results/<p>/body_model/smplx/SMPLX_NEUTRAL.npz`` and the training split'
 ``humanoid.xml`` (MJCF), ``meshes/*.stl`` (ankle/foot hulls), ``summary.json``, ``provenance.json``,
 and ``reports/<p>/figures/humanoid.png`` (the collision geometry).
 """
-import json
 import sys
 from pathlib import Path
 
@@ -18,13 +17,14 @@ from fullbody_grasp.humanoid.render import render_humanoid  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
 from fullbody_grasp.pipeline.stage import (atomic_dir, parse_stage_args, provenance, reports_dir,  # noqa: E402
                                            results_dir, run_stage, write_json)
+from fullbody_grasp.files import read_json  # noqa: E402
 
 NAME = "build_humanoid"
 
 
 def _source(folder: Path) -> str:
     p = folder / "provenance.json"
-    return json.loads(p.read_text()).get("data_source", "unknown") if p.is_file() else "unknown"
+    return read_json(p).get("data_source", "unknown") if p.is_file() else "unknown"
 
 
 def main(argv=None) -> None:

@@ -14,7 +14,6 @@ for the report's videos) and ``provenance.json``. ``--policy tpose`` replaces th
 by a PD hold of the T-pose (a plumbing check, written to ``eval/tpose_hold/<split>/``, never read
 by the tables).
 """
-import json
 import sys
 from pathlib import Path
 
@@ -22,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from fullbody_grasp.log import get_logger, progress  # noqa: E402
 from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.files import read_json  # noqa: E402
 
 NAME = "evaluate"
 STUB_METHOD = "tpose_hold"
@@ -65,8 +65,8 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
     model = create_body_model(root / "body_model", batch_size=1)
     hand = hand_mesh_from_weights(model.lbs_weights.numpy(), model.faces.astype("int64"), cfg.eval.hand_joint_ids)
     mapping = PoseMapping.from_summary(root / "humanoid")
-    summary = json.loads((root / "humanoid" / "summary.json").read_text())
-    table = json.loads((root / "objects" / "table.json").read_text())
+    summary = read_json(root / "humanoid" / "summary.json")
+    table = read_json(root / "objects" / "table.json")
     points = R.geometry_points(summary, root / "humanoid")
     fps = float(cfg.sim.policy_hz)
     by_obj: dict = {}

@@ -13,7 +13,6 @@ and a clip-by-clip section: each rollout's scores (``per_clip.json``) beside the
 rendered video, with links to the MP4/GIF and the exports (``reports/<p>/renders/<split>/``,
 written by the render_rollouts stage).
 """
-import json
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
 from fullbody_grasp.pipeline.registry import MAIN_VARIANT, TEST_SPLITS  # noqa: E402
 from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
+from fullbody_grasp.files import read_json, read_npz  # noqa: E402
 
 NAME = "make_report"
 SPLITS = TEST_SPLITS              # a GIF per test split
@@ -51,7 +51,7 @@ def rollout_clips(cfg, root: Path, npz: Path, table_extents) -> list:
     from fullbody_grasp.eval.rollout import table_footprint
     from fullbody_grasp.report.video import RenderClip
 
-    d = np.load(npz)
+    d = read_npz(npz, "an evaluate rollouts.npz")
     out = []
     for i in range(min(cfg.report.video_clips, len(d["clip"]))):
         t = int(d["n_frames"][i])
@@ -93,7 +93,7 @@ def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> 
     from fullbody_grasp.report.document import Figure
     from fullbody_grasp.report.video import write_gif
 
-    table = json.loads((root / "objects" / "table.json").read_text())
+    table = read_json(root / "objects" / "table.json")
     figs = []
     for split in SPLITS:
         npz = results.ours_path(root / "eval", VIDEO_VARIANT, split).parent / "rollouts.npz"
@@ -123,7 +123,7 @@ def prior_skill_section(rep: Path) -> str:
     from fullbody_grasp.report.markdown import md_prior_skill
 
     mp = rep / "priors" / "metrics.json"
-    m = json.loads(mp.read_text()) if mp.is_file() else None
+    m = read_json(mp) if mp.is_file() else None
     out = ["## Prior skill", "", "What the frozen priors can do before any hand-object training "
            "(`reports/<p>/priors/metrics.json`, stage evaluate_priors).", "", md_prior_skill(m)]
     fig = rep / "priors" / "skill.png"

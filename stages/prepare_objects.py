@@ -8,7 +8,6 @@ volume x ``sim.object_density``, inertia (``fullbody_grasp.objects``). Writes
 provenance.json}``. CoACD results are cached in ``results/<p>/.cache/coacd`` (keyed by mesh and
 settings), so reruns are fast.
 """
-import json
 import sys
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from fullbody_grasp.log import get_logger, progress  # noqa: E402
 from fullbody_grasp.objects import prepare_object, table_box  # noqa: E402
 from fullbody_grasp.pipeline.stage import (atomic_dir, parse_stage_args, provenance, results_dir,  # noqa: E402
                                            run_stage, write_json)
+from fullbody_grasp.files import read_json  # noqa: E402
 
 NAME = "prepare_objects"
 MESH_DIR = "tools/object_meshes/contact_meshes"
@@ -27,7 +27,7 @@ def data_source(dataset: Path) -> str:
     for name in ("manifest.json", "provenance.json"):
         p = dataset / name
         if p.exists():
-            src = json.loads(p.read_text()).get("data_source")
+            src = read_json(p).get("data_source")
             if src:
                 return src
     return "unknown"

@@ -18,11 +18,23 @@ import sys
 import yaml
 
 
+DVC_PROFILE = "smoke"   # = pipeline.registry.DVC_PROFILE (tests/test_pipeline.py checks); not imported here, so
+#                         that --help and commands that need no registry work while a variant's YAML is broken
+
+
 def main(argv=None) -> int:
+    from .config import ConfigError
+
+    try:
+        return _main(argv)
+    except ConfigError as e:    # one message naming the file (and line), no traceback
+        print(f"config error: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv=None) -> int:
     from .config import ConfigError, available, load_config, to_dict
-    from .config.loader import REPO_ROOT
-    from .pipeline import dvcgen
-    from .pipeline.registry import STAGES, concrete_stages
+    from .config.loader import REPO_ROOT, find_root, no_checkout_message
 
     p = argparse.ArgumentParser(prog="fbg", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -37,8 +49,8 @@ def main(argv=None) -> int:
     c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     g = sub.add_parser("dvc-gen", help="regenerate dvc.yaml from the registry")
     g.add_argument("--check", action="store_true", help="exit 1 if dvc.yaml is stale, write nothing")
-    g.add_argument("--profile", default=dvcgen.DVC_PROFILE,
-                   help=f"default {dvcgen.DVC_PROFILE} (./dvc.yaml); another profile: pipelines/<profile>/dvc.yaml")
+    g.add_argument("--profile", default=DVC_PROFILE,
+                   help=f"default {DVC_PROFILE} (./dvc.yaml); another profile: pipelines/<profile>/dvc.yaml")
     a = sub.add_parser("align", help="align Snakemake's and DVC's view (after snakemake, dvc repro or dvc pull)")
     a.add_argument("--profile", default="smoke")
     a.add_argument("--pulled", action="store_true",
@@ -69,6 +81,12 @@ def main(argv=None) -> int:
     w.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override, e.g. render.view_width=640")
     args = p.parse_args(argv)
+    if find_root() is None:
+        print(f"fbg {args.cmd}: {no_checkout_message()}", file=sys.stderr)
+        return 2
+    if args.cmd in ("stages", "dvc-gen", "align", "push", "pull"):
+        from .pipeline import dvcgen
+        from .pipeline.registry import STAGES, concrete_stages
 
     if args.cmd == "stages":
         for st in STAGES:
@@ -120,7 +138,7 @@ def main(argv=None) -> int:
                   "output above. A missing remote: `dvc remote add -d NAME URL` (README: Sharing results)",
                   file=sys.stderr)
             return 1
-        except FileNotFoundError as e:
+        except (FileNotFoundError, dvcgen.NoRemote) as e:
             print(f"fbg {args.cmd}: {e}", file=sys.stderr)
             return 1
         print(f"fbg {args.cmd}: {len(done)} stages of profile '{args.profile}'")

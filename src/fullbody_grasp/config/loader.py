@@ -11,6 +11,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import os
+import sys
 import typing
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -20,12 +22,50 @@ import yaml
 from .schema import Config
 
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when built: same YAML, ~10x faster
-REPO_ROOT = Path(__file__).resolve().parents[3]
+ROOT_ENV = "FBG_ROOT"
+
+
+def find_root(start: Optional[Path] = None) -> Optional[Path]:
+    """The checkout the user stands in: ``$FBG_ROOT`` if set, else the first of ``start`` (default: the
+    working directory) and its parents holding ``pyproject.toml`` and ``configs/``; None outside any.
+    Never the installed package's location: a copied checkout using another checkout's venv (an
+    editable install points at the original) writes into the copy it is run from."""
+    env = os.environ.get(ROOT_ENV)
+    if env:
+        return Path(env).expanduser().resolve()
+    here = Path(start or Path.cwd()).resolve()
+    for d in [here, *here.parents]:
+        if (d / "pyproject.toml").is_file() and (d / "configs").is_dir():
+            return d
+    return None
+
+
+def no_checkout_message(start: Optional[Path] = None) -> str:
+    return (f"no fullbody-grasp checkout at or above {Path(start or Path.cwd()).resolve()} (a folder holding "
+            f"pyproject.toml and configs/): cd into your checkout, or set {ROOT_ENV}=/path/to/checkout")
+
+
+# outside a checkout (e.g. `fbg --help` from $HOME) the working directory stands in, so that imports and
+# --help work; load_config then fails with no_checkout_message()
+REPO_ROOT = find_root() or Path.cwd().resolve()
 CONFIG_DIR = REPO_ROOT / "configs"
 
 
 class ConfigError(ValueError):
     """A configuration file is wrong; the message names the file, the key and the fix."""
+
+
+def _one_line_config_errors(tp, value, tb, _default=sys.excepthook):
+    """An uncaught ConfigError (e.g. a broken configs/ablations/*.yaml met while a stage imports the
+    registry) prints as its one message; FBG_DEBUG=1 keeps the traceback."""
+    if issubclass(tp, ConfigError) and not os.environ.get("FBG_DEBUG"):
+        print(f"config error: {value}", file=sys.stderr)
+        return
+    _default(tp, value, tb)
+
+
+if sys.excepthook is sys.__excepthook__:     # leave another tool's hook (IPython, pytest) alone
+    sys.excepthook = _one_line_config_errors
 
 
 def _type_ok(value: Any, tp: Any) -> bool:
@@ -139,10 +179,24 @@ def _read_yaml(path: Path) -> dict:
     try:
         data = yaml.load(path.read_text(), Loader=_YAML_LOADER) or {}
     except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML ({e}). Fix the syntax.") from e
+        raise ConfigError(yaml_error_message(path, e)) from e
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot be read ({e}). Restore it (git checkout -- {path.name}).") from e
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: top level must be a mapping")
     return data
+
+
+def yaml_error_message(path: Path, e: Exception) -> str:
+    """One line naming the file, the line and column of a YAML syntax error, and what is wrong there."""
+    mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+    where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark is not None else str(path)
+    what = " ".join(str(x) for x in (getattr(e, "context", None), getattr(e, "problem", None)) if x) or str(e)
+    try:
+        shown = Path(path).resolve().relative_to(REPO_ROOT)
+    except ValueError:
+        shown = path
+    return f"{where}: not valid YAML ({' '.join(what.split())}). Fix the syntax there (or `git checkout -- {shown}`)."
 
 
 def _parse_override(text: str) -> tuple[list[str], Any]:
@@ -153,6 +207,7 @@ def _parse_override(text: str) -> tuple[list[str], Any]:
 
 
 def available(kind: str) -> list[str]:
+    """The names of configs/<kind>/*.yaml (listing reads no file, so a broken one does not stop --help)."""
     return sorted(p.stem for p in (CONFIG_DIR / kind).glob("*.yaml"))
 
 
@@ -160,6 +215,8 @@ def load_config(profile: str = "smoke", variant: Optional[str] = "full",
                 overrides: Optional[list[str]] = None, config_dir: Optional[Path] = None) -> Config:
     """base.yaml <- profiles/<profile>.yaml <- ablations/<variant>.yaml <- key=value overrides."""
     cdir = Path(config_dir) if config_dir else CONFIG_DIR
+    if config_dir is None and not cdir.is_dir():
+        raise ConfigError(no_checkout_message())
     base = cdir / "base.yaml"
     cfg = build(Config, _read_yaml(base), str(base))
     prof = cdir / "profiles" / f"{profile}.yaml"

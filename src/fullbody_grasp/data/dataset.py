@@ -20,6 +20,7 @@ from pathlib import Path
 
 from .grab import GrabSequence
 from .splits import SPLITS, first_contact
+from ..files import read_json
 
 MANIFEST = "manifest.json"
 
@@ -39,7 +40,7 @@ def load_manifest(dataset_dir) -> dict:
         raise FileNotFoundError(f"{p} missing; run the prepare_dataset stage first "
                                 f"(snakemake {d}/ or python stages/prepare_dataset.py)")
     try:
-        m = json.loads(p.read_text())
+        m = read_json(p)
     except json.JSONDecodeError as e:
         raise ValueError(f"{p}: not valid JSON ({e}); rerun prepare_dataset") from None
     for k in ("grab_root", "sequences", "data_source"):

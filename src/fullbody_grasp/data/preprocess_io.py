@@ -13,7 +13,6 @@ targets). ``load_clips`` slices a sequence to each clip and returns ``Clip`` obj
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Optional
@@ -22,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .preprocess_align import POSE_KEYS
+from ..files import read_json
 
 FORMAT_VERSION = 1
 SPLITS = ("train", "goal_test", "s10_test")
@@ -150,7 +150,7 @@ def read_index(preprocessed_dir) -> dict:
     if not p.is_file():
         raise FileNotFoundError(f"{p} does not exist; run the preprocess stage "
                                 f"(snakemake results/<profile>/preprocessed)")
-    idx = json.loads(p.read_text())
+    idx = read_json(p)
     if idx.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{p}: format_version {idx.get('format_version')} != {FORMAT_VERSION}; rerun preprocess")
     return idx

@@ -26,6 +26,8 @@ from typing import Optional
 
 import numpy as np
 
+from ..files import read_npz
+
 REQUIRED = {"transl": 3, "global_orient": 3, "body_pose": 63, "right_hand_pose": 45, "left_hand_pose": 45,
             "object_transl": 3, "object_global_orient": 3}
 OPTIONAL_PER_FRAME = {"jaw_pose": 3, "leye_pose": 3, "reye_pose": 3, "expression": 10}
@@ -68,11 +70,9 @@ def read_baseline_clip(path: Path) -> BaselineClip:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: baseline clip not found; {FIX}")
-    try:
-        z = np.load(path, allow_pickle=False)
-    except ValueError as e:
-        raise ValueError(f"{path}: not a plain .npz (object arrays/pickles are not accepted): {e}; {FIX}") from e
-    keys = set(z.files)
+    z = read_npz(path, "a baseline clip (a plain .npz: no object arrays or pickles)",
+                 f"rewrite it with np.savez (plain arrays); {FIX}")
+    keys = set(z)
     missing = sorted((set(REQUIRED) | {"object_name", "fps"}) - keys)
     if missing:
         raise ValueError(f"{path}: missing keys {missing}; {FIX}")

@@ -18,7 +18,6 @@ angle +-pi/2) where the split between the outer angles is arbitrary but the rota
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .limits import EULER_ORDER
+from ..files import read_json
 
 NUM_JOINTS = 55
 BODY_JOINTS = range(1, 22)      # body_pose covers joints 1..21
@@ -48,7 +48,7 @@ class PoseMapping:
             p = p / "summary.json" if p.is_dir() else p
             if not p.is_file():
                 raise FileNotFoundError(f"{p}: humanoid summary not found; run the build_humanoid stage")
-            summary = json.loads(p.read_text())
+            summary = read_json(p)
         of_body = summary["smplx_joint_of_body"]
         names = list(summary["joint_names"])
         hj, ha = [], []

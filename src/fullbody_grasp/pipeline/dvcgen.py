@@ -18,6 +18,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import yaml
@@ -139,6 +140,97 @@ def _dvc(args: list[str], root: Path) -> None:
     subprocess.run([str(dvc) if dvc.is_file() else "dvc"] + args, cwd=root, check=True)
 
 
+def _say(msg: str) -> None:
+    print(msg, flush=True)
+
+
+def _size(paths: list[Path]) -> tuple[int, int]:
+    """(files, bytes) under ``paths`` (files or folders)."""
+    n = b = 0
+    for top in paths:
+        for f in ([top] if top.is_file() else top.rglob("*") if top.is_dir() else []):
+            if f.is_file():
+                n += 1
+                b += f.stat().st_size
+    return n, b
+
+
+def _mb(b: int) -> str:
+    return f"{b / 1e6:.1f} MB"
+
+
+def stage_sizes(stages: list, root: Path) -> list[tuple[str, int, int]]:
+    """(rule, files, bytes) of each stage's DVC-cached outputs: what `dvc commit` hashes and `dvc push` sends."""
+    rows = []
+    for cs in stages:
+        n, b = _size([root / _path(o) for o in cs.outs + cs.metrics + cs.plots if dvc_cache(o)])
+        rows.append((cs.rule, n, b))
+    return rows
+
+
+def print_plan(verb: str, stages: list, root: Path) -> None:
+    """One line per stage (files, size) and a total, before a long DVC call, so its silence has a size."""
+    rows = stage_sizes(stages, root)
+    _say(f"{verb} {len(rows)} stages, {sum(r[1] for r in rows)} files, {_mb(sum(r[2] for r in rows))}:")
+    for rule, n, b in rows:
+        _say(f"  {rule:44s} {n:6d} files {_mb(b):>10s}")
+
+
+# DVC config files, in DVC's own order of precedence (later wins): system, global, repo, local
+def _dvc_config_files(root: Path) -> list[Path]:
+    xdg = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config"))
+    return [Path("/etc/xdg/dvc/config"), xdg / "dvc" / "config", root / ".dvc" / "config",
+            root / ".dvc" / "config.local"]
+
+
+def dvc_remotes(root: Path) -> tuple[list[str], str | None]:
+    """(remote names, default remote) from DVC's config files, read directly (no `dvc` process, so a
+    missing remote is told in milliseconds). Reads the INI-like format `dvc remote add` writes."""
+    names: list[str] = []
+    default = None
+    for f in _dvc_config_files(root):
+        try:
+            text = f.read_text()
+        except OSError:
+            continue
+        section = ""
+        for line in text.splitlines():
+            line = line.strip()
+            m = re.match(r"^\[\s*'?\s*(.*?)\s*'?\s*\]$", line)
+            if m:
+                section = m.group(1)
+                r = re.match(r'^remote\s+"(.+)"$', section)
+                if r and r.group(1) not in names:
+                    names.append(r.group(1))
+                continue
+            kv = re.match(r"^(\w+)\s*=\s*(.*)$", line)
+            if kv and section == "core" and kv.group(1) == "remote":
+                default = kv.group(2).strip().strip("'\"") or None
+    return names, default
+
+
+class NoRemote(RuntimeError):
+    """No DVC remote is configured (or the named one is unknown); the message says how to add one."""
+
+
+def check_remote(remote: str | None, root: Path) -> str:
+    """The remote push/pull will use; raises NoRemote at once when there is none."""
+    names, default = dvc_remotes(root)
+    fix = "add one: `dvc remote add -d NAME URL` (e.g. a folder: `dvc remote add -d local /data/fbg-remote`; README: Sharing results)"
+    if remote:
+        if remote not in names:
+            raise NoRemote(f"no DVC remote named '{remote}' in {root / '.dvc' / 'config'} (known: "
+                           f"{', '.join(names) or 'none'}); {fix}")
+        return remote
+    if not default:
+        known = f"remotes {', '.join(names)} exist but none is the default: pass --remote NAME or `dvc remote default NAME`" \
+            if names else fix
+        raise NoRemote(f"no default DVC remote set for {root}; {known}")
+    if default not in names:
+        raise NoRemote(f"the default DVC remote '{default}' is not defined in {root / '.dvc' / 'config'}; {fix}")
+    return default
+
+
 def _stage_addr(profile: str, rule: str, root: Path) -> str:
     return f"{pipeline_file(profile, root).relative_to(root)}:{rule}"
 
@@ -176,8 +268,13 @@ def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Pa
         return []
     ensure_pipeline_file(profile, root)
     write_checkpoint_ignores(profile, root)
-    _dvc(["commit", "--force", "--quiet"] + [_stage_addr(profile, cs.rule, root) for cs in done], root)
+    t0 = time.monotonic()
+    print_plan("fbg align: hashing and caching (dvc commit)", done, root)
+    # no --quiet: on a terminal DVC draws its own per-file progress bars
+    _dvc(["commit", "--force"] + [_stage_addr(profile, cs.rule, root) for cs in done], root)
     outs = sorted({_path(o) for cs in done for o in cs.outs + cs.metrics + cs.plots})
+    _say(f"fbg align: hashed in {time.monotonic() - t0:.0f} s; marking {len(outs)} outputs current for Snakemake "
+         "(snakemake --touch)")
     # targets first: --resources and --config take every following word as a key=value pair;
     # --resources: a gpu token is a scheduling limit, and touching needs none
     snk = [sys.executable, "-m", "snakemake"] + outs + ["--touch", "--cores", "1", "--quiet",
@@ -243,13 +340,33 @@ def _locked_stages(profile: str, root: Path) -> list[str]:
     return list((yaml.safe_load(lock.read_text()) or {}).get("stages", {}))
 
 
+def _locked_sizes(profile: str, root: Path) -> dict[str, tuple[int, int]]:
+    """rule -> (files, bytes) of its outputs as its dvc.lock entry records them (DVC writes size and nfiles)."""
+    lock = pipeline_file(profile, root).with_name("dvc.lock")
+    if not lock.is_file():
+        return {}
+    try:
+        stages = (yaml.safe_load(lock.read_text()) or {}).get("stages", {})
+    except yaml.YAMLError as e:
+        raise FileNotFoundError(f"{lock}: not valid YAML ({e}); restore it with `git checkout -- {lock}`") from e
+    out = {}
+    for rule, entry in stages.items():
+        outs = (entry or {}).get("outs", []) + (entry or {}).get("metrics", []) + (entry or {}).get("plots", [])
+        out[rule] = (sum(int(o.get("nfiles", 1)) for o in outs if isinstance(o, dict)),
+                     sum(int(o.get("size", 0)) for o in outs if isinstance(o, dict)))
+    return out
+
+
 def push(profile: str = DVC_PROFILE, remote: str | None = None, root: Path | None = None) -> list[str]:
     """Align, then send every finished stage's cached outputs of ``profile`` to the DVC remote
     (the default remote, or ``remote``). Commit the pipeline file and its dvc.lock with git so that
     others can pull what the lock names."""
     root = Path(root) if root else workflow_root()
+    used = check_remote(remote, root)          # before the minutes of hashing
     done = align(profile, root=root)
     if done:
+        by = {cs.rule: cs for cs in concrete_stages(profile)}
+        print_plan(f"fbg push: sending to DVC remote '{used}' (only what it lacks travels)", [by[r] for r in done], root)
         _dvc(["push"] + (["-r", remote] if remote else []) + [_stage_addr(profile, r, root) for r in done], root)
     return done
 
@@ -263,12 +380,21 @@ def pull(profile: str = DVC_PROFILE, remote: str | None = None, models_only: boo
     were trained from (``dvc pull --with-deps``), not the evaluation, so Snakemake then plans only
     what comes after training."""
     root = Path(root) if root else workflow_root()
+    used = check_remote(remote, root)
     ensure_pipeline_file(profile, root)
     locked = _locked_stages(profile, root)
     if not locked:
         raise FileNotFoundError(f"{pipeline_file(profile, root).with_name('dvc.lock')} names no stage: nothing to "
                                 "pull (the producer runs `fbg push` and commits the pipeline file and its dvc.lock)")
     rules = [r for r in locked if r.startswith("train_")] if models_only else locked
+    sizes = _locked_sizes(profile, root)
+    _say(f"fbg pull: fetching {len(rules)} stages from DVC remote '{used}'"
+         + (" (and what they were trained from)" if models_only else "")
+         + f", {sum(sizes.get(r, (0, 0))[0] for r in rules)} files, {_mb(sum(sizes.get(r, (0, 0))[1] for r in rules))}"
+         " by dvc.lock (what the cache has already is not fetched again):")
+    for r in rules:
+        n, b = sizes.get(r, (0, 0))
+        _say(f"  {r:44s} {n:6d} files {_mb(b):>10s}")
     # --allow-missing: a lock entry whose files the remote lacks (a stage run but never pushed) is
     # reported below instead of failing the whole pull
     _dvc(["pull", "--allow-missing"] + (["-r", remote] if remote else []) + (["--with-deps"] if models_only else [])

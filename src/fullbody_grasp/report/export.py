@@ -19,6 +19,8 @@ from typing import Optional
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..files import read_npz
+
 FORMAT = "fullbody_grasp.smplx_sequence/1"
 POSE_KEYS = {"transl": 3, "global_orient": 3, "body_pose": 63, "left_hand_pose": 45, "right_hand_pose": 45,
              "jaw_pose": 3, "leye_pose": 3, "reye_pose": 3}
@@ -61,7 +63,7 @@ def rollout_motions(npz_path: Path, fps: float) -> list:
     """Every rollout in an evaluate ``rollouts.npz`` as a ``Motion`` (trimmed to its own length;
     ``fps`` = the policy rate, ``sim.policy_hz``)."""
     npz_path = Path(npz_path)
-    d = np.load(npz_path, allow_pickle=False)
+    d = read_npz(npz_path, "an evaluate rollouts.npz", "rerun its evaluate stage (snakemake -R evaluate__full__<split>)")
     missing = [f"smplx_{k}" for k in ("transl", "global_orient", "body_pose", "right_hand_pose") if f"smplx_{k}" not in d]
     if missing:
         raise ValueError(f"{npz_path}: no SMPL-X parameters ({', '.join(missing)} missing): written by an older "
@@ -158,7 +160,7 @@ def load_smplx_npz(path: Path, model_path: Path, device: str = "cpu") -> tuple[n
     import smplx
     import torch
 
-    d = np.load(path)
+    d = read_npz(path, f"a {FORMAT} export", "export it again with `fbg show`")
     if str(d.get("format", "")) != FORMAT:
         raise ValueError(f"{path}: not a {FORMAT} file (key 'format'); export it with `fbg show`")
     T = int(d["n_frames"])

@@ -4,11 +4,11 @@
 """
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 from ..eval.score import UNITS
+from ..files import read_json
 
 COLUMNS = [("approaching", "ttr"), ("manipulation", "ttr"), ("approaching", "gd"), ("approaching", "iv"),
            ("manipulation", "iv"), ("manipulation", "cr")]
@@ -52,9 +52,9 @@ def gallery_section(report_dir: Path, eval_root: Path, splits: list, repo_root: 
         idx = d / "index.json"
         if not idx.is_file():
             continue
-        index = json.loads(idx.read_text())
+        index = read_json(idx)
         pc = Path(eval_root) / variant / split / "per_clip.json"
-        per_clip = json.loads(pc.read_text()) if pc.is_file() else []
+        per_clip = read_json(pc) if pc.is_file() else []
         parts += [f"### {split}: variant {variant}, profile {index['profile']}, data {index['data_source']}", "",
                   *split_table(index, per_clip, d, report_dir, repo_root), ""]
     if not parts:

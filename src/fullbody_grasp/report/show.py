@@ -11,6 +11,7 @@ import shutil
 import subprocess
 from pathlib import Path
 from typing import Optional
+from ..files import read_json
 
 
 
@@ -28,7 +29,7 @@ class Assets:
         self.faces = self.model.faces.astype("int64")
         self.hand_ids = hand_mesh_from_weights(self.model.lbs_weights.numpy(), self.faces,
                                                cfg.eval.hand_joint_ids).vertex_ids
-        self.table = json.loads((root / "objects" / "table.json").read_text())
+        self.table = read_json(root / "objects" / "table.json")
         self._objects: dict = {}
 
     def object_mesh(self, name: str):
@@ -100,7 +101,7 @@ def find_motions(cfg, root: Path, clip: str, variant: str, split: Optional[str],
     from ..eval import results
     from .export import rollout_motions
 
-    table = json.loads((root / "objects" / "table.json").read_text())
+    table = read_json(root / "objects" / "table.json")
     splits = [split] if split else ["goal_test", "s10_test"]
     known = []
     for s in splits:
@@ -128,7 +129,7 @@ def list_clips(cfg, root: Path, variant: str) -> list[str]:
     from ..eval import results
     from .export import rollout_motions
 
-    table = json.loads((root / "objects" / "table.json").read_text())
+    table = read_json(root / "objects" / "table.json")
     out = []
     for s in ("goal_test", "s10_test"):
         npz = results.ours_path(root / "eval", variant, s).parent / "rollouts.npz"

@@ -15,13 +15,13 @@ resolved config), tensorboard events (every reward term under ``HOI/*``), ``env.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Callable, Optional
 
 import torch
 
 from .train import hoi_train_cfg, run_training
+from ..files import read_json
 
 
 def stage_iterations(h, stage: int) -> int:
@@ -113,7 +113,7 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
     ej = d / "env.json"
     if not ej.is_file():
         raise FileNotFoundError(f"{ej} missing: train the HOI stage first (snakemake {d})")
-    info = json.loads(ej.read_text())
+    info = read_json(ej)
     p = info["policy"]
     ck = d / "policy.pt"
     if not ck.is_file():

@@ -21,7 +21,6 @@ pairs are filtered by Newton; the rest of the body keeps MJCF self-collision set
 """
 from __future__ import annotations
 
-import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..log import get_logger
+from ..files import read_json
 
 log = get_logger("sim.builder")
 
@@ -164,7 +164,7 @@ def _load_hulls(object_dir: Path):
     if not info_p.exists():
         raise FileNotFoundError(f"{info_p} missing; run the prepare_objects stage first "
                                 "(snakemake results/<profile>/objects/)")
-    info = json.loads(info_p.read_text())
+    info = read_json(info_p)
     hulls = []
     for name in info["collision_hulls"]:
         m = trimesh.load(object_dir / name, process=False, force="mesh")
@@ -178,7 +178,7 @@ def table_half_extents(cfg, object_dir: Path) -> tuple:
     """Table box half extents: ``objects/table.json`` (from the data's table mesh) or the config."""
     tj = Path(object_dir).parent / "table.json"
     if tj.exists():
-        return tuple(float(v) / 2.0 for v in json.loads(tj.read_text())["extents"])
+        return tuple(float(v) / 2.0 for v in read_json(tj)["extents"])
     return tuple(float(v) / 2.0 for v in cfg.sim.table_size)
 
 
