@@ -44,6 +44,8 @@ def stage(tmp_path, monkeypatch):
     shutil.copy(REPO_ROOT / "configs" / "paper_reported.yaml", tmp_path / "configs")
     res = tmp_path / "results" / "smoke"
     shutil.copytree(FIXTURE, res / "eval")
+    for d in ("priors", "hoi"):                          # the training stages' summary.json (the budget)
+        shutil.copytree(FIXTURE.parent / d, res / d)
     for split in ("goal_test", "s10_test"):
         _rollouts(res / "eval" / "full" / split / "rollouts.npz")
     (res / "objects" / "box").mkdir(parents=True)
@@ -84,7 +86,15 @@ def test_report_with_tables_figures_and_gifs(stage):
     assert 'columns labelled "paper"' in text and "parenthes" not in text
     for title in ("Tab. 1", "Tab. 2", "Tab. 3", "Tab. 4", "Tab. 5"):
         assert f"### {title}" in text
-    assert "`no_tguid` [not provided]" in text                    # the fixture lacks that variant
+    assert "`no_tguid` [not measured: its evaluate stage has not run]" in text   # the fixture lacks that variant
+    assert "IMoS (S10 test set) [not provided]" in text and "Ground-truth [not" not in text   # baseline files only
+    first = text.split("\n\n")[1]                                # the first paragraph: the budget, far below the paper's
+    assert first.startswith("**Training budget far below the paper's.**"), first
+    assert "priors 4 iterations each" in first and "HOI policy (`full`) 4 iterations" in first and "cpu" in first
+    assert "40,000 prior and 190,000 HOI iterations" in first
+    assert "Training budget: priors 4 it." in text.split("### Tab. 1")[1].split("|")[0]   # Tab. 1's caption
+    assert "| HOI stage 2 | full | 2 | 8 | 32 | 512 | cpu |" in text                     # the budget table
+    assert "tensorboard --logdir results/smoke" in text
     assert "Profile `smoke`; data: synthetic" in text
     for split in ("goal_test", "s10_test"):
         gif = rep / "videos" / f"{split}.gif"

@@ -61,20 +61,21 @@ def test_content_rules(written):
     vs = (out / "tab_evaluation_vs_paper.tex").read_text()
     assert "IMoS (S10 test set) [not provided] & -- & 0.20 & -- & 16.0" in vs
     ab = (out / "tab_ablation.tex").read_text()
-    assert r"$\checkmark$ & $\checkmark$ & $\times$ & \multicolumn{2}{c}{not provided}" in ab   # no_tguid absent
+    assert r"$\checkmark$ & $\checkmark$ & $\times$ & \multicolumn{2}{c}{not measured}" in ab   # no_tguid absent
     po = (out / "tab_trajectory_per_object.tex").read_text()
     assert "binoculars & \\multicolumn{2}{c}{not provided}" not in po      # file present, object absent -> --
-    assert "binoculars & -- & --" in po and "camera & 0.75 & --" in po
+    assert "binoculars [not in split] & -- & --" in po and "camera & 0.75 & --" in po
     assert r"\textbf" not in po.split(r"\caption")[0]                   # the paper bolds nothing in Tab. 5
     ns = (out / "tab_no_smoothing.tex").read_text()
     assert r"Ours w/o smoothing & 2.5 & \textbf{2.0} & 0.16 & 1.9 & 0.036" in ns
 
 
-def test_empty_results_give_not_provided_everywhere(tmp_path):
+def test_empty_results_say_not_provided_for_baselines_and_not_measured_for_ours(tmp_path):
     ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines)
     paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
     ev = T.tab_evaluation(ms, paper)
-    assert ev.count("not provided}") == 7 and "data: none (no metrics files found)" in ev
+    assert ev.count("not provided}") == 2 and ev.count("not measured}") == 5   # GOAL, IMoS; GT and ours
+    assert "Training budget: unknown" in ev and "data: none (no metrics files found)" in ev
     assert "0.79" not in ev                                     # no paper number leaks into "ours"
     assert "0.79" in T.tab_evaluation(ms, paper, with_paper=True)
 

@@ -26,8 +26,12 @@ def _rel(path: Path, base: Path) -> str:
 def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_source: str,
                   training: list[Figure], evaluation: list[Figure], videos: list[Figure], notes: list[str]) -> str:
     """The Markdown text of the report (links relative to ``report_dir``)."""
+    from . import budget as B
+
     p = ms.profile
+    pb = ms.paper_budget or B.paper_budget()
     out = [f"# Full-body hand-object interaction synthesis: reproduction report (profile `{p}`)", "",
+           B.first_paragraph(ms.budgets, pb, tables.OURS, p) + " "
            f"Profile **{p}**, data: **{data_source}**. Numbers are ours, computed by this pipeline from "
            f"`results/{p}/eval/**/metrics.json`, in the columns labelled \"ours\"; the paper's (Braun et al., "
            "3DV 2024, on GRAB) only in the columns labelled \"paper\""
@@ -36,6 +40,10 @@ def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_sou
            f"[`paper_tables/{p}/`]({_rel(Path(ms.eval_root).parents[2] / 'paper_tables' / p, report_dir)}/).", ""]
     if notes:
         out += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    out += ["## Training budget", "",
+            f"What each training stage ran (its `summary.json`; env-steps = iterations x worlds x steps per "
+            f"iteration), beside the paper's budget. Curves: `tensorboard --logdir results/{p}`.", "",
+            B.section(ms.budgets, pb, Path(ms.eval_root).parents[2])]
     out += ["## Tables", ""]
     for title, text in markdown.all_tables(ms, paper):
         out += [f"### {title}", "", text]

@@ -33,6 +33,7 @@ class Row:
     lead: list                      # leading cells (LaTeX), e.g. ["Ours"] or ablation check marks
     values: Optional[dict]          # metric -> number|None; None = metrics file not provided
     paper: Optional[dict] = None    # metric -> number|None as printed in the paper
+    missing: str = NOT_PROVIDED     # what a row without values says: "not provided" only for baselines without files
 
 
 @dataclass
@@ -116,7 +117,7 @@ def render(columns: list, lead_headers: list, sections: list, caption: str, labe
 
 def _row_cells(row: Row, columns: list, best: dict, with_paper: bool) -> list:
     if row.values is None and not with_paper:
-        return [f"\\multicolumn{{{len(columns)}}}{{c}}{{{NOT_PROVIDED}}}"]
+        return [f"\\multicolumn{{{len(columns)}}}{{c}}{{{row.missing}}}"]
     cells = []
     for c in columns:
         text = _cell_text(c, row.values)

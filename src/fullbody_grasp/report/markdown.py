@@ -50,8 +50,22 @@ def _header(lead: list, cols: list) -> list:
     return lead + [f"{_HEAD[c.key]} {w}" for c in cols for w in (OURS_LABEL, PAPER_LABEL)]
 
 
-def _label(text: str, provided: bool) -> str:
-    return text if provided else f"{text} [{NOT_PROVIDED}]"
+def _label(text: str, provided: bool, why: str = NOT_PROVIDED) -> str:
+    """The row label, with why its cells of ours are empty: "[not provided]" only for a baseline without
+    files; a row of ours that was not computed says "[not measured: ...]"."""
+    return text if provided else f"{text} [{why}]"
+
+
+BASELINE_ROWS = ("GOAL", "IMoS")
+
+
+def _why(name: str, doc) -> str:
+    """Why a row has no numbers of ours (see ``_label``)."""
+    if name.split(" (")[0] in BASELINE_ROWS:
+        return NOT_PROVIDED
+    if doc is None:
+        return "not measured: its evaluate stage has not run"
+    return f"not measured: {doc.get('reason') or 'no outputs'}"
 
 
 def _table(header: list, rows: list) -> str:
@@ -60,13 +74,15 @@ def _table(header: list, rows: list) -> str:
     return "\n".join(out) + "\n"
 
 
-def _caption(title: str, ms: T.MetricsSet, docs: list, paper_table: str, note: str = "", bold: bool = True) -> str:
+def _caption(title: str, ms: T.MetricsSet, docs: list, paper_table: str, note: str = "", bold: bool = True,
+             variants: Optional[list] = None) -> str:
     src = T._sources(docs)
     paper = (f'Columns "… {PAPER_LABEL}": the numbers printed in Braun et al., 3DV 2024, {paper_table}, on GRAB'
              + ("; not comparable with ours, computed on synthetic data" if "synthetic" in src else "")
              + f'. Columns "… {OURS_LABEL}": this pipeline\'s' + ("; bold: the best of ours per block. " if bold else ". "))
     return (f"**{title}** Profile `{ms.profile}`; data: {src}; metrics: `results/{ms.profile}/eval`. "
-            + paper + note).strip() + "\n\n"
+            + ms.budget_text(variants or [T.OURS]) + paper + note
+            + f" {MISSING}: not applicable or not computed (a zero prints as 0).").strip() + "\n\n"
 
 
 def _provided(doc) -> bool:
@@ -80,8 +96,8 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     for sec, g, _name, doc, values, _pv in spec:
         blocks.setdefault((sec, g), []).append(values if _provided(doc) else None)
     best = {k: _block_best(cols, b) for k, b in blocks.items()}
-    rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc), best[(sec, g)])
-            for sec, g, name, doc, values, pv in spec]
+    rows = [[_label(f"{sec}: {name}", _provided(doc), _why(name, doc))]
+            + _cells(values, pv, cols, _provided(doc), best[(sec, g)]) for sec, g, name, doc, values, pv in spec]
     note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
             "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
     return (_caption("Tab. 1, evaluation.", ms, [d for _s, _g, _n, d, _v, _p in spec], "Tab. 1", note)
@@ -96,8 +112,9 @@ def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
     for v, doc, val in zip(T.VARIANTS, docs, vals):
         p = T.paper_ablation_row(paper, v)
         flags = ["✓" if f else "✗" for f in T.variant_flags(v)]
-        rows.append([_label(f"`{v}`", _provided(doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
-    return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.")
+        rows.append([_label(f"`{v}`", _provided(doc), _why(v, doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
+    return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.",
+                     variants=T.VARIANTS)
             + _table(_header(["Variant", "decoupling", "two-stage", "t-guid."], T.SUCCESS_TTR), rows))
 
 
@@ -113,7 +130,8 @@ def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
                 for suffix, group, pk in ((" w/o smoothing", "phases_unsmoothed", "ours_without_smoothing"),
                                           ("", "phases", "ours"))]
         best = _block_best(cols, [v for _s, v, _p in pair])
-        rows += [[_label(f"{label}: Ours{suffix}", _provided(doc))] + _cells(vals, pv, cols, _provided(doc), best)
+        rows += [[_label(f"{label}: Ours{suffix}", _provided(doc), _why("Ours", doc))]
+                 + _cells(vals, pv, cols, _provided(doc), best)
                  for suffix, vals, pv in pair]
     note = "Success and TTR are measured in the simulator and do not depend on the smoothing."
     return (_caption("Tab. 4 (supp.), without smoothing.", ms, [our_g, our_s], "supp. Tab. 4", note)
@@ -124,7 +142,11 @@ def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_trajectory_per_object"]
     doc = ms.ours.get((T.OURS, T.PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if _provided(doc) else {}
-    rows = [[_label(o, _provided(doc) and o in ours)]
+    why_doc = _why("Ours", doc)
+
+    def why(o):   # an object of the paper's table without a clip in our split is not a missing file
+        return why_doc if not _provided(doc) else f"not in our {T.PER_OBJECT_SPLIT} split"
+    rows = [[_label(o, _provided(doc) and o in ours, why(o))]
             + _cells(ours.get(o), P.get(o), T.SUCCESS_TTR, _provided(doc) and o in ours, {})   # the paper bolds none
             for o in sorted(set(P) | set(ours))]
     return (_caption("Tab. 5 (supp.), per object.", ms, [doc], "supp. Tab. 5",
@@ -157,9 +179,14 @@ def md_prior_skill(m: Optional[dict]) -> str:
     within = [k for k in b["root_error"] if k.startswith("within_")]
     head = ["body prior, held-out random targets", "median (m)", "p90 (m)"] + [k.replace("_", " ") for k in within] + ["n"]
     rows = []
+    why0 = (f"not measured (n = 0: no target was held to the end of its {f(b.get('target_hold_s'), 1)} s hold; "
+            f"{b.get('falls', '?')} of {b.get('episodes', '?')} episodes fell)")
     for key, lab in (("root_error", "root error at the end of the hold"), ("root_distance_at_draw", "root distance when drawn"),
                      ("wrist_error", "wrist error at the end of the hold"), ("wrist_distance_at_draw", "wrist distance when drawn")):
         s = b[key]
+        if not s.get("n"):
+            rows.append([lab, why0] + [""] * (len(head) - 3) + ["0"])
+            continue
         rows.append([lab, f(s["median_m"]), f(s["p90_m"])] + [f(s[k], 2) for k in within] + [f(s["n"])])
     out = [_table(head, rows),
            f"Fall rate: {f(b['fall_rate'], 3)} ({b['falls']} of {b['episodes']} episodes); each target held "

@@ -54,6 +54,14 @@ class MetricsSet:
     ours: dict = field(default_factory=dict)           # (variant, split) -> doc
     ground_truth: dict = field(default_factory=dict)   # split -> doc
     baselines: dict = field(default_factory=dict)      # (name, split) -> doc
+    budgets: list = field(default_factory=list)        # budget.StageBudget of every training stage found
+    paper_budget: Optional[object] = None              # budget.PaperBudget (configs/profiles/paper.yaml)
+
+    def budget_text(self, variants: list) -> str:
+        """The caption sentence: the training budget behind the rows of ``variants`` (budget.caption_text)."""
+        from .budget import caption_text
+
+        return caption_text(self.budgets, variants, self.paper_budget)
 
     def found(self) -> list[dict]:
         return [d for d in [*self.ours.values(), *self.ground_truth.values(), *self.baselines.values()] if d]
@@ -69,6 +77,10 @@ def load_metrics_set(eval_root: Path, profile: str, baselines: list) -> MetricsS
         ms.ground_truth[s] = results.load(results.ground_truth_path(eval_root, s))
     for name, _phase, split in baselines:
         ms.baselines[(name, split)] = results.load(results.baseline_path(eval_root, name, split))
+    from .budget import paper_budget, read_budgets
+
+    ms.budgets = read_budgets(Path(eval_root).parent)     # results/<p>/{priors,hoi}/**/summary.json
+    ms.paper_budget = paper_budget()
     return ms
 
 
@@ -96,10 +108,14 @@ def _sources(docs: list) -> str:
     return ", ".join(found) if found else "none (no metrics files found)"
 
 
-def _caption(title: str, ms: MetricsSet, docs: list, paper_table: str, with_paper: bool, note: str = "") -> str:
+def _caption(title: str, ms: MetricsSet, docs: list, paper_table: str, with_paper: bool, note: str = "",
+             variants: Optional[list] = None) -> str:
     text = (f"\\textbf{{{title}}} Profile: {escape(ms.profile)}; data: {escape(_sources(docs))}; "
             f"metrics: results/{escape(ms.profile)}/eval. ")
-    text += "--: not applicable or not computed; not provided: no outputs for that method. "
+    text += escape(ms.budget_text(variants or [OURS]).replace("`", ""))
+    text += ("--: not applicable or not computed (a zero prints as 0); not provided: no baseline outputs (files) "
+             "for that method; not measured: our stage that computes the row has not run; not in split: the object "
+             "has no clip in our test split. ")
     if with_paper:
         text += f"Columns ``paper'': the numbers printed in Braun et al., 3DV 2024, {paper_table} (GRAB data). "
     return text + note
@@ -151,11 +167,12 @@ def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str
         docs.append(doc)
         provided = doc is not None and doc.get("provided", False)
         # beside the paper's columns the row stays, so its label says when ours is missing
-        label = name if provided or not with_paper else f"{name} [not provided]"
+        missing = "not provided" if name.split(" (")[0] in ("GOAL", "IMoS") else "not measured"
+        label = name if provided or not with_paper else f"{name} [{missing}]"
         groups = sections.setdefault(sec, [])
         while len(groups) <= g:
             groups.append([])
-        groups[g].append(Row([label], values, pv))
+        groups[g].append(Row([label], values, pv, missing))
     note = (f"Ours: variant {escape(OURS)}. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
             "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
     cap = _caption("Evaluation (Tab. 1).", ms, docs, "Tab. 1", with_paper, note)
@@ -173,10 +190,10 @@ def tab_ablation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
         doc = ms.ours.get((v, ABLATION_SPLIT))
         docs.append(doc)
         rows.append(Row([_CHECK if f else _CROSS for f in variant_flags(v)], _values(doc, "manipulation"),
-                        paper_ablation_row(paper, v)))
+                        paper_ablation_row(paper, v), "not measured"))
     note = (f"Rows: variants {escape(', '.join(VARIANTS))} (configs/ablations/), {escape(ABLATION_SPLIT)} split, "
             "manipulation phase.")
-    cap = _caption("Ablations (Tab. 3).", ms, docs, "Tab. 3", with_paper, note)
+    cap = _caption("Ablations (Tab. 3).", ms, docs, "Tab. 3", with_paper, note, variants=VARIANTS)
     return render(SUCCESS_TTR, [r"\textit{decoupling}", r"\textit{two-stage}", r"\textit{t-guid.}"],
                   [Section(None, [rows])], cap, "tab:ablation" + ("_vs_paper" if with_paper else ""), with_paper,
                   lead_align="c")
@@ -188,8 +205,9 @@ def tab_no_smoothing(ms: MetricsSet, paper: dict, with_paper: bool = False) -> s
     our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
 
     def pair(name, doc, phase, key):
-        return [Row([f"Ours w/o smoothing{name}"], _values(doc, phase, "phases_unsmoothed"), P[key]["ours_without_smoothing"]),
-                Row([f"Ours{name}"], _values(doc, phase), P[key]["ours"])]
+        return [Row([f"Ours w/o smoothing{name}"], _values(doc, phase, "phases_unsmoothed"), P[key]["ours_without_smoothing"],
+                    "not measured"),
+                Row([f"Ours{name}"], _values(doc, phase), P[key]["ours"], "not measured")]
     sections = [Section("Approaching", [pair("", our_g, "approaching", "approaching")]),
                 Section("Manipulation", [pair(" (S10 test set)", our_s, "manipulation", "manipulation_s10"),
                                          pair(" (GOAL test set)", our_g, "manipulation", "manipulation_goal")])]
@@ -205,7 +223,8 @@ def tab_trajectory_per_object(ms: MetricsSet, paper: dict, with_paper: bool = Fa
     doc = ms.ours.get((OURS, PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else None
     objects = sorted(set(P) | set(ours or {}))
-    rows = [[Row([escape(o)], None if ours is None else dict(ours.get(o) or {}), P.get(o))] for o in objects]
+    rows = [[Row([escape(o) if ours is None or o in ours else f"{escape(o)} [not in split]"],
+                 None if ours is None else dict(ours.get(o) or {}), P.get(o), "not measured")] for o in objects]
     cols = [Column(c.key, c.header, c.decimals, None) for c in SUCCESS_TTR]   # the paper bolds nothing here
     cap = _caption("Success and trajectory targets reached per object (Tab. 5, supp.).", ms, [doc],
                    "supp. Tab. 5", with_paper, f"Ours: variant {escape(OURS)}, {escape(PER_OBJECT_SPLIT)} split.")
