@@ -896,6 +896,7 @@ stages:
     - src/fullbody_grasp/report
     - src/fullbody_grasp/eval/results.py
     - configs/paper_reported.yaml
+    - configs/profiles/paper.yaml
     - results/smoke/eval/ground_truth/goal_test/metrics.json
     - results/smoke/eval/ground_truth/s10_test/metrics.json
     - results/smoke/eval/baselines/goal/goal_test/metrics.json
@@ -908,6 +909,17 @@ stages:
     - results/smoke/eval/no_tguid/s10_test/metrics.json
     - results/smoke/eval/full/goal_test/metrics.json
     - results/smoke/eval/full/s10_test/metrics.json
+    - results/smoke/priors/hand
+    - results/smoke/priors/body
+    - results/smoke/priors/fullbody
+    - results/smoke/hoi/none/stage1
+    - results/smoke/hoi/decoupling/stage1
+    - results/smoke/hoi/no_tguid/stage1
+    - results/smoke/hoi/full/stage1
+    - results/smoke/hoi/none/stage2
+    - results/smoke/hoi/decoupling/stage2
+    - results/smoke/hoi/no_tguid/stage2
+    - results/smoke/hoi/full/stage2
     params:
     - configs/base.yaml:
       - eval
@@ -954,6 +966,18 @@ stages:
     - reports/smoke/figures/train_hoi_stage2_full.png
     - reports/smoke/priors/metrics.json
     - reports/smoke/priors/skill.png
+    - configs/profiles/paper.yaml
+    - results/smoke/priors/hand
+    - results/smoke/priors/body
+    - results/smoke/priors/fullbody
+    - results/smoke/hoi/none/stage1
+    - results/smoke/hoi/decoupling/stage1
+    - results/smoke/hoi/no_tguid/stage1
+    - results/smoke/hoi/full/stage1
+    - results/smoke/hoi/none/stage2
+    - results/smoke/hoi/decoupling/stage2
+    - results/smoke/hoi/no_tguid/stage2
+    - results/smoke/hoi/full/stage2
     - reports/smoke/renders/goal_test
     - reports/smoke/renders/s10_test
     params:

@@ -297,12 +297,19 @@ STAGES += [
 # the tables and the report read every metrics file; before `evaluate` is registered the policy
 # rows read "not provided" (--allow-missing)
 _HAS_EVALUATE = any(st.name == "evaluate" for st in STAGES)
+def _train_outs() -> list:
+    """The training stages' output folders: their summary.json is the budget every caption states."""
+    return [o.replace("{v}", v) for st in STAGES if st.name.startswith("train_") for o in st.outs
+            for v in (VARIANTS if "{v}" in o else [""])]
+
+
 STAGES += [
     Stage(
         name="make_tables",
         doc="the paper's Tabs. 1-5 as LaTeX (ours, and beside the paper's numbers) from the metrics files",
-        deps=["src/fullbody_grasp/report", "src/fullbody_grasp/eval/results.py", "configs/paper_reported.yaml"]
-        + _eval_metrics(),
+        deps=["src/fullbody_grasp/report", "src/fullbody_grasp/eval/results.py", "configs/paper_reported.yaml",
+              "configs/profiles/paper.yaml"]
+        + _eval_metrics() + _train_outs(),
         outs=["paper_tables/{p}/"],
         config_keys=["eval"],
         extra_args="" if _HAS_EVALUATE else "--allow-missing",
@@ -316,7 +323,7 @@ STAGES += [
         + ([f"results/{{p}}/eval/{MAIN_VARIANT}/{s}/rollouts.npz" for s in TEST_SPLITS] if _HAS_EVALUATE else [])
         + [pl.replace("{v}", v) for st in STAGES if st.name.startswith("train_") for pl in st.plots
            for v in (VARIANTS if "{v}" in pl else [""])]
-        + [PRIOR_SKILL_METRICS, PRIOR_SKILL_PLOT],
+        + [PRIOR_SKILL_METRICS, PRIOR_SKILL_PLOT] + ["configs/profiles/paper.yaml"] + _train_outs(),
         outs=["reports/{p}/report.md", "reports/{p}/videos/"],
         plots=["reports/{p}/figures/eval/per_object.png", "reports/{p}/figures/eval/metrics_vs_paper.png"],
         config_keys=["eval", "report", "sim"],
