@@ -74,3 +74,34 @@ def test_write_eval_figures_with_nothing_computed(tmp_path):
     paths = F.write_eval_figures(ms, paper, tmp_path / "fig")
     assert [p.name for p in paths] == ["per_object.png", "metrics_vs_paper.png"]
     assert all(_png_size(p)[0] > 0 for p in paths)
+
+
+def test_every_declared_curve_tag_has_a_readable_name_and_unit():
+    """Each tag an env declares (LOG_KEYS) and each algorithm tag the figures plot has a readable title and a
+    y-label: a new reward term without an entry in figures.CURVE_LABELS fails here."""
+    from fullbody_grasp.pipeline.training import HOI_CURVE_TAGS, HOI_FINAL_TAGS, PRIOR_ALGO_TAGS, curve_tags
+    from fullbody_grasp.report.figures import curve_label
+    from fullbody_grasp.tasks.envs import ENV_CLASSES
+    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv, HOIHierarchicalEnv
+
+    tags = set(PRIOR_ALGO_TAGS + HOI_CURVE_TAGS + HOI_FINAL_TAGS)
+    for cls in [*ENV_CLASSES.values(), HOIEnv, HOIHierarchicalEnv]:
+        tags |= set(curve_tags(cls.LOG_KEYS))
+    unlabelled = sorted(t for t in tags if curve_label(t) is None)
+    assert not unlabelled, f"add these to report.figures.CURVE_LABELS: {unlabelled}"
+    assert curve_label("HOI/weighted/r_x") == ("weighted r_x: hand joint positions", "reward per step")
+    assert curve_label("HOI/wrist_object_dist")[1] == "m"
+    assert curve_label("Episode//body/root_target_dist") == ("Root-target distance [body]", "m")
+
+
+def test_training_figure_puts_return_and_episode_length_first(tmp_path):
+    from PIL import Image
+
+    from fullbody_grasp.report.figures import curve_order, plot_training_curves
+
+    sc = {t: ([0, 1, 2], [1.0, 2.0, 3.0]) for t in ("HOI/r_x", "Loss/value", "Train/mean_episode_length",
+                                                    "Train/mean_reward")}
+    assert curve_order(sc, ["HOI/r_x", "Loss/value"]) == ["Train/mean_reward", "Train/mean_episode_length",
+                                                          "HOI/r_x", "Loss/value"]
+    png = plot_training_curves(sc, tmp_path / "c.png", tags=["HOI/r_x", "Loss/value"], title="t")
+    assert Image.open(png).size[0] >= 1000                        # four readable panels in a row

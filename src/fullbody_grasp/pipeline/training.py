@@ -305,7 +305,8 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
         "checkpoint": last_ck.name, "data_source": src})
     write_json(work / "provenance.json", provenance(cfg, name, src, variant=v.name, hoi_stage=stage))
     fig = reports_dir(cfg) / "figures" / f"train_hoi_stage{stage}_{v.name}.png"
-    plot_training_curves(scal, fig, tags=[t for t in HOI_CURVE_TAGS if t in scal],
+    declared = curve_tags(getattr(env, "LOG_KEYS", None) or getattr(getattr(env, "base", None), "LOG_KEYS", ()))
+    plot_training_curves(scal, fig, tags=[t for t in HOI_CURVE_TAGS + declared if t in scal],
                          title=f"HOI stage {stage}, {v.name} ({cfg.profile}, {src} data)")
     finish_work(work, final)
     del runner
