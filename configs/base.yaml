@@ -398,7 +398,7 @@ render:                    # render_rollouts stage: reports/<p>/renders/<split>/
   closeup_m: 0.45          # close-up camera distance from the hand centroid (m)
   mp4_crf: 28              # H.264 quality (higher: smaller); committed smoke renders stay a few MB
   gif_stride: 3            # policy frames (30 Hz) per GIF frame: 10 GIF frames per second
-  gif_scale: 0.6           # GIF = the rollout's hand-and-object view, at this size relative to one view
+  gif_scale: 1.0           # GIF = the hand-and-object view of rollout and ground truth side by side (2 x 384 = 768 px wide)
   gif_colors: 48           # one palette for all GIF frames
   max_bytes: 3000000       # the stage fails when one split's renders are larger (raise crf/stride, lower size)
   force_scale_m_per_n: 0.01  # rerun recordings: arrow length per newton of hand-object contact force

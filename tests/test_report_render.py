@@ -153,6 +153,42 @@ def test_rendered_video_has_one_frame_per_policy_step_and_red_contacts(model_dir
     assert render.still_frame(clip) == 4
 
 
+def test_contacts_hidden_behind_the_fingers_still_show_red(model_dir, tmp_path):
+    """The apple clip: 134 contact vertices on the palm side, no red pixel. Contacts only on the hand's side
+    facing away from the fixed camera stay invisible unless their surrounding skin is drawn red too."""
+    from fullbody_grasp.report import render
+
+    T = 2
+    clip = _mesh_clip(model_dir, T, contact_from=0)
+    n = render.vertex_normals(clip.vertices[0].astype(float), clip.faces)
+    away = np.zeros(clip.contact.shape[1], bool)
+    away[clip.hand_ids] = (n[clip.hand_ids] @ render._camera_dirs(clip)) < -0.6   # faces away from the camera
+    assert away.sum() > 20
+    clip.contact[:] = away
+    frame = next(iter(render.render_frames([clip], (192, 144))))
+    assert _red_pixels(frame[:, :192]) > 30, "contacts on the hidden side of the hand draw no red in the fixed view"
+    shade = render.contact_shading(clip.vertices[0], away)
+    assert shade[away].min() == 1.0 and 1.0 < shade.sum() and shade.sum() < 3 * len(clip.hand_ids)   # a halo, not the body
+
+
+def test_gif_shows_rollout_beside_ground_truth(tmp_path):
+    from PIL import Image
+
+    from fullbody_grasp.report import render
+
+    h, w = 288, 384
+    frames = []
+    for i in range(6):
+        f = np.zeros((2 * h, 2 * w, 3), np.uint8)
+        f[:h, :w] = (200, 0, 0)       # row 1 (rollout), fixed view
+        f[h:, :w] = (0, 0, 200)       # row 2 (ground truth), fixed view
+        frames.append(f)
+    g = render.write_gif(frames, tmp_path / "c.gif", 30.0, stride=3, scale=1.0, region=(h, w), rows_side_by_side=2)
+    im = Image.open(g).convert("RGB")
+    assert im.size == (2 * w, h) and im.size[0] >= 640
+    assert im.getpixel((10, 10))[0] > 150 and im.getpixel((w + 10, 10))[2] > 150   # rollout | ground truth
+
+
 def test_rerun_recording_holds_a_body_mesh_per_frame_and_contact_forces(model_dir, tmp_path):
     import rerun.chunk
 

@@ -434,7 +434,8 @@ class RenderConfig:
     closeup_m: float = const("distance of the close-up camera from the hand centroid (m)")
     mp4_crf: int = const("H.264 constant rate factor of the MP4s (higher: smaller files)")
     gif_stride: int = const("policy frames per GIF frame")
-    gif_scale: float = const("GIF size relative to one view (the GIF shows the rollout's hand-and-object view)")
+    gif_scale: float = const("GIF size relative to one view (the GIF shows the hand-and-object views of "
+                             "rollout and ground truth side by side)")
     gif_colors: int = const("GIF palette size (one palette for all frames)")
     max_bytes: int = const("largest total size of one split's renders (MP4 + GIF + PNG) the stage accepts")
     force_scale_m_per_n: float = const("arrow length per newton of contact force in the rerun recordings")

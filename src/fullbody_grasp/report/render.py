@@ -28,6 +28,10 @@ SKIN, CONTACT, OBJECT, TABLE, FLOOR, BACKGROUND = "#d8b59a", "#e3241b", "#3f8f5a
 FOV_DEG = 30.0
 MULTI_SAMPLES = 1                # no MSAA: pyvista's default 8x doubles the cost on llvmpipe (FXAA: more still)
 OBJECT_OPACITY = 0.6             # contacts behind the object show through
+# contact vertices lie on the palm side of the fingers, facing the object, so the fingers and the object
+# hide them from any camera outside the grasp: the skin within CONTACT_HALO_M of a contact vertex is drawn
+# red too (the label says so), so that a grasp with 134 contact vertices shows red
+CONTACT_HALO_M = 0.015
 
 
 @dataclass
@@ -109,6 +113,18 @@ def hand_track(clip: MeshClip, sigma_frames: float = 3.0) -> np.ndarray:
     return gaussian_filter1d(c, sigma_frames, axis=0, mode="nearest") if len(c) > 1 else c
 
 
+def contact_shading(v: np.ndarray, contact: np.ndarray, halo_m: float = CONTACT_HALO_M) -> np.ndarray:
+    """(V,) float32: 1 where a vertex is in contact or within ``halo_m`` of one (drawn red), else 0."""
+    contact = np.asarray(contact, bool)
+    out = contact.astype(np.float32)
+    if contact.any() and halo_m > 0:
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(np.asarray(v, float)[contact]).query(np.asarray(v, float), distance_upper_bound=halo_m)
+        out[np.isfinite(d)] = 1.0
+    return out
+
+
 class _Row:
     """The actors of one clip in its two views."""
 
@@ -151,7 +167,7 @@ class _Row:
         i = min(i, c.n_frames - 1)
         v = c.vertices[i].astype(np.float32)
         self.body.points[:] = v
-        self.body.point_data["contact"][:] = c.contact[i]
+        self.body.point_data["contact"][:] = contact_shading(v, c.contact[i])
         self.body.point_data["Normals"][:] = vertex_normals(v.astype(float), c.faces)
         pd = self.body.GetPointData()          # in-place edits: tell VTK the arrays changed
         for name in ("contact", "Normals"):
@@ -163,7 +179,8 @@ class _Row:
             a.user_matrix = m
         t = f"{i / c.fps:5.2f} s"
         n_contact = int(c.contact[i].sum())
-        self.texts[0].SetInput(f"{c.label}\n{t}, frame {i}; contact vertices (red): {n_contact}")
+        self.texts[0].SetInput(f"{c.label}\n{t}, frame {i}; contact: {n_contact} vertices "
+                               f"(red, with the skin within {100 * CONTACT_HALO_M:.1f} cm)")
         self.texts[1].SetInput("right hand, close-up")
         pl.subplot(self.row, 0)
         pl.camera_position = [tuple(self.fixed[0]), tuple(self.fixed[1]), self.fixed[2]]
@@ -248,11 +265,19 @@ def count_mp4_frames(path: Path) -> int:
     return int(imageio_ffmpeg.count_frames_and_secs(str(path))[0])
 
 
+def side_by_side(frame: np.ndarray, rows: int, view: tuple) -> np.ndarray:
+    """The first view (the fixed hand-and-object camera) of each of ``rows`` rows, left to right: the
+    policy rollout beside its ground truth. ``view`` = (height, width) of one view."""
+    h, w = int(view[0]), int(view[1])
+    return np.concatenate([frame[r * h:(r + 1) * h, :w] for r in range(rows)], axis=1)
+
+
 def write_gif(frames: list, path: Path, fps: float, stride: int, scale: float, region: Optional[tuple] = None,
-              colors: int = 48) -> Path:
-    """A small animated GIF: every ``stride``-th frame, cropped to ``region`` = (height, width)
-    from the top left (e.g. the first row's fixed view) and downscaled by ``scale``, in real time;
-    one palette for all frames (median cut over a few frames, no dithering: smaller files)."""
+              colors: int = 48, rows_side_by_side: int = 0) -> Path:
+    """An animated GIF: every ``stride``-th frame, cropped to ``region`` = (height, width) from the
+    top left (e.g. the first row's fixed view) or, with ``rows_side_by_side`` = n, the fixed views of
+    the n rows beside each other (``side_by_side``; ``region`` = one view), scaled by ``scale``, in
+    real time; one palette for all frames (median cut over a few frames, no dithering: smaller files)."""
     from PIL import Image
 
     path = Path(path)
@@ -262,7 +287,9 @@ def write_gif(frames: list, path: Path, fps: float, stride: int, scale: float, r
         raise ValueError(f"{path}: no frames")
     small = []
     for fr in sel:
-        if region is not None:
+        if rows_side_by_side and region is not None:
+            fr = side_by_side(fr, rows_side_by_side, region)
+        elif region is not None:
             fr = fr[:region[0], :region[1]]
         im = Image.fromarray(np.ascontiguousarray(fr))
         if scale != 1.0:

@@ -76,8 +76,9 @@ def render_motion(assets: Assets, motions: list, stem: Path, source: str, write_
     r = cfg.render
     frames = list(render.render_frames(clips, (r.view_width, r.view_height), r.closeup_m))
     n = render.write_mp4(frames, stem.with_suffix(".mp4"), cfg.sim.policy_hz, r.mp4_crf)
+    # the hand-and-object view of every row side by side: the rollout beside its ground truth
     render.write_gif(frames, stem.with_suffix(".gif"), cfg.sim.policy_hz, r.gif_stride, r.gif_scale,
-                     (r.view_height, r.view_width), r.gif_colors)   # the first row's hand-and-object view
+                     (r.view_height, r.view_width), r.gif_colors, rows_side_by_side=len(clips))
     still = render.still_frame(*clips)
     render.write_png(frames[still], stem.with_suffix(".png"))
     entry = {"clip": motions[0].name, "object": motions[0].object_name, "rows": [m.kind for m in motions],
