@@ -88,7 +88,51 @@ def ground_truth_clips(cfg, root: Path, split: str, table: dict) -> list:
     return out
 
 
+def training_figures(rep: Path, budgets: list, cap: str) -> list:
+    """The training stages' curve figures, each captioned with that stage's budget (its summary.json)."""
+    from fullbody_grasp.report.budget import stage_line
+    from fullbody_grasp.report.document import Figure
+
+    def stem(b):
+        return (f"train_{b.stage.split()[0]}_prior" if b.kind == "prior"
+                else f"train_hoi_stage{b.stage[-1]}_{b.variant}")
+    by_stem = {stem(b): b for b in budgets}
+    figs = []
+    for p in sorted((rep / "figures").glob("train_*.png")):
+        b = by_stem.get(p.stem)
+        budget = (f"; budget: {stage_line(b)}; every logged value: `tensorboard --logdir "
+                  f"{b.summary.parent.relative_to(REPO_ROOT) if b.summary.is_relative_to(REPO_ROOT) else b.summary.parent}`"
+                  if b else "; budget: no summary.json found for this stage")
+        figs.append(Figure(p, f"Training curves: {p.stem[len('train_'):]} ({cap}){budget}"))
+    return figs
+
+
+def render_videos(rep: Path, split: str, cfg) -> list:
+    """Figures of the render_rollouts stage's GIFs of ``split`` (shaded SMPL-X meshes, rollout beside its
+    ground truth, contacts red), one per clip, each linking its MP4; [] when the split has no renders."""
+    from fullbody_grasp.report.document import Figure
+
+    idx = rep / "renders" / split / "index.json"
+    if not idx.is_file():
+        return []
+    index = read_json(idx)
+    figs = []
+    for c in index["clips"]:
+        mp4, gif = (rep / "renders" / split / f for f in c["files"][:2])
+        rows = " beside ".join(c.get("rows", ["policy rollout"]))
+        ok = {True: "success", False: "no success"}.get(c.get("success"), "success not scored")
+        secs = c["frames"] / float(c["fps"])
+        figs.append(Figure(gif, f"{split}, `{c['clip']}` ({c['object']}; {ok}): {rows}; variant {index['variant']}, "
+                                f"profile {index['profile']}, data {index['data_source']}. Shaded SMPL-X body with "
+                                f"fingers, object (green, translucent), table; red: contact with the object. GIF "
+                                f"every {cfg.render.gif_stride}th policy step; the [MP4]({mp4.name}) has every step "
+                                f"({c['frames']} frames, {secs:.1f} s) and a hand close-up.", link=mp4))
+    return figs
+
+
 def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> list:
+    """The report's videos: per test split the mesh renders (render_videos) or, for a split without
+    renders, the stick-figure GIF drawn here into ``out_dir``."""
     from fullbody_grasp.eval import results
     from fullbody_grasp.report.document import Figure
     from fullbody_grasp.report.video import write_gif
@@ -96,6 +140,11 @@ def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> 
     table = read_json(root / "objects" / "table.json")
     figs = []
     for split in SPLITS:
+        rendered = render_videos(rep, split, cfg)
+        if rendered:
+            figs += rendered
+            log.info("%s: %d mesh renders (reports/<p>/renders/%s)", split, len(rendered), split)
+            continue
         npz = results.ours_path(root / "eval", VIDEO_VARIANT, split).parent / "rollouts.npz"
         if npz.is_file():
             clips, what = rollout_clips(cfg, root, npz, table["extents"]), f"policy rollouts (variant {VIDEO_VARIANT})"
@@ -112,7 +161,8 @@ def make_videos(cfg, root: Path, out_dir: Path, rep: Path, source: str, log) -> 
             raise ValueError(f"{path}: {size} bytes > report.video_max_bytes = {cfg.report.video_max_bytes}; lower "
                              "report.video_dpi / report.video_clips or raise report.video_frame_stride")
         figs.append(Figure(rep / "videos" / path.name,
-                           f"{title}. Skeleton: SMPL-X joints; green: object; brown: table top; red dashes: wrist "
+                           f"{title} (stick figures: the render_rollouts stage has not rendered this split). "
+                           f"Skeleton: SMPL-X joints; green: object; brown: table top; red dashes: wrist "
                            f"target trajectory (x: current target); blue: right wrist."))
         log.info("%s: %d clips, %d bytes (%s)", path.name, len(clips), size, what)
     return figs
@@ -163,11 +213,11 @@ def main(argv=None) -> None:
     evaluation = [Figure(rep / "figures" / "eval" / p.name, c) for p, c in zip(pngs, (
         f"Success and TTR per object, GOAL test set, variant {VIDEO_VARIANT} ({cap}); grey: the paper (GRAB)",
         f"Tab. 1 metrics per row ({cap}); grey: the paper (GRAB); n/a: not computed or not provided"))]
-    training = [Figure(p, f"Training curves: {p.stem[len('train_'):]} ({cap})")
-                for p in sorted((rep / "figures").glob("train_*.png"))]
+    training = training_figures(rep, ms.budgets, cap)
     with atomic_dir(rep / "videos") as tmp:
         videos = make_videos(cfg, root, tmp, rep, source, log)
-        write_json(tmp / "provenance.json", provenance(cfg, NAME, source, videos=[v.path.name for v in videos]))
+        write_json(tmp / "provenance.json", provenance(cfg, NAME, source,
+                                                       videos=[str(v.path.relative_to(rep)) for v in videos]))
     notes = []
     if source == "synthetic":
         notes.append("Data: the synthetic GRAB-format stand-in (procedural motions and objects), not GRAB: the "

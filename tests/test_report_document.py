@@ -199,3 +199,29 @@ def test_prior_skill_section_shows_the_metrics():
     for want in ("| root error at the end of the hold | 0.150 | 0.400 | 0.25 | 0.50 | 4 |", "Fall rate: 0.125",
                  "| 0.610 |", "| 0.420 |", "(object `mug`) | 0.38 |", "synthetic"):
         assert want in text, (want, text)
+
+
+def test_report_embeds_the_mesh_renders_of_each_clip(stage):
+    """Where render_rollouts rendered a split, the report shows its per-clip GIFs (linked to the MP4), not
+    the stick-figure GIF; a split without renders keeps the stick figures, labelled as such."""
+    from PIL import Image
+
+    mod, tmp = stage
+    rep = tmp / "reports" / "smoke"
+    d = rep / "renders" / "goal_test"
+    d.mkdir(parents=True)
+    Image.new("RGB", (768, 288)).save(d / "s1_box_0_0.gif")
+    (d / "s1_box_0_0.mp4").write_bytes(b"mp4")
+    (d / "s1_box_0_0.png").write_bytes(b"png")
+    (d / "index.json").write_text(json.dumps({
+        "split": "goal_test", "variant": "full", "profile": "smoke", "data_source": "synthetic", "clips": [
+            {"clip": "s1/box_0@0", "object": "box", "rows": ["policy rollout", "ground truth"], "frames": 12,
+             "fps": 30, "success": False, "files": ["s1_box_0_0.mp4", "s1_box_0_0.gif", "s1_box_0_0.png"]}]}))
+    mod.main(["--profile", "smoke", "--set", "report.video_clips=2", "--set", "report.video_frame_stride=4"])
+    text = (rep / "report.md").read_text()
+    videos = text.split("## Videos")[1].split("\n## ")[0]
+    assert "[![goal_test, s1/box_0@0 (box; no success): policy rollout beside ground truth; variant full, profile " \
+           "smoke, data synthetic](renders/goal_test/s1_box_0_0.gif)](renders/goal_test/s1_box_0_0.mp4)" in videos
+    assert "[MP4](renders/goal_test/s1_box_0_0.mp4)" in videos and "red: contact" in videos
+    assert "videos/goal_test.gif" not in videos and not (rep / "videos" / "goal_test.gif").exists()
+    assert "](videos/s10_test.gif)" in videos and "stick figures" in videos

@@ -16,11 +16,32 @@ from . import markdown, tables
 @dataclass
 class Figure:
     path: Path            # absolute
-    caption: str
+    caption: str          # Markdown; links in it are relative to the figure's folder (made relative to the report)
+    link: Path = None     # absolute: the image links to it (e.g. a GIF to its MP4)
 
 
 def _rel(path: Path, base: Path) -> str:
     return Path(os.path.relpath(Path(path), Path(base))).as_posix()
+
+
+def _alt(caption: str) -> str:
+    """Alt text: the caption up to its first period, without Markdown links."""
+    import re
+
+    return re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", caption).split(". ")[0].replace("`", "")
+
+
+def _relink(caption: str, figure_dir: Path, report_dir: Path) -> str:
+    """Links in a caption written relative to the figure's folder, made relative to the report."""
+    import re
+
+    def fix(m):
+        target = m.group(2)
+        if "://" in target or target.startswith("#"):
+            return m.group(0)
+        return f"[{m.group(1)}]({_rel(Path(figure_dir) / target, report_dir)})"
+
+    return re.sub(r"\[([^\]]*)\]\(([^)]*)\)", fix, caption)
 
 
 def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_source: str,
@@ -52,5 +73,7 @@ def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_sou
         if not figs:
             out += ["None available for this profile (the stages that make them have not run).", ""]
         for f in figs:
-            out += [f"![{f.caption}]({_rel(f.path, report_dir)})", "", f"*{f.caption}*", ""]
+            img = f"![{_alt(f.caption)}]({_rel(f.path, report_dir)})"
+            cap = _relink(f.caption, Path(f.path).parent, report_dir)
+            out += [f"[{img}]({_rel(f.link, report_dir)})" if f.link else img, "", f"*{cap}*", ""]
     return "\n".join(out).rstrip() + "\n"
