@@ -144,3 +144,25 @@ def test_cli_dvc_profile_matches_registry():
     from fullbody_grasp.pipeline.registry import DVC_PROFILE
 
     assert cli.DVC_PROFILE == DVC_PROFILE
+
+
+def test_fbg_metrics_groups_per_stage_within_120_columns(tmp_path):
+    import json
+
+    from fullbody_grasp.pipeline.registry import concrete_stages
+    from fullbody_grasp.report.metrics_view import metrics_report
+
+    stages = concrete_stages("smoke")
+    f = tmp_path / "results" / "smoke" / "eval" / "full" / "goal_test" / "metrics.json"
+    f.parent.mkdir(parents=True)
+    doc = {"provided": True, "phases": {p: {m: 0.5 for m in ("success", "gd", "fs", "iv", "id", "ttr", "cr")}
+                                        for p in ("approaching", "manipulation")}, "per_object": {"apple": {"success": 0}}}
+    doc["phases"]["approaching"]["ttr"] = None
+    f.write_text(json.dumps(doc))
+    lines = metrics_report(stages, tmp_path)
+    assert max(len(x) for x in lines) <= 120
+    text = "\n".join(lines)
+    head = "evaluate__full__goal_test: results/smoke/eval/full/goal_test/metrics.json"
+    assert head in text and "phases.manipulation.cr 0.5" in text and "per_object.apple.success 0" in text
+    assert "phases.approaching.ttr --" in text
+    assert "evaluate__none__goal_test: results/smoke/eval/none/goal_test/metrics.json\n  not measured yet" in text

@@ -8,6 +8,7 @@
     fbg push [--profile P]     align, then dvc push the profile's finished outputs to the DVC remote
     fbg pull [--profile P] [--models]   dvc pull what the committed dvc.lock names, then align
     fbg show CLIP [--out DIR]  render (MP4/GIF/PNG) and export (SMPL-X .npz, rerun .rrd) one clip
+    fbg metrics [--profile P] [--stage S]   the metrics files DVC tracks, grouped per stage (fits 120 columns)
 """
 from __future__ import annotations
 
@@ -80,11 +81,15 @@ def _main(argv=None) -> int:
     w.add_argument("--open", action="store_true", help="open the .rrd in the rerun viewer (needs a display)")
     w.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override, e.g. render.view_width=640")
+    mt = sub.add_parser("metrics", help="the metrics files (what `dvc metrics show` reads), grouped per stage")
+    mt.add_argument("--profile", default="smoke", help=f"one of {available('profiles')}")
+    mt.add_argument("--stage", default=None, help="only rules whose name contains this (e.g. evaluate__full)")
+    mt.add_argument("--width", type=int, default=120, help="line width (default 120)")
     args = p.parse_args(argv)
     if find_root() is None:
         print(f"fbg {args.cmd}: {no_checkout_message()}", file=sys.stderr)
         return 2
-    if args.cmd in ("stages", "dvc-gen", "align", "push", "pull"):
+    if args.cmd in ("stages", "dvc-gen", "align", "push", "pull", "metrics"):
         from .pipeline import dvcgen
         from .pipeline.registry import STAGES, concrete_stages
 
@@ -121,6 +126,12 @@ def _main(argv=None) -> int:
         return 0
     if args.cmd == "show":
         return _show(args)
+    if args.cmd == "metrics":
+        from .report.metrics_view import metrics_report
+
+        lines = metrics_report(concrete_stages(args.profile), dvcgen.workflow_root(), args.stage, args.width)
+        print("\n".join(lines) if lines else f"no stage matches '{args.stage}' (fbg stages lists them)")
+        return 0
     if args.cmd in ("align", "push", "pull"):
         import subprocess
 
