@@ -166,3 +166,19 @@ def test_fbg_metrics_groups_per_stage_within_120_columns(tmp_path):
     assert head in text and "phases.manipulation.cr 0.5" in text and "per_object.apple.success 0" in text
     assert "phases.approaching.ttr --" in text
     assert "evaluate__none__goal_test: results/smoke/eval/none/goal_test/metrics.json\n  not measured yet" in text
+
+
+def test_readme_example_clip_exists_in_the_smoke_renders():
+    """The README's `fbg show` example names a clip the default job renders (reports/smoke/renders/*/index.json)."""
+    import json
+    import re
+
+    readme = (REPO_ROOT / "README.md").read_text()
+    examples = set(re.findall(r"fbg show '([^']+)'", readme))
+    assert examples, "the README shows no `fbg show CLIP` example"
+    idx = sorted((REPO_ROOT / "reports" / "smoke" / "renders").glob("*/index.json"))
+    assert idx, "reports/smoke/renders/*/index.json missing: run the default job (make run)"
+    clips = {c["clip"] for f in idx for c in json.loads(f.read_text())["clips"]}
+    assert examples <= clips, f"README examples {sorted(examples - clips)} are not smoke clips ({sorted(clips)})"
+    assert "stages are added" not in readme and "~/gd/env.sh" not in readme and "schema_values_to_yaml" not in readme
+    assert "reports/smoke/report.md" in readme and "tensorboard --logdir results/" in readme

@@ -69,9 +69,9 @@ def _main(argv=None) -> int:
                        description="Render one clip headless (policy rollout of --variant above its ground truth, or "
                                    "the ground truth alone) and export it: <out>/<clip>.mp4/.gif/.png, .npz (SMPL-X "
                                    "parameters, docs/data_format.md) and .rrd (rerun recording).",
-                       epilog="examples:\n  fbg show --list\n  fbg show 's1/apple_lift_1@133' --out /tmp/show --open\n"
-                              "  fbg show 's1/apple_lift_1@133' --ground-truth")
-    w.add_argument("clip", nargs="?", help="clip name as in per_clip.json / `fbg show --list` (e.g. s1/apple_lift_1@133)")
+                       epilog="examples:\n  fbg show --list\n  fbg show 's1/apple_lift_1@131' --out /tmp/show --open\n"
+                              "  fbg show 's1/apple_lift_1@131' --ground-truth")
+    w.add_argument("clip", nargs="?", help="clip name as in per_clip.json / `fbg show --list` (e.g. s1/apple_lift_1@131)")
     w.add_argument("--list", action="store_true", help="list the test clips and whether a rollout exists, then exit")
     w.add_argument("--profile", default="smoke", help=f"one of {available('profiles')}")
     w.add_argument("--variant", default="full", help=f"whose rollouts (one of {available('ablations')})")
