@@ -182,3 +182,17 @@ def test_readme_example_clip_exists_in_the_smoke_renders():
     assert examples <= clips, f"README examples {sorted(examples - clips)} are not smoke clips ({sorted(clips)})"
     assert "stages are added" not in readme and "~/gd/env.sh" not in readme and "schema_values_to_yaml" not in readme
     assert "reports/smoke/report.md" in readme and "tensorboard --logdir results/" in readme
+
+
+def test_align_and_push_print_what_they_hash(tmp_path, capsys):
+    from fullbody_grasp.pipeline import dvcgen
+    from fullbody_grasp.pipeline.registry import concrete_stages
+
+    st = [cs for cs in concrete_stages("smoke") if cs.rule == "train_body_prior"]
+    d = tmp_path / "results" / "smoke" / "priors" / "body"
+    d.mkdir(parents=True)
+    (d / "model_3.pt").write_bytes(b"x" * 2_000_000)
+    (d / "summary.json").write_text("{}")
+    dvcgen.print_plan("fbg align: hashing", st, tmp_path)
+    out = capsys.readouterr().out
+    assert "fbg align: hashing 1 stages, 2 files, 2.0 MB:" in out and "train_body_prior" in out
