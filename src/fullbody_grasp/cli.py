@@ -19,7 +19,7 @@ import sys
 import yaml
 
 
-DVC_PROFILE = "smoke"   # = pipeline.registry.DVC_PROFILE (tests/test_pipeline.py checks); not imported here, so
+DVC_PROFILE = "smoke"   # = pipeline.registry.DVC_PROFILE (tests/test_cli_robust.py checks); not imported here, so
 #                         that --help and commands that need no registry work while a variant's YAML is broken
 
 
@@ -89,6 +89,14 @@ def _main(argv=None) -> int:
     if find_root() is None:
         print(f"fbg {args.cmd}: {no_checkout_message()}", file=sys.stderr)
         return 2
+    if args.cmd in ("push", "pull"):          # before the registry import and the minutes of hashing
+        from .pipeline.remote import NoRemote, check_remote, workflow_root
+
+        try:
+            check_remote(args.remote, workflow_root())
+        except NoRemote as e:
+            print(f"fbg {args.cmd}: {e}", file=sys.stderr)
+            return 1
     if args.cmd in ("stages", "dvc-gen", "align", "push", "pull", "metrics"):
         from .pipeline import dvcgen
         from .pipeline.registry import STAGES, concrete_stages
@@ -129,8 +137,11 @@ def _main(argv=None) -> int:
     if args.cmd == "metrics":
         from .report.metrics_view import metrics_report
 
-        lines = metrics_report(concrete_stages(args.profile), dvcgen.workflow_root(), args.stage, args.width)
-        print("\n".join(lines) if lines else f"no stage matches '{args.stage}' (fbg stages lists them)")
+        stages = [cs for cs in concrete_stages(args.profile) if cs.metrics and (not args.stage or args.stage in cs.rule)]
+        if not stages:
+            print(f"fbg metrics: no stage with metrics matches '{args.stage}' (`fbg stages` lists them)", file=sys.stderr)
+            return 2
+        print("\n".join(metrics_report(stages, dvcgen.workflow_root(), None, args.width)))
         return 0
     if args.cmd in ("align", "push", "pull"):
         import subprocess

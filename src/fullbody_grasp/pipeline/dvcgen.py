@@ -25,6 +25,7 @@ import yaml
 
 from ..config.loader import REPO_ROOT
 from .registry import DVC_PROFILE, concrete_stages, dvc_cache
+from .remote import NoRemote, check_remote, dvc_remotes, workflow_root  # noqa: F401  (NoRemote, dvc_remotes: re-exported)
 
 HEADER = ("# GENERATED from src/fullbody_grasp/pipeline/registry.py by `fbg dvc-gen`; do not edit.\n"
           "# tests/test_pipeline.py fails when this file is stale.\n")
@@ -69,17 +70,6 @@ def write_dvc_yaml(path: Path | None = None, profile: str = DVC_PROFILE) -> Path
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dvc_text(profile))
     return path
-
-
-def workflow_root(start: Path | None = None) -> Path:
-    """The checkout to act on: the current directory (or a parent) holding a Snakefile and dvc.yaml,
-    else the one this package was imported from. (An installed package may come from another
-    checkout than the one the user stands in, e.g. a copy of the repository using the same venv.)"""
-    here = Path(start or Path.cwd()).resolve()
-    for d in [here, *here.parents]:
-        if (d / "Snakefile").is_file() and (d / "dvc.yaml").is_file():
-            return d
-    return REPO_ROOT
 
 
 def _numbers(name: str) -> tuple:
@@ -174,61 +164,6 @@ def print_plan(verb: str, stages: list, root: Path) -> None:
     _say(f"{verb} {len(rows)} stages, {sum(r[1] for r in rows)} files, {_mb(sum(r[2] for r in rows))}:")
     for rule, n, b in rows:
         _say(f"  {rule:44s} {n:6d} files {_mb(b):>10s}")
-
-
-# DVC config files, in DVC's own order of precedence (later wins): system, global, repo, local
-def _dvc_config_files(root: Path) -> list[Path]:
-    xdg = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config"))
-    return [Path("/etc/xdg/dvc/config"), xdg / "dvc" / "config", root / ".dvc" / "config",
-            root / ".dvc" / "config.local"]
-
-
-def dvc_remotes(root: Path) -> tuple[list[str], str | None]:
-    """(remote names, default remote) from DVC's config files, read directly (no `dvc` process, so a
-    missing remote is told in milliseconds). Reads the INI-like format `dvc remote add` writes."""
-    names: list[str] = []
-    default = None
-    for f in _dvc_config_files(root):
-        try:
-            text = f.read_text()
-        except OSError:
-            continue
-        section = ""
-        for line in text.splitlines():
-            line = line.strip()
-            m = re.match(r"^\[\s*'?\s*(.*?)\s*'?\s*\]$", line)
-            if m:
-                section = m.group(1)
-                r = re.match(r'^remote\s+"(.+)"$', section)
-                if r and r.group(1) not in names:
-                    names.append(r.group(1))
-                continue
-            kv = re.match(r"^(\w+)\s*=\s*(.*)$", line)
-            if kv and section == "core" and kv.group(1) == "remote":
-                default = kv.group(2).strip().strip("'\"") or None
-    return names, default
-
-
-class NoRemote(RuntimeError):
-    """No DVC remote is configured (or the named one is unknown); the message says how to add one."""
-
-
-def check_remote(remote: str | None, root: Path) -> str:
-    """The remote push/pull will use; raises NoRemote at once when there is none."""
-    names, default = dvc_remotes(root)
-    fix = "add one: `dvc remote add -d NAME URL` (e.g. a folder: `dvc remote add -d local /data/fbg-remote`; README: Sharing results)"
-    if remote:
-        if remote not in names:
-            raise NoRemote(f"no DVC remote named '{remote}' in {root / '.dvc' / 'config'} (known: "
-                           f"{', '.join(names) or 'none'}); {fix}")
-        return remote
-    if not default:
-        known = f"remotes {', '.join(names)} exist but none is the default: pass --remote NAME or `dvc remote default NAME`" \
-            if names else fix
-        raise NoRemote(f"no default DVC remote set for {root}; {known}")
-    if default not in names:
-        raise NoRemote(f"the default DVC remote '{default}' is not defined in {root / '.dvc' / 'config'}; {fix}")
-    return default
 
 
 def _stage_addr(profile: str, rule: str, root: Path) -> str:
