@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..eval.score import UNITS
 from ..files import read_json
+from .render import CONTACT_HALO_M
 
 COLUMNS = [("approaching", "ttr"), ("manipulation", "ttr"), ("approaching", "gd"), ("approaching", "iv"),
            ("manipulation", "iv"), ("manipulation", "cr")]
@@ -29,7 +30,8 @@ def _cell(v, key: str) -> str:
 def split_table(index: dict, per_clip: list, render_dir: Path, report_dir: Path, repo_root: Path) -> list[str]:
     """Markdown lines: the table of one split."""
     rows = {r["name"]: r for r in per_clip}
-    head = ["still (policy rollout above, ground truth below; red: hand vertices within 5 mm of the object)", "clip",
+    head = [("still (policy rollout above, ground truth below; red: hand vertices within 5 mm of the object and the "
+             f"skin within {100 * CONTACT_HALO_M:.1f} cm of them)"), "clip",
             "object", "success"] + [f"{p[:5]}. {k.upper()} ({UNITS[k][0]})" for p, k in COLUMNS] + ["video", "exports"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for c in index["clips"]:
