@@ -179,8 +179,8 @@ class _Row:
             a.user_matrix = m
         t = f"{i / c.fps:5.2f} s"
         n_contact = int(c.contact[i].sum())
-        self.texts[0].SetInput(f"{c.label}\n{t}, frame {i}; contact: {n_contact} vertices "
-                               f"(red, with the skin within {100 * CONTACT_HALO_M:.1f} cm)")
+        self.texts[0].SetInput(f"{c.label}\n{t}, frame {i}; contact (red, +{100 * CONTACT_HALO_M:.1f} cm): "
+                               f"{n_contact} vertices")
         self.texts[1].SetInput("right hand, close-up")
         pl.subplot(self.row, 0)
         pl.camera_position = [tuple(self.fixed[0]), tuple(self.fixed[1]), self.fixed[2]]
