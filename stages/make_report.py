@@ -225,7 +225,7 @@ def main(argv=None) -> None:
     missing = [f"{v}/{s}" for (v, s), d in ms.ours.items() if d is None]
     if missing:
         notes.append(f"Policy metrics missing for {', '.join(missing)} (the evaluate stage has not run for them): "
-                     "their rows read 'not provided'.")
+                     "their rows read 'not measured'.")
     for (name, split), d in ms.baselines.items():
         if d is not None and not d.get("provided"):
             notes.append(f"Baseline {name} ({split}) not provided: {d.get('reason')}.")

@@ -90,7 +90,8 @@ def test_report_with_tables_figures_and_gifs(stage):
     assert "IMoS (S10 test set) [not provided]" in text and "Ground-truth [not" not in text   # baseline files only
     first = text.split("\n\n")[1]                                # the first paragraph: the budget, far below the paper's
     assert first.startswith("**Training budget far below the paper's.**"), first
-    assert "priors 4 iterations each" in first and "HOI policy (`full`) 4 iterations" in first and "cpu" in first
+    assert "trained the priors 4 iterations each" in first and "HOI policy (`full`) 4 iterations" in first
+    assert "cpu" in first
     assert "40,000 prior and 190,000 HOI iterations" in first
     assert "Training budget: priors 4 it." in text.split("### Tab. 1")[1].split("|")[0]   # Tab. 1's caption
     assert "| HOI stage 2 | full | 2 | 8 | 32 | 512 | cpu |" in text                     # the budget table

@@ -154,22 +154,24 @@ def first_paragraph(budgets: list[StageBudget], paper: PaperBudget, variant: str
     pri_its = max((b.iterations for b in pri if b.iterations is not None), default=None)
     hoi = hoi_iterations(budgets, variant)
     hs = _hoi_of(budgets, variant)
-    what = (f"priors {pri_its if pri_its is not None else 'not trained'} iterations each "
-            f"({_n(max((b.env_steps or 0 for b in pri), default=0))} env-steps) and the HOI policy (`{variant}`) "
-            f"{hoi if hoi is not None else 'not trained'} iterations over its two stages "
-            f"({_n(sum(b.env_steps or 0 for b in hs))} env-steps), on {_devices(budgets)}")
+    pri_txt = (f"the priors {pri_its} iterations each ({_n(max((b.env_steps or 0 for b in pri), default=0))} "
+               "env-steps)" if pri_its is not None else "no prior")
+    hoi_txt = (f"the HOI policy (`{variant}`) {hoi} iterations over its two stages "
+               f"({_n(sum(b.env_steps or 0 for b in hs))} env-steps)" if hoi is not None
+               else f"no HOI policy (`{variant}`) yet")
+    what = f"{pri_txt} and {hoi_txt}, on {_devices(budgets)}"
     paper_txt = (f"the paper's {paper.prior_iterations:,} prior and {paper.hoi_iterations:,} HOI iterations "
                  f"({_n(paper.prior_iterations * paper.prior_envs * paper.steps_per_env)} and "
                  f"{_n(paper.hoi_iterations * paper.hoi_envs * paper.steps_per_env)} env-steps; Sec. 5.1)")
     if far_below(budgets, paper, variant):
         pct = [f"{100 * a / b:.2g} %" for a, b in ((pri_its, paper.prior_iterations), (hoi, paper.hoi_iterations))
                if a is not None]
-        return (f"**Training budget far below the paper's.** This profile trained the {what}, against {paper_txt}: "
+        return (f"**Training budget far below the paper's.** This profile trained {what}, against {paper_txt}: "
                 f"{' and '.join(pct) or 'a fraction'} of it. At this budget the policies have not learned the task, "
                 "so the policy rows below (success, TTR, GD, ...) show that the pipeline runs end to end and how an "
                 "untrained policy scores; they say nothing about how well the method works. Per stage: "
                 "see *Training budget* below.")
-    return f"**Training budget.** This profile trained the {what}, against {paper_txt}."
+    return f"**Training budget.** This profile trained {what}, against {paper_txt}."
 
 
 def section(budgets: list[StageBudget], paper: PaperBudget, repo_root: Optional[Path] = None) -> str:
