@@ -73,10 +73,28 @@ def test_help():
     assert r.returncode == 0 and "--profile" in r.stdout
 
 
+def _renders(rep: Path, split: str = "goal_test") -> None:
+    """What render_rollouts leaves for one split: per clip MP4, GIF, still and the index."""
+    from PIL import Image
+
+    d = rep / "renders" / split
+    d.mkdir(parents=True)
+    Image.new("RGB", (768, 288)).save(d / "s1_box_0_0.gif")
+    (d / "s1_box_0_0.mp4").write_bytes(b"mp4")
+    (d / "s1_box_0_0.png").write_bytes(b"png")
+    (d / "index.json").write_text(json.dumps({
+        "split": split, "variant": "full", "profile": "smoke", "data_source": "synthetic", "clips": [
+            {"clip": "s1/box_0@0", "object": "box", "rows": ["policy rollout", "ground truth"], "frames": 12,
+             "fps": 30, "success": False, "files": ["s1_box_0_0.mp4", "s1_box_0_0.gif", "s1_box_0_0.png"]}]}))
+
+
 def test_report_with_tables_figures_and_gifs(stage):
+    """Also: where render_rollouts rendered a split (here goal_test), the report shows its per-clip mesh GIFs
+    linked to the MP4, not the stick-figure GIF; a split without renders keeps the stick figures, labelled."""
     from PIL import Image
 
     mod, tmp = stage
+    _renders(tmp / "reports" / "smoke")
     mod.main(["--profile", "smoke", "--set", "report.video_clips=2", "--set", "report.video_frame_stride=4"])
     rep = tmp / "reports" / "smoke"
     text = (rep / "report.md").read_text()
@@ -97,12 +115,16 @@ def test_report_with_tables_figures_and_gifs(stage):
     assert "| HOI stage 2 | full | 2 | 8 | 32 | 512 | cpu |" in text                     # the budget table
     assert "tensorboard --logdir results/smoke" in text
     assert "Profile `smoke`; data: synthetic" in text
-    for split in ("goal_test", "s10_test"):
-        gif = rep / "videos" / f"{split}.gif"
-        assert f"](videos/{split}.gif)" in text                   # relative link
-        im = Image.open(gif)
-        assert im.n_frames == 3 and gif.stat().st_size < 2_000_000   # 12 frames, every 4th
-        assert f"{split}: policy rollouts (variant full); profile smoke, data synthetic" in text
+    videos = text.split("## Videos")[1].split("\n## ")[0]
+    assert "[![goal_test, s1/box_0@0 (box; no success): policy rollout beside ground truth; variant full, profile " \
+           "smoke, data synthetic](renders/goal_test/s1_box_0_0.gif)](renders/goal_test/s1_box_0_0.mp4)" in videos
+    assert "[MP4](renders/goal_test/s1_box_0_0.mp4)" in videos and "red: contact" in videos
+    assert "videos/goal_test.gif" not in videos and not (rep / "videos" / "goal_test.gif").exists()
+    gif = rep / "videos" / "s10_test.gif"                          # no renders: the stick figures
+    assert "](videos/s10_test.gif)" in videos and "stick figures" in videos   # relative link
+    im = Image.open(gif)
+    assert im.n_frames == 3 and gif.stat().st_size < 2_000_000   # 12 frames, every 4th
+    assert "s10_test: policy rollouts (variant full); profile smoke, data synthetic" in text
     assert "](figures/train_hand_prior.png)" in text and "not_a_figure" not in text
     assert "](figures/eval/per_object.png)" in text and (rep / "figures" / "eval" / "per_object.png").is_file()
 
@@ -201,28 +223,3 @@ def test_prior_skill_section_shows_the_metrics():
                  "| 0.610 |", "| 0.420 |", "(object `mug`) | 0.38 |", "synthetic"):
         assert want in text, (want, text)
 
-
-def test_report_embeds_the_mesh_renders_of_each_clip(stage):
-    """Where render_rollouts rendered a split, the report shows its per-clip GIFs (linked to the MP4), not
-    the stick-figure GIF; a split without renders keeps the stick figures, labelled as such."""
-    from PIL import Image
-
-    mod, tmp = stage
-    rep = tmp / "reports" / "smoke"
-    d = rep / "renders" / "goal_test"
-    d.mkdir(parents=True)
-    Image.new("RGB", (768, 288)).save(d / "s1_box_0_0.gif")
-    (d / "s1_box_0_0.mp4").write_bytes(b"mp4")
-    (d / "s1_box_0_0.png").write_bytes(b"png")
-    (d / "index.json").write_text(json.dumps({
-        "split": "goal_test", "variant": "full", "profile": "smoke", "data_source": "synthetic", "clips": [
-            {"clip": "s1/box_0@0", "object": "box", "rows": ["policy rollout", "ground truth"], "frames": 12,
-             "fps": 30, "success": False, "files": ["s1_box_0_0.mp4", "s1_box_0_0.gif", "s1_box_0_0.png"]}]}))
-    mod.main(["--profile", "smoke", "--set", "report.video_clips=2", "--set", "report.video_frame_stride=4"])
-    text = (rep / "report.md").read_text()
-    videos = text.split("## Videos")[1].split("\n## ")[0]
-    assert "[![goal_test, s1/box_0@0 (box; no success): policy rollout beside ground truth; variant full, profile " \
-           "smoke, data synthetic](renders/goal_test/s1_box_0_0.gif)](renders/goal_test/s1_box_0_0.mp4)" in videos
-    assert "[MP4](renders/goal_test/s1_box_0_0.mp4)" in videos and "red: contact" in videos
-    assert "videos/goal_test.gif" not in videos and not (rep / "videos" / "goal_test.gif").exists()
-    assert "](videos/s10_test.gif)" in videos and "stick figures" in videos
