@@ -247,6 +247,7 @@ def plot_training_curves(scalars: dict, path: Path, tags: Optional[list] = None,
         ax.set_ylabel(unit, fontsize=7)
         ax.set_xlabel("iteration", fontsize=7)
         ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+        ax.ticklabel_format(axis="y", useOffset=False)       # values as logged, no "+9.999e-1" offset
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3, lw=0.5)
     for ax in list(axes.flat)[n:]:
