@@ -38,6 +38,8 @@ def test_missing_inputs_fail_with_the_list(tmp_path, monkeypatch):
 def test_renders_fixture_with_allow_missing(tmp_path, monkeypatch):
     mod = _stage(tmp_path, monkeypatch)
     shutil.copytree(FIXTURE, tmp_path / "results" / "smoke" / "eval")
+    for d in ("priors", "hoi"):                     # the training summaries: the budget the captions state
+        shutil.copytree(FIXTURE.parent / d, tmp_path / "results" / "smoke" / d)
     with pytest.raises(FileNotFoundError, match="no_tguid"):          # the fixture lacks no_tguid and s10 ablations
         mod.main(["--profile", "smoke"])
     mod.main(["--profile", "smoke", "--allow-missing"])
