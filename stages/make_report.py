@@ -210,9 +210,12 @@ def main(argv=None) -> None:
     cap = f"profile {cfg.profile}, data {source}"
     with atomic_dir(rep / "figures" / "eval") as tmp:
         pngs = write_eval_figures(ms, paper, tmp)
+    budget = ms.budget_text([VIDEO_VARIANT]).strip()
     evaluation = [Figure(rep / "figures" / "eval" / p.name, c) for p, c in zip(pngs, (
-        f"Success and TTR per object, GOAL test set, variant {VIDEO_VARIANT} ({cap}); grey: the paper (GRAB)",
-        f"Tab. 1 metrics per row ({cap}); grey: the paper (GRAB); n/a: not computed or not provided"))]
+        f"Success and TTR per object, GOAL test set, variant {VIDEO_VARIANT} ({cap}); grey: the paper (GRAB); "
+        f"hatched: missing (not computed, or the object has no clip in our split). {budget}",
+        f"Tab. 1 metrics per row ({cap}); grey: the paper (GRAB); hatched: missing (not computed or not "
+        f"provided), 0: a measured zero. {budget}"))]
     training = training_figures(rep, ms.budgets, cap)
     with atomic_dir(rep / "videos") as tmp:
         videos = make_videos(cfg, root, tmp, rep, source, log)
