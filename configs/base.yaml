@@ -24,7 +24,9 @@ data:
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
     workers: 1                    # scale; processes generating sequences (output independent of it)
-    grasp_check_attempts: 5       # each candidate's grasp, as preprocessing will put it on the neutral body, held in the simulator (eval.hold protocol) before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check)
+    test_sequences_per_object: 0  # scale; sequences per (subject, object) pair of a test split (test object or the last subject); 0 = sequences_per_object (issue 23: enough test clips to carry a number)
+    grasp_check_attempts: 5       # TRAINING candidates only: the grasp, as preprocessing will put it on the neutral body, held in the simulator with the squeeze below before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check). Test sequences are kept as generated (issue 23)
+    grasp_check_close_offset_rad: 0.4   # training-data plausibility check only: finger PD targets closed 0.4 rad beyond the pose (0.15 held 1 of 6 synthetic frames, 0.4 held 4; chosen). The evaluation holds the pose itself (eval.hold_close_offset_rad: 0)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
     betas_std: 0.3                # subject betas ~ N(0, 0.3^2): a real shape difference for the neutral conversion, small enough that a grasp survives it (issue 18: at 1.0 the neutral body's arm carries the hand centimetres off the object once it moves; chosen)
     object_pitch_m: 0.002         # SDF grid pitch of the procedural meshes
@@ -363,8 +365,9 @@ eval:                      # supp. Metric details
   paper_reported: configs/paper_reported.yaml                # numbers as printed (copied from shared/paper/reported.yaml)
   geometry_backend: warp   # scale; IV/ID/CR geometry: 'warp' (BVH-accelerated winding numbers, ~30x) or 'numpy' (reference); same quantities
   hold_table_xy_m: [50.0, 0.0]  # PD-hold success of kinematic sequences runs "without a table" (supp.): the table is moved here, out of reach
-  hold_close_offset_rad: 0.4    # the held grip: finger PD targets closed 0.4 rad beyond the pose: the squeeze is kp x offset (a pose in contact has no PD force otherwise; 0.15 held 1 of 6 synthetic frames, 0.4 held 4; chosen, docs/decisions.md "Ground-truth hold")
-  hold_grasp_frame: reference   # approaching success holds the clip's best hand reference frame (the grasping pose, supp. Metric details), not the first-contact frame; 'boundary' = first contact (chosen, docs/decisions.md)
+  hold_close_offset_rad: 0.0    # SPEC d.10: "the PD-controller only maintains the input pose", fingers included; > 0 closes the finger targets that far beyond the pose (not the paper's protocol: a row measured so is labelled)
+  hold_grasp_frame: boundary    # SPEC d.10: approaching success holds the grasp frame the phase ends with (first hand-object contact, eval.phases); 'reference' = the clip's best hand reference frame
+  nconmax: 640                  # scale; contacts per world in evaluation scenes: a humanoid lying on the floor: 175 contacts per world measured (scripts/contact_peak.py), 478 in 2 worlds logged before (issue 23); 640 = 2.7x headroom over the latter; pooled over worlds by MuJoCo Warp (docs/evaluation.md "Contact capacity")
 
 report:                    # reports/<p>/report.md (presentation only: no effect on any number)
   video_clips: 3           # scale; rollouts per test split in reports/<p>/videos/<split>.gif

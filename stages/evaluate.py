@@ -73,6 +73,7 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
     for i, c in enumerate(clips):
         by_obj.setdefault(c.object_name, []).append(i)
     seqs, raw, joints, recs = [None] * len(clips), [None] * len(clips), [None] * len(clips), {}
+    overflow = [False] * len(clips)
     params = [None] * len(clips)
     for obj, idx in sorted(by_obj.items()):
         env, policy = env_and_policy(kind, cfg, root, obj, len(idx), split)
@@ -88,6 +89,8 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
         u, _ = R.to_sequences(*common, smooth=False, wrist_row=wrist_row)
         for k, i in enumerate(idx):
             seqs[i], raw[i], joints[i], params[i] = s[k], u[k], j[k], pk[k]
+            overflow[i] = bool(rec["contact_overflow"][k])
+        env.scene.check_overflow()
         recs[obj] = (idx, rec)
         hand_names, body_names = list(env.scene.hand_body_names), list(env.scene.body_names)
         log.info("%s: %d worlds rolled out, %d NaN-guard resets", obj, len(idx), int(rec["nan_resets"]))
@@ -97,6 +100,8 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
     return {"phases": {p: aggregate(scored, p) for p in PHASES},
             "phases_unsmoothed": {p: aggregate(scored_raw, p) for p in PHASES},
             "per_object": per_object(scored, [c.object_name for c in clips]),
+            "contact_overflow": {"worlds": int(sum(overflow)), "clips": [c.name for c, o in zip(clips, overflow) if o],
+                                 "nconmax_per_world": int(cfg.sim.nconmax)},
             "seqs": seqs, "scored": scored, "joints": joints, "recs": recs,
             "rollouts": {**_rollout_arrays(clips, joints, recs, scored, params), "hand_body_names": np.array(hand_names),
                          "body_names": np.array(body_names)}}
@@ -153,6 +158,7 @@ def main(argv=None) -> None:
     from fullbody_grasp.data.preprocess_io import load_clips
     from fullbody_grasp.eval import results
     from fullbody_grasp.eval.ground_truth import at_policy_rate
+    from fullbody_grasp.eval.hold import eval_sim_cfg
     from fullbody_grasp.eval.sequence import per_sequence_table
 
     torch.set_num_threads(1)
@@ -163,6 +169,7 @@ def main(argv=None) -> None:
     if not clips:
         raise ValueError(f"split '{args.split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
     clips = [at_policy_rate(c, cfg.sim.policy_hz) for c in clips]
+    cfg = eval_sim_cfg(cfg)   # contact capacity for a fallen humanoid (eval.nconmax)
     res = evaluate_clips(cfg, root, clips, args.policy, args.split, log)
     source = ", ".join(sorted({c.data_source for c in clips}))
     method = "ours" if args.policy == "trained" else STUB_METHOD
@@ -171,8 +178,10 @@ def main(argv=None) -> None:
     doc = results.metrics_doc(method, args.split, cfg.profile, source, res["phases"], variant=variant,
                               phases_unsmoothed=res["phases_unsmoothed"], per_object=res["per_object"],
                               n_clips=len(clips), policy=args.policy,
-                              success_protocol="object held (above the surface beneath it, touching the hand) "
-                                               f"for {cfg.eval.success_hold_seconds} s in the policy rollout",
+                              success_protocol="object held in the policy rollout: the contact sensor reports "
+                                               "hand-object contact and no object-table/object-floor contact for "
+                                               f"{cfg.eval.success_hold_seconds} s consecutive",
+                              contact_overflow=res["contact_overflow"],
                               smoothing_sigma_frames=cfg.eval.smoothing_sigma_frames)
     out = results.ours_path(root / "eval", out_name, args.split).parent
     with atomic_dir(out) as tmp:

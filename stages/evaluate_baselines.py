@@ -4,8 +4,10 @@
 For each ``[name, phase, split]`` of ``cfg.eval.baselines`` it reads
 ``<eval.baselines_dir>/<name>/<split>/*.npz`` (format: docs/baselines.md) and scores them with the
 same code as our policy and the ground truth, on the baseline's phase (GOAL: approaching, the
-whole sequence ending at the grasp; IMoS: manipulation, starting from it). Success: the last
-frame held with PD for 0.5 s in the simulator without a table. Without files a baseline's
+whole sequence ending at the grasp; IMoS: manipulation, starting from it). Success (SPEC
+decision 10, the same protocol as the ground truth, ``eval.hold``): the last frame initialised in
+the simulator without a table, PD on the input pose (fingers included, no extra closure), the
+object not dropped (contact sensor) within 0.5 s. Without files a baseline's
 ``metrics.json`` says ``"provided": false`` and its rows read "not provided". One run per test
 split (``--split``): writes ``results/<p>/eval/baselines/<name>/<split>/{metrics.json,
 per_clip.json, provenance.json}`` for the baseline of that split (``per_clip.json`` is ``[]``
@@ -38,7 +40,7 @@ def score_baseline(cfg, root: Path, name: str, phase: str, split: str, files: li
     from fullbody_grasp.eval import results
     from fullbody_grasp.eval.baselines import read_baseline_clip
     from fullbody_grasp.eval.ground_truth import load_object_mesh
-    from fullbody_grasp.eval.hold import kinematic_success
+    from fullbody_grasp.eval.hold import hold_summary, kinematic_hold, protocol_text
     from fullbody_grasp.eval.score import aggregate, score_sequence
     from fullbody_grasp.eval.sequence import eval_sequence, per_sequence_table
 
@@ -55,18 +57,20 @@ def score_baseline(cfg, root: Path, name: str, phase: str, split: str, files: li
     cache: dict = {}
     scored = [score_sequence(s, cfg.eval, cache) for s in progress(seqs, desc=f"{name} {split}")]
     protocol = "not computed (--no-success)"
+    extra: dict = {}
     if with_success:
         items = [(c.object_name, {k: c.params[k][-1] for k in ("transl", "global_orient", "body_pose", "right_hand_pose")},
                   c.object_transl[-1], c.object_global_orient[-1]) for c in clips]
-        for sc, ok in zip(scored, kinematic_success(cfg, root / "humanoid", root / "objects", items, cfg.run.device)):
+        held = kinematic_hold(cfg, root / "humanoid", root / "objects", items, cfg.run.device)
+        for sc, r in zip(scored, held):
             if sc.get(phase):
-                sc[phase]["success"] = ok
-        protocol = ("last frame held with PD for %.1f s in the simulator, no table, root free, finger targets "
-                    "closed %.2f rad (eval.hold)" % (cfg.eval.success_hold_seconds, cfg.eval.hold_close_offset_rad))
+                sc[phase]["success"] = r["success"]
+        extra["hold"] = {phase: hold_summary(held)}
+        protocol = protocol_text(cfg.eval, f"the sequence's last frame ({'the grasp frame GOAL ends with' if phase == 'approaching' else 'IMoS: the end of the manipulation'}),")
     source = read_index(root / "preprocessed").get("data_source", "unknown")
     doc = results.metrics_doc(name, split, cfg.profile, source, {phase: aggregate(scored, phase)},
                               n_clips=len(clips), success_protocol=protocol,
-                              files=str(files[0].parent))
+                              files=str(files[0].parent), **extra)
     return doc, per_sequence_table(seqs, scored)
 
 

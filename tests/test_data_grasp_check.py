@@ -33,4 +33,47 @@ def test_object_away_from_the_hand_is_rejected(tmp_path, model_file):
     assert len(items) == 2 and all(np.isfinite(it[2]).all() for it in items)
     ok = checker.check([row, far])
     assert ok[1] is False
+    assert checker.check_reasons([far])[0] in ("reference_frame_dropped_to_floor", "reference_frame_slipped_out_of_hand")
     assert isinstance(ok[0], bool)
+
+
+def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, monkeypatch):
+    """The dataset loop (synthetic.generate_dataset) with stand-in generation and checker: test
+    sequences are kept as generated, never checked; training candidates are checked, redrawn on
+    failure, and the statistics count candidates, kept and the rejection reasons by kind."""
+    from fullbody_grasp.data import grasp_check, synthetic
+
+    sc = copy.deepcopy(CFG.data.synthetic)
+    sc.workers = 1
+    plan = synthetic.synthetic_plan(sc, 0)
+    n_test = sum(synthetic.is_test_item(sc, it[0], it[1]) for it in plan)
+    assert n_test == 20 - 4 and len(plan) == 20      # smoke: 12 goal_test + 8 s10_test sequences, 4 training
+
+    def fake_one(model_file, sc_, seed, th, fps, out_root, item, attempt=0):
+        p = tmp_path / f"{item[0]}_{item[1]}_{item[3]}_{attempt}.npz"
+        p.write_bytes(b"x")
+        return {"path": p, "subject": item[0], "object": item[1], "attempt": attempt}
+
+    checked = []
+
+    class FakeChecker:
+        def __init__(self, *a, **k):
+            pass
+
+        def check_reasons(self, rows):
+            checked.extend(rows)
+            # the first training object fails twice (slips, then drops), every other candidate holds
+            return [("last_frame_slipped_out_of_hand" if r["attempt"] == 0 else "reference_frame_dropped_to_floor")
+                    if r["object"] == first_train and r["subject"] == "s1" and r["attempt"] < 2 else None for r in rows]
+
+    first_train = next(it[1] for it in plan if it[0] == "s1" and not synthetic.is_test_item(sc, it[0], it[1]))
+    monkeypatch.setattr(synthetic, "_generate_one", fake_one)
+    monkeypatch.setattr(grasp_check, "GraspChecker", FakeChecker)
+    rep: dict = {}
+    rows = synthetic.generate_dataset("m", sc, 0, 0.75, 120.0, tmp_path, check_cfg=CFG, report=rep)
+    assert all(not synthetic.is_test_item(sc, r["subject"], r["object"]) for r in checked)
+    assert len(rows) == 20 and rep["kept"] == 20 and rep["kept_test"] == 16 and rep["kept_train"] == 4
+    assert rep["candidates_checked"] == 4 + 2 and rep["candidates"] == 16 + 6
+    assert rep["rejections"] == {"last_frame_slipped_out_of_hand": 1, "reference_frame_dropped_to_floor": 1}
+    assert rep["test_selected_by_simulator"] is False and rep["acceptance_rate"] == pytest.approx(4 / 6)
+    assert sum(1 for r in rows if r["grasp_check"]["checked"]) == 4

@@ -27,7 +27,11 @@ def test_object_lowest_z_rotated_box():
 
 
 @pytest.mark.slow
-def test_box_on_the_palm_is_held_a_box_beside_it_drops(tmp_path):
+def test_box_on_the_palm_is_held_a_box_beside_it_drops_and_contacts_tell_table_from_floor(tmp_path):
+    """Physical, in the hand scene: a box resting on the palm of a PD-held hand is held for 0.5 s;
+    one beside it (nothing under it but the floor 1 m down) is not, and the contact sensor sees it
+    reach the floor. Then the drop test itself: a box resting on the table reads object-table
+    contact and no floor contact, one resting on the floor the reverse."""
     import trimesh
 
     from fullbody_grasp.eval.hold import hold_success
@@ -43,11 +47,26 @@ def test_box_on_the_palm_is_held_a_box_beside_it_drops(tmp_path):
     # at (0.12, 0, 1.0): a 4 cm box resting on it, and one 0.6 m away (nothing under it but the floor)
     top = 1.0 + 0.012 + 0.02 + 1e-3
     obj = torch.tensor([[0.17, 0.0, top, 0, 0, 0, 1.0], [0.6, 0.0, top, 0, 0, 0, 1.0]])
-    verts = np.asarray(trimesh.load(tmp_path / "objects" / "box" / "visual.ply", process=False).vertices)
-    succ, held = hold_success(sc, torch.zeros(2, sc.num_actions), obj, verts, cfg.eval, cfg.sim.policy_hz)
-    assert succ.tolist() == [True, False]
-    assert held.shape == (15, 2) and held[:, 0].all() and not held[:, 1].any()
+    cfg.eval.success_hold_seconds = 0.7   # 21 steps: the free box (1.03 m up) reaches the floor at ~0.46 s
+    res = hold_success(sc, torch.zeros(2, sc.num_actions), obj, cfg.eval, cfg.sim.policy_hz)
+    assert [r["success"] for r in res] == [True, False]
+    assert res[0]["held"].shape == (21,) and res[0]["held"].all() and not res[1]["held"].any()
+    assert res[0]["first_floor_step"] == -1 and res[0]["first_release_step"] == -1
+    assert 12 <= res[1]["first_floor_step"] <= 15 and res[1]["first_release_step"] == 0
+    assert not any(r["overflow"] for r in res)
     assert abs(sc.state()["table_pos"][0, 0].item() - cfg.eval.hold_table_xy_m[0]) < 1e-6   # no table in reach
+
+    # resting on the table (top at 0.75 m, in reach) vs on the floor: which contact the sensor reports
+    table = torch.tensor([[0.6, 0.0, 0.75, 0, 0, 0, 1.0]]).expand(2, 7)
+    rest = torch.tensor([[0.6, 0.0, 0.75 + 0.02, 0, 0, 0, 1.0], [0.6, 1.5, 0.02, 0, 0, 0, 1.0]])
+    sc.reset(joint_q=torch.zeros(2, sc.num_actions), object_pose=rest, table_pose=table)
+    for _ in range(5):
+        sc.step(torch.zeros(2, sc.num_actions))
+    s = sc.state()
+    on_table, on_floor = s["contact_object_table"].norm(dim=-1), s["contact_object_floor"].norm(dim=-1)
+    w = 0.1 * 9.81
+    assert on_table[0].item() == pytest.approx(w, rel=0.05) and on_floor[0].item() == 0.0
+    assert on_floor[1].item() == pytest.approx(w, rel=0.05) and on_table[1].item() == 0.0
 
 
 def test_close_hand_turns_each_bent_finger_joint_further_about_its_axis():
@@ -64,14 +83,42 @@ def test_close_hand_turns_each_bent_finger_joint_further_about_its_axis():
     assert np.allclose(out[0, 6:9], r[0, 6:9]) and np.allclose(out[1], 0.0)
 
 
-def test_grasp_frame_is_the_best_reference_unless_boundary_is_asked():
+def test_grasp_frame_is_the_phase_boundary_unless_reference_is_asked():
     from types import SimpleNamespace
 
     from fullbody_grasp.eval.ground_truth import grasp_frame
 
     clip = SimpleNamespace(ref_frames=np.array([10, 14, 18]), ref_best=2)
-    assert grasp_frame(clip, {"boundary": 9}) == 18
-    assert grasp_frame(clip, {"boundary": 9}, "boundary") == 9
-    assert grasp_frame(SimpleNamespace(ref_frames=np.zeros(0, int), ref_best=0), {"boundary": 9}) == 9
+    assert grasp_frame(clip, {"boundary": 9}) == 9                # default: the frame the phase ends with
+    assert grasp_frame(clip, {"boundary": 9}, "reference") == 18
+    assert grasp_frame(SimpleNamespace(ref_frames=np.zeros(0, int), ref_best=0), {"boundary": 9}, "reference") == 9
     with pytest.raises(ValueError, match="hold_grasp_frame"):
         grasp_frame(clip, {}, "last")
+
+
+def test_held_from_contacts_needs_the_hand_and_no_support():
+    from fullbody_grasp.eval import metrics as M
+
+    hand = np.array([True, True, False, True])
+    support = np.array([False, True, False, False])
+    assert M.held_from_contacts(hand, support).tolist() == [True, False, False, True]
+
+
+def test_eval_capacity_raises_nconmax_only():
+    from fullbody_grasp.eval.hold import eval_sim_cfg
+
+    cfg = load_config("smoke")
+    out = eval_sim_cfg(cfg)
+    assert out.sim.nconmax == cfg.eval.nconmax > cfg.sim.nconmax and cfg.sim.nconmax == 192
+    cfg.eval.nconmax = 0
+    assert eval_sim_cfg(cfg) is cfg
+
+
+def test_paper_protocol_is_the_default_and_the_squeeze_is_labelled():
+    from fullbody_grasp.eval.hold import protocol_text
+
+    cfg = load_config("smoke")
+    assert cfg.eval.hold_close_offset_rad == 0.0 and cfg.eval.hold_grasp_frame == "boundary"
+    assert "input pose" in protocol_text(cfg.eval, "x") and "NOT" not in protocol_text(cfg.eval, "x")
+    cfg.eval.hold_close_offset_rad = 0.4
+    assert "0.40 rad beyond the pose (NOT the paper's protocol)" in protocol_text(cfg.eval, "x")

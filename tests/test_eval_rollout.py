@@ -30,13 +30,15 @@ def test_upright_heading_keeps_only_the_yaw():
 class _FakeScene:
     def __init__(self, W):
         self.W, self.nan_count, self.t = W, 0, 0
+        self.overflow_t, self._accuracy_bits = torch.tensor([0, 1 << 3], dtype=torch.int32), 1   # world 1 overflowed
 
     def state(self):
         z = lambda *s: torch.full(s, float(self.t))  # noqa: E731
         s = {k: z(self.W, 3) for k in ("root_pos", "object_pos", "table_pos")}
         s.update({k: z(self.W, 4) for k in ("root_quat", "object_quat", "table_quat")})
         s.update(joint_q=z(self.W, 2), body_pos=z(self.W, 3, 3), body_quat=z(self.W, 3, 4),
-                 contact_hand_object=torch.zeros(self.W, 2, 3))
+                 contact_hand_object=torch.zeros(self.W, 2, 3), contact_object_table=torch.zeros(self.W, 3),
+                 contact_object_floor=torch.zeros(self.W, 3))
         return s
 
 
@@ -61,6 +63,21 @@ def test_rollout_records_states_and_cuts_terminated_worlds():
     assert rec["root_pos"].shape == (2, 6, 3) and rec["body_pos"].shape == (2, 6, 3, 3)
     assert rec["root_pos"][0, :, 0].tolist() == [0, 1, 2, 3, 4, 5]      # the start state first
     assert rec["n_frames"].tolist() == [6, 3]                             # world 1: frames 0-2, then reset
+    assert rec["contact_overflow"].tolist() == [False, True] and rec["support_contact"].shape == (2, 6)
+
+
+def test_sim_success_from_contacts():
+    """Held = hand contact and no table/floor contact, 15 consecutive steps (0.5 s at 30 Hz)."""
+    T = 20
+    hand = np.ones((2, T), bool)
+    support = np.zeros((2, T), bool)
+    support[0, :5] = True          # world 0: lifted off the table at step 5 -> 15 steps held
+    support[1, :6] = True          # world 1: one step less
+    rec = {"n_frames": np.array([T, T]), "hand_contact": hand, "support_contact": support}
+    from fullbody_grasp.config import load_config
+
+    ev = load_config("smoke").eval
+    assert R.sim_success(rec, 0, ev, 30.0)[0] and not R.sim_success(rec, 1, ev, 30.0)[0]
 
 
 def test_table_footprint_rotated():

@@ -96,3 +96,14 @@ def test_tables_compile_with_pdflatex(written):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout[-3000:]
     assert (out / "tables.pdf").stat().st_size > 1000
+
+
+def test_reference_rows_are_never_bold_nor_compared():
+    """Issue 23: bold marks the best among methods; a ground-truth row (a reference, whose GD
+    could even be 0 by construction) is never bold and does not take the bold from a method."""
+    from fullbody_grasp.report.latex import Column, Row, Section, render
+
+    cols = [Column("gd", "GD", 1, "lower")]
+    rows = [Row(["Ground-truth"], {"gd": 0.0}, ranked=False), Row(["GOAL"], {"gd": 6.8}), Row(["Ours"], {"gd": 2.1})]
+    tex = render(cols, ["Method"], [Section("A", [rows])], "c", "l", False)
+    assert r"Ground-truth & 0.0 \\" in tex and r"Ours & \textbf{2.1}" in tex and r"\textbf{0.0}" not in tex

@@ -65,8 +65,12 @@ class SyntheticDataConfig:
     max_objects_per_subject: int = scale("0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const("length of a generated sequence")
     workers: int = scale("processes generating sequences (files do not depend on it)")
-    grasp_check_attempts: int = const("candidates per planned sequence checked in the simulator before it is "
-                                      "dropped (0: no check)")
+    test_sequences_per_object: int = scale("sequences per (subject, object) pair of a test split (test object or "
+                                           "the last subject); 0 = sequences_per_object")
+    grasp_check_attempts: int = const("candidates per planned *training* sequence checked in the simulator before "
+                                      "it is dropped (0: no check); test sequences are never checked")
+    grasp_check_close_offset_rad: float = const("training-data plausibility check only: finger PD targets closed this "
+                                                "far beyond the pose (docs/decisions.md)")
     intents: list = const("GRAB motion intents drawn per sequence")
     betas_std: float = const("synthetic subject betas ~ N(0, std)")
     object_pitch_m: float = const("SDF grid pitch for the procedural object meshes")
@@ -388,9 +392,11 @@ class EvalConfig:
     geometry_backend: str = scale("inside tests/distances: 'warp' (BVH, fast) or 'numpy' (reference)")
     hold_table_xy_m: list = const("kinematic success test: the table moved this far away ('without a table')")
     hold_close_offset_rad: float = const("kinematic success test: finger PD targets closed this far beyond the pose "
-                                         "(docs/decisions.md)")
-    hold_grasp_frame: str = const("kinematic success test, approaching: 'reference' (the clip's best hand "
-                                  "reference) or 'boundary' (first contact)")
+                                         "(0 = the paper's protocol; > 0 is not, and the row says so)")
+    hold_grasp_frame: str = const("kinematic success test, approaching: 'boundary' (the grasp frame the phase "
+                                  "ends with, first contact) or 'reference' (the clip's best hand reference)")
+    nconmax: int = scale("contacts per world in the evaluation scenes (holds, replays, rollouts): sized for a "
+                         "humanoid lying on the floor (measured peak, docs/evaluation.md)")
 
 
 @dataclass

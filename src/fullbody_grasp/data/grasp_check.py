@@ -1,13 +1,19 @@
-"""Simulator check of generated grasps: a synthetic sequence is kept only if its grasp holds.
+"""Physical-plausibility check of generated *training* grasps: a synthetic training sequence is
+kept only if its grasp holds with a squeezing PD. Test sequences are never checked (the
+generator keeps them as generated, ``synthetic.generate_dataset``): the ground-truth rows must
+not measure a filter (issue 23).
 
-The check tests the grasp the way the ground-truth rows will see it: the candidate is put on
+The check is its own protocol, not the evaluation's: the fingers' PD targets are closed
+``cfg.data.synthetic.grasp_check_close_offset_rad`` (0.4 rad) beyond the pose, where the
+evaluation holds the pose itself (SPEC decision 10). It puts the candidate on the body as the
+training references will have it: the candidate is put on
 the neutral body exactly as ``preprocess`` will put it (pose kept, pelvis kept
 (``neutral_transl``), feet on the floor (``ground_offsets``), object moved by the thumb-joint
 offset at the best reference frame (``thumb_offset``, ``reference_frame``)), and its best
 reference frame (the approaching grasp) and the last frame of its test clip (manipulation,
 ``preprocess.clip_windows``) go through the one PD hold
-of every kinematic row (``eval.hold.kinematic_success``: the project's own PD, table removed,
-root free, finger targets closed ``cfg.eval.hold_close_offset_rad``), on the neutral humanoid
+of the kinematic rows (``eval.hold.kinematic_hold``: the project's own PD, table removed,
+root free, contact-sensor drop test) but with the squeeze above, on the neutral humanoid
 with wide-open joint limits (the final humanoid's limits contain the whole dataset's pose range,
 ``humanoid.limits``) and the object prepared as ``prepare_objects`` prepares it (same CoACD
 cache, so that stage reuses the hulls). A candidate is kept when both frames hold for
@@ -15,6 +21,7 @@ cache, so that stage reuses the hulls). A candidate is kept when both frames hol
 
     checker = GraspChecker(cfg, model_file, work_dir)
     ok = checker.check(rows)      # rows: ``synthetic._generate_one`` summaries
+    why = checker.check_reasons(rows)   # None (kept) or the rejection reason per row
 """
 from __future__ import annotations
 
@@ -118,23 +125,40 @@ class GraspChecker:
                         np.asarray(m["object_global_orient"][f], np.float64)))
         return out
 
-    def check(self, rows: list) -> list:
-        """Hold success per row (both of its frames held)."""
-        from ..eval.hold import kinematic_success
+    def check_reasons(self, rows: list) -> list:
+        """Per row None (both frames held) or the rejection reason of its first failing frame:
+        'no_right_hand_contact', '<frame>_dropped_to_floor' (the object touched the floor within
+        the hold) or '<frame>_slipped_out_of_hand' (lost hand contact without touching the floor
+        first), frame in reference_frame | last_frame."""
+        from ..eval.hold import kinematic_hold
 
         hdir = self.humanoid()
         items, owner = [], []
         odir = None
         for i, r in enumerate(rows):
             odir = self.object(r["object"], *r["object_mesh"])
-            for it in self.neutral_items(r):
+            for k, it in enumerate(self.neutral_items(r)):
                 items.append(it)
-                owner.append(i)
+                owner.append((i, ("reference_frame", "last_frame")[k]))
+        out: list = ["no_right_hand_contact"] * len(rows)
         if not items:
-            return [False] * len(rows)
-        ok = kinematic_success(self.cfg, hdir, odir, items, self.cfg.run.device)
-        out = [False] * len(rows)
+            return out
+        res = kinematic_hold(self.cfg, hdir, odir, items, self.cfg.run.device,
+                             close_offset_rad=self.cfg.data.synthetic.grasp_check_close_offset_rad)
         for i in range(len(rows)):
-            got = [s for s, o in zip(ok, owner) if o == i]
-            out[i] = bool(got) and all(got)
+            got = [(name, h) for h, (o, name) in zip(res, owner) if o == i]
+            if not got:
+                continue
+            bad = [(name, h) for name, h in got if not h["success"]]
+            if not bad:
+                out[i] = None
+                continue
+            name, h = bad[0]
+            floor_first = h["first_floor_step"] >= 0 and (h["first_release_step"] < 0
+                                                          or h["first_floor_step"] <= h["first_release_step"])
+            out[i] = f"{name}_{'dropped_to_floor' if floor_first else 'slipped_out_of_hand'}"
         return out
+
+    def check(self, rows: list) -> list:
+        """Hold success per row (both of its frames held)."""
+        return [why is None for why in self.check_reasons(rows)]

@@ -489,9 +489,18 @@ def contact_labels(buf, subj: Subject, fullpose, transl, obj_v, obj_f, obj_R, ob
     return cb, co
 
 
+def is_test_item(sc, subject: str, obj: str) -> bool:
+    """A planned sequence that lands in a test split: a test object (GOAL's split) or the last
+    subject (named s10: IMoS's test subject), ``data.splits``."""
+    return obj in sc.test_objects or subject == subject_names(sc.n_subjects)[-1]
+
+
 def synthetic_plan(sc, seed: int) -> list[tuple]:
-    """The (subject, object, intent, k) list the generator makes, seeded."""
+    """The (subject, object, intent, k) list the generator makes, seeded: ``sequences_per_object``
+    per (subject, object) pair, ``test_sequences_per_object`` (when > 0) for the pairs of a test
+    split (``is_test_item``), so the test splits hold enough clips to carry a number."""
     objs = list(sc.train_objects) + list(sc.test_objects)
+    n_test = int(getattr(sc, "test_sequences_per_object", 0) or 0)
     out = []
     for s in subject_names(sc.n_subjects):
         r = _rng(seed, "objects", s)
@@ -502,7 +511,7 @@ def synthetic_plan(sc, seed: int) -> list[tuple]:
             te = list(r.permutation(sc.test_objects))[: m // 2]
             chosen = sorted(tr + te)
         for o in chosen:
-            for k in range(sc.sequences_per_object):
+            for k in range(n_test if n_test and is_test_item(sc, s, o) else sc.sequences_per_object):
                 out.append((s, o, str(r.choice(sc.intents)), k))
     return out
 
@@ -552,12 +561,17 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     over processes (each sequence is seeded by its own keys, so the files do not depend on it).
     ``progress`` wraps the iterable (tqdm) if given.
 
-    With ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every candidate's
-    grasp is checked in the simulator (``grasp_check``; work files under ``work_dir``, CoACD hulls
-    cached in ``cache_dir``) before it
-    is kept; a failed candidate is deleted and redrawn (``attempt`` 1, 2, ...) up to that many
-    times, then dropped. Each row's ``grasp_check`` says how many candidates it took; ``report``
-    (a dict, if given) receives the totals and the acceptance rate (kept / candidates)."""
+    Test sequences (``is_test_item``) are kept as generated: no test clip is selected by any
+    simulator test (the ground-truth rows would otherwise measure the filter, issue 23). With
+    ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every *training*
+    candidate's grasp is checked for physical plausibility in the simulator (``grasp_check``: its
+    own protocol, finger targets closed ``sc.grasp_check_close_offset_rad``; work files under
+    ``work_dir``, CoACD hulls cached in ``cache_dir``) before it is kept; a failed candidate is
+    deleted and redrawn (``attempt`` 1, 2, ...) up to that many times, then dropped. Each row's
+    ``grasp_check`` says how many candidates it took; ``report`` (a dict, if given) receives the
+    generator's statistics: planned, candidates, kept (per split kind), the rejection reasons by
+    kind and the acceptance rate of the checked candidates."""
+    from collections import Counter
     from functools import partial
 
     plan = synthetic_plan(sc, seed)
@@ -565,10 +579,14 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     rows = _run(job, [(item, 0) for item in plan], sc.workers, progress)
     attempts = max(0, int(sc.grasp_check_attempts)) if check_cfg is not None else 0
     report = report if report is not None else {}
+    test = [is_test_item(sc, it[0], it[1]) for it in plan]
+    stats = {"planned": len(plan), "planned_test": int(sum(test)), "planned_train": int(len(plan) - sum(test)),
+             "test_selected_by_simulator": False}
     if not attempts:
         for r in rows:
             r["grasp_check"] = {"checked": False}
-        report.update({"checked": False, "planned": len(plan), "kept": len(rows)})
+        report.update({"checked": False, **stats, "candidates": len(plan), "kept": len(rows),
+                       "kept_test": int(sum(test)), "kept_train": int(len(plan) - sum(test)), "rejections": {}})
         return rows
     from pathlib import Path
 
@@ -576,36 +594,47 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
 
     checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
                            cache_dir=cache_dir)
-    final: list = [None] * len(plan)
-    pending = list(range(len(plan)))
-    tries = [0] * len(plan)
+    final: list = [rows[i] if test[i] else None for i in range(len(plan))]
+    pending = [i for i in range(len(plan)) if not test[i]]
+    tries = [0 if test[i] else 1 for i in range(len(plan))]
+    reasons: Counter = Counter()
     for attempt in range(attempts):
-        ok = checker.check([rows[i] for i in pending])
-        for i, good in zip(pending, ok):
+        if not pending:
+            break
+        verdicts = checker.check_reasons([rows[i] for i in pending])
+        for i, why in zip(pending, verdicts):
             tries[i] = attempt + 1
-            if good:
+            if why is None:
                 final[i] = rows[i]
             else:
+                reasons[why] += 1
                 Path(rows[i]["path"]).unlink()
-        pending = [i for i, good in zip(pending, ok) if not good]
-        log.info("grasp check, attempt %d: %d of %d candidates held", attempt + 1, sum(ok), len(ok))
+        pending = [i for i, why in zip(pending, verdicts) if why is not None]
+        log.info("training-data plausibility check, attempt %d: %d of %d candidates held", attempt + 1,
+                 len(verdicts) - sum(v is not None for v in verdicts), len(verdicts))
         if not pending or attempt + 1 == attempts:
             break
         redo = _run(job, [(plan[i], attempt + 1) for i in pending], sc.workers, progress, desc="redrawn sequences")
         for i, r in zip(pending, redo):
             rows[i] = r
     for i in pending:
-        log.warning("%s/%s: no grasp held in %d candidates; sequence dropped", plan[i][0], plan[i][1], attempts)
+        log.warning("%s/%s: no training grasp held in %d candidates; sequence dropped", plan[i][0], plan[i][1], attempts)
     out = []
     for i, r in enumerate(final):
         if r is not None:
-            r["grasp_check"] = {"checked": True, "candidates": tries[i]}
+            r["grasp_check"] = {"checked": not test[i], "candidates": tries[i] if not test[i] else 1}
             out.append(r)
-    report.update({"checked": True, "planned": len(plan), "kept": len(out), "candidates": int(sum(tries)),
-                   "acceptance_rate": len(out) / max(1, sum(tries)), "max_attempts": attempts,
+    checked = int(sum(t for i, t in enumerate(tries) if not test[i]))
+    kept_train = sum(1 for i, r in enumerate(final) if r is not None and not test[i])
+    report.update({"checked": True, **stats, "candidates": int(sum(test)) + checked, "candidates_checked": checked,
+                   "kept": len(out), "kept_test": int(sum(test)), "kept_train": kept_train,
+                   "rejections": dict(sorted(reasons.items())),
+                   "acceptance_rate": kept_train / max(1, checked), "max_attempts": attempts,
                    "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
-                   "protocol": "on the neutral body as preprocess presents it: best reference frame and the test "
-                               f"clip's last frame held with the PD for {check_cfg.eval.success_hold_seconds} s, "
-                               "table removed, root free, finger targets closed "
-                               f"{check_cfg.eval.hold_close_offset_rad} rad (eval.hold, data/grasp_check.py)"})
+                   "protocol": "training candidates only (test sequences are kept as generated): on the neutral "
+                               "body as preprocess presents it, the best reference frame and the clip's last frame "
+                               f"held with the PD for {check_cfg.eval.success_hold_seconds} s, table removed, root "
+                               f"free, finger targets closed {sc.grasp_check_close_offset_rad} rad "
+                               "(a plausibility filter for training data, not the evaluation's protocol; "
+                               "data/grasp_check.py)"})
     return out

@@ -155,6 +155,13 @@ def held_mask(object_low_z: np.ndarray, support_z: np.ndarray, tol_m: float,
     return held
 
 
+def held_from_contacts(hand_contact: np.ndarray, support_contact: np.ndarray) -> np.ndarray:
+    """Frames in which the object is held, from the simulator's contact sensor: a hand-object
+    contact force and no object-floor or object-table contact force (the object has not dropped
+    to the ground or the table). Arrays of equal shape, bool."""
+    return np.asarray(hand_contact, bool) & ~np.asarray(support_contact, bool)
+
+
 def grasp_success(held: np.ndarray, fps: float, hold_s: float) -> bool:
     """Grasp success (Sec. 5.2, supp.): the object is held, not dropped to the ground or the
     table, for at least ``hold_s`` (0.5 s) = ceil(hold_s x fps) consecutive frames. For our

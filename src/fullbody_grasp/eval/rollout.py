@@ -7,8 +7,8 @@ trajectory targets for as many policy steps as the clip has frames (30 Hz). Ever
 the simulator state; ``to_sequences`` turns the recorded states into SMPL-X parameters
 (``humanoid.mapping``), Gaussian-smooths them (``eval.smoothing``; the unsmoothed copy is scored
 too, Tab. 4) and builds the ``EvalSequence`` that ``score.score_sequence`` scores like every
-other row of Tab. 1. Measured in the simulator: success (the object held off the table/ground,
-touching the hand, for 0.5 s) and GD of the simulated humanoid's collision geometry (``gd_sim``).
+other row of Tab. 1. Measured in the simulator: success (the contact sensor reports the object
+touching the hand and touching neither the table nor the floor, for 0.5 s consecutive) and GD of the simulated humanoid's collision geometry (``gd_sim``).
 
 The environment is anything with two methods (``EvalEnv``): ``reset_eval(starts) -> obs`` puts
 the worlds in the start states, ``step_eval(actions) -> obs`` advances one policy step without
@@ -114,6 +114,9 @@ def _record(scene) -> dict:
     out = {k: s[k].detach().cpu().numpy().astype(np.float32).copy() for k in RECORD_KEYS}
     out["hand_contact"] = (s["contact_hand_object"].norm(dim=-1) > 0).any(dim=1).cpu().numpy()
     out["hand_object_force"] = s["contact_hand_object"].detach().cpu().numpy().astype(np.float32).copy()  # (W,H,3)
+    # the object on the table or on the floor (contact sensor; eval.metrics.held_from_contacts)
+    out["support_contact"] = ((s["contact_object_table"].norm(dim=-1) > 0)
+                              | (s["contact_object_floor"].norm(dim=-1) > 0)).cpu().numpy()
     return out
 
 
@@ -136,6 +139,8 @@ def rollout(env, policy: Callable, starts: list) -> dict:
     out = {k: np.stack([r[k] for r in recs], axis=1) for k in recs[0]}
     out["n_frames"] = n_frames
     out["nan_resets"] = np.int64(env.scene.nan_count)
+    sc = env.scene   # contact/constraint buffer overflow per world over the rollout (never silent)
+    out["contact_overflow"] = ((sc.overflow_t & ~sc._accuracy_bits) != 0).cpu().numpy()
     return out
 
 
@@ -168,14 +173,12 @@ def table_footprint(table_pos: np.ndarray, table_quat: np.ndarray, extents) -> d
             "top": float(table_pos[2])}
 
 
-def sim_success(rec: dict, w: int, object_vertices: np.ndarray, table_extents, ev, fps: float) -> tuple[bool, np.ndarray]:
-    """Success of world ``w``: the object held (off the surface beneath it by > tol, touching the
-    hand) for ``ev.success_hold_seconds`` consecutive policy steps; returns (success, held (T,))."""
+def sim_success(rec: dict, w: int, ev, fps: float) -> tuple[bool, np.ndarray]:
+    """Success of world ``w``: the object held for ``ev.success_hold_seconds`` consecutive policy
+    steps, held = the contact sensor reports hand-object contact and no object-table or
+    object-floor contact (``metrics.held_from_contacts``); returns (success, held (T,))."""
     n = int(rec["n_frames"][w])
-    low = object_lowest_z(object_vertices, rec["object_pos"][w, :n], rec["object_quat"][w, :n])
-    table = table_footprint(rec["table_pos"][w, 0], rec["table_quat"][w, 0], table_extents)
-    support = M.support_height(rec["object_pos"][w, :n, :2], table, ev.ground_z_m)
-    held = M.held_mask(low, support, ev.success_support_tol_m, rec["hand_contact"][w, :n])
+    held = M.held_from_contacts(rec["hand_contact"][w, :n], rec["support_contact"][w, :n])
     return bool(M.grasp_success(held, fps, ev.success_hold_seconds)), held
 
 
@@ -202,7 +205,7 @@ def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model,
             params = smooth_smplx_params(params, ev.smoothing_sigma_frames)
         if params_out is not None:
             params_out.append(params)
-        ok, _ = sim_success(rec, w, object_vertices_sim, table_extents, ev, fps)
+        ok, _ = sim_success(rec, w, ev, fps)
         low = None if geometry is None else sim_lowest_z(rec["body_pos"][w, :n], rec["body_quat"][w, :n], *geometry)
         c = st.clip
         tf = np.asarray(c.target_frames)   # all targets: those due after a cut-off end count as failed

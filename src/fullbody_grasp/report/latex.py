@@ -33,6 +33,8 @@ class Row:
     lead: list                      # leading cells (LaTeX), e.g. ["Ours"] or ablation check marks
     values: Optional[dict]          # metric -> number|None; None = metrics file not provided
     paper: Optional[dict] = None    # metric -> number|None as printed in the paper
+    ranked: bool = True             # False: a reference row (the ground truth), never bold and not compared:
+                                    # bold marks the best among methods
 
 
 @dataclass
@@ -72,6 +74,9 @@ def bold_eligible(values: Optional[dict]) -> bool:
 
 def _best(col: Column, group: list) -> Optional[float]:
     if col.better is None or len(group) < 2:
+        return None
+    group = [r for r in group if r.ranked]
+    if len(group) < 2:
         return None
     printed = [float(fmt(r.values[col.key], col.decimals)) for r in group
                if bold_eligible(r.values) and r.values.get(col.key) is not None]
@@ -125,7 +130,8 @@ def _row_cells(row: Row, columns: list, best: dict, with_paper: bool) -> list:
         else:
             b = best[c.key]
             v = row.values.get(c.key)
-            is_best = b is not None and v is not None and bold_eligible(row.values) and float(fmt(v, c.decimals)) == b
+            is_best = (b is not None and v is not None and row.ranked and bold_eligible(row.values)
+                       and float(fmt(v, c.decimals)) == b)
             ours = f"\\textbf{{{text}}}" if is_best else text
         cells.append(ours)
         if with_paper:

@@ -9,9 +9,10 @@
 | tab_related.txt / .tex | Tab. 2 | the paper's method comparison (a literature table: printed, not computed) |
 
 Each also exists as ``*_vs_paper.tex`` with the paper's printed numbers (``configs/paper_reported.yaml``)
-in columns labelled "paper" beside ours. Bold follows the paper: best of ours per block for
-Success/TTR (higher) and GD/FS/IV/ID (lower); CR is never bold (the paper bolds none: it does not
-rank grasps); Tab. 5 has no bold (the paper has none).
+in columns labelled "paper" beside ours. Bold follows the paper: best among the methods per block
+for Success/TTR (higher) and GD/FS/IV/ID (lower); ground-truth rows are references, never bold
+nor compared (``Row.ranked``); CR is never bold (the paper bolds none: it does not rank grasps);
+Tab. 5 has no bold (the paper has none).
 """
 from __future__ import annotations
 
@@ -155,9 +156,17 @@ def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str
         groups = sections.setdefault(sec, [])
         while len(groups) <= g:
             groups.append([])
-        groups[g].append(Row([label], values, pv))
+        groups[g].append(Row([label], values, pv, ranked=not name.startswith("Ground-truth")))
     note = (f"Ours: variant {escape(OURS)}. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
-            "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
+            "set. Ground-truth rows: every test clip of the split (Ours: the first eval.max\\_test\\_clips), "
+            "test clips never selected by a simulator test; GD, FS, IV, ID, CR on the clips as recorded (neutral "
+            "body, before the per-frame ground alignment). Success of kinematic rows (ground truth, GOAL, IMoS): "
+            "approaching: the grasp frame the phase ends with (first contact), manipulation: the last frame, "
+            "initialised in the simulator without a table, PD holding the input pose (fingers included, no extra "
+            "closure), root free; success = the contact sensor reports hand contact and no object-floor contact "
+            "for 0.5 s. Success of Ours: object touching the hand and neither table nor floor (contact sensor) "
+            "for 0.5 s consecutive in the rollout. Bold: best among methods per block; ground-truth rows are "
+            "references, never bold.")
     cap = _caption("Evaluation (Tab. 1).", ms, docs, "Tab. 1", with_paper, note)
     return render(EVAL_COLUMNS, ["Method"], [Section(t, gs) for t, gs in sections.items()], cap,
                   "tab:motion_synthesis" + ("_vs_paper" if with_paper else ""), with_paper, star=True)

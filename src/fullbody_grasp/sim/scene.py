@@ -24,7 +24,7 @@ Physics choices:
 * Actions are residuals (``pd.py``): the PD targets are set once per policy step and held over
   the substeps; MuJoCo's position actuators apply tau = kp (theta_hat - theta) - kd theta_dot.
 * Contact forces come from ``SensorContact`` on the last substep (the state the policy sees):
-  hand-body x {object, table} pairs, object-table, and the net force on every humanoid body.
+  hand-body x {object, table} pairs, object x {table, floor}, and the net force on every humanoid body.
 * NaN guard: after each policy step a world whose joint state is non-finite or faster than
   ``cfg.sim.max_joint_speed`` is put back to its last reset state (MuJoCo warm-start cleared for
   that world only) and counted; other worlds are untouched, so NaN never reaches the caller.
@@ -109,8 +109,14 @@ class Scene:
             self.sensor_h = SensorContact(m, sensing_bodies=glob(info.humanoid_bodies),
                                           counterpart_bodies=glob([info.table_body, info.object_body]),
                                           request_contact_attributes=False)
+            # object and table vs the floor (the global ground plane) and the table box: "dropped to the
+            # table or the ground" is read from these contacts (eval.hold, eval.rollout.sim_success)
+            shape_body = m.shape_body.numpy()
+            table_bodies = set(glob([info.table_body]))
+            self._floor_shape = int(np.flatnonzero(shape_body == -1)[0])
+            table_shapes = [int(s) for s in np.flatnonzero(np.isin(shape_body, list(table_bodies)))]
             self.sensor_o = SensorContact(m, sensing_bodies=glob([info.object_body, info.table_body]),
-                                          counterpart_bodies=glob([info.table_body]),
+                                          counterpart_shapes=[self._floor_shape] + table_shapes,
                                           request_contact_attributes=False)
             kinds = set(self.sensor_h.solver_observable_kinds) | {self.solver.ObservableKind.OVERFLOW}
             self.obs_last = self.solver.observables(kinds, contacts=self.contacts)
@@ -169,6 +175,9 @@ class Scene:
         self.f_h_pair = t(self.sensor_h.force_matrix).view(W, len(info.humanoid_bodies), -1, 3)
         self.f_o_total = t(self.sensor_o.total_force).view(W, 2, 3)
         self.f_o_pair = t(self.sensor_o.force_matrix).view(W, 2, -1, 3)
+        ocols = self.sensor_o.counterpart_indices[0]     # world 0's object row: [floor, table box]
+        self.col_o_floor = ocols.index(self._floor_shape)
+        self.col_o_table = 1 - self.col_o_floor
         self.overflow_t = t(self.overflow_acc)
 
         # defaults and the per-world snapshot the NaN guard restores
@@ -492,7 +501,8 @@ class Scene:
         (W,B,3); object_pos/quat/lin_vel/ang_vel; table_pos/table_quat (top centre);
         contact_body (W,B,3) net contact force on every humanoid body; contact_hand_object,
         contact_hand_table (W,H,3) per right-hand body; contact_object_table (W,3) force on the
-        object from the table; contact_object, contact_table (W,3) net; reset_by_guard (W,).
+        object from the table, contact_object_floor (W,3) from the floor; contact_object,
+        contact_table (W,3) net; reset_by_guard (W,).
         """
         bq, bqd = self.body_q, self.body_qd
         hb, ob = self.hum_b, self.info.object_body
@@ -512,7 +522,8 @@ class Scene:
             "contact_body": self.f_h_total,
             "contact_hand_object": self.f_h_pair[:, self.hand_rows, self.col_object],
             "contact_hand_table": self.f_h_pair[:, self.hand_rows, self.col_table],
-            "contact_object_table": self.f_o_pair[:, 0, 0],
+            "contact_object_table": self.f_o_pair[:, 0, self.col_o_table],
+            "contact_object_floor": self.f_o_pair[:, 0, self.col_o_floor],
             "contact_object": self.f_o_total[:, 0], "contact_table": self.f_o_total[:, 1],
             "reset_by_guard": self.last_reset_by_guard.clone(),
         }
