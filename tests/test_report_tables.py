@@ -36,7 +36,7 @@ def test_every_table_written(written):
 
 
 @pytest.mark.parametrize("name", [f"{t}{s}.tex" for t in T.TABLES for s in ("", "_vs_paper")]
-                         + ["tab_related.txt", "tab_related.tex", "tables.tex"])
+                         + ["tab_related.txt", "tab_related.tex", "tab_gt_diagnostics.tex", "tables.tex"])
 def test_golden(written, name):
     out, _ = written
     got = (out / name).read_text()
@@ -107,3 +107,19 @@ def test_reference_rows_are_never_bold_nor_compared():
     rows = [Row(["Ground-truth"], {"gd": 0.0}, ranked=False), Row(["GOAL"], {"gd": 6.8}), Row(["Ours"], {"gd": 2.1})]
     tex = render(cols, ["Method"], [Section("A", [rows])], "c", "l", False)
     assert r"Ground-truth & 0.0 \\" in tex and r"Ours & \textbf{2.1}" in tex and r"\textbf{0.0}" not in tex
+
+
+def test_gt_diagnostics_table_reads_holds_and_replay():
+    from fullbody_grasp.report import tables as T
+
+    ms = T.MetricsSet("smoke", FIXTURE)
+    ms.ground_truth = {"goal_test": {"provided": True, "n_clips": 12, "data_source": "synthetic",
+                                     "hold": {"approaching": {"n_holds": 12, "n_success": 3, "n_touched_floor_or_table": 2,
+                                                              "n_lost_hand_contact": 9},
+                                              "manipulation": {"n_holds": 12, "n_success": 1,
+                                                               "n_touched_floor_or_table": 1, "n_lost_hand_contact": 11}},
+                                     "replayed": {"object_lift_m": 0.0004, "clip_object_lift_m": 0.15,
+                                                  "object_wrist_error_m": 0.12, "final_object_wrist_error_m": 0.2}}}
+    tex = T.tab_gt_diagnostics(ms)
+    assert r"goal\_test & 12 & 3 & 20 & 3/12 & 1/12 & 0.4 & 150.0 & 120.0 & 200.0 \\" in tex
+    assert r"s10\_test & \multicolumn{9}{c}{not computed}" in tex
