@@ -36,6 +36,7 @@ def parse(argv=None):
 
 
 def main(argv=None) -> None:
+    import dataclasses
     import json
 
     import torch
@@ -85,6 +86,13 @@ def main(argv=None) -> None:
             scored[k][ph]["hold_first_floor_step"] = r["first_floor_step"]
             scored[k][ph]["hold_first_release_step"] = r["first_release_step"]
         extra["hold"] = {ph: hold_summary([r for (_, p, _, _), r in zip(items, res) if p == ph]) for ph in PHASES}
+        off = cfg.eval.hold_diagnostic_close_offset_rad
+        if off:   # diagnostic, labelled: the same holds with the finger targets closed further (not the paper's)
+            sq = kinematic_hold(cfg, root / "humanoid", root / "objects", [it for *_, it in items], cfg.run.device,
+                                close_offset_rad=off)
+            extra["hold_squeezed"] = {"close_offset_rad": off, "protocol": protocol_text(
+                dataclasses.replace(cfg.eval, hold_close_offset_rad=off), frames),
+                **{ph: hold_summary([r for (_, p, _, _), r in zip(items, sq) if p == ph]) for ph in PHASES}}
         table = json.loads((root / "objects" / "table.json").read_text())
         rep = replay_clips(cfg, root / "humanoid", root / "objects", [at_policy_rate(c, cfg.sim.policy_hz) for c in clips],
                            table["top_center_local"], cfg.run.device)

@@ -121,5 +121,8 @@ def test_gt_diagnostics_table_reads_holds_and_replay():
                                      "replayed": {"object_lift_m": 0.0004, "clip_object_lift_m": 0.15,
                                                   "object_wrist_error_m": 0.12, "final_object_wrist_error_m": 0.2}}}
     tex = T.tab_gt_diagnostics(ms)
-    assert r"goal\_test & 12 & 3 & 20 & 3/12 & 1/12 & 0.4 & 150.0 & 120.0 & 200.0 \\" in tex
-    assert r"s10\_test & \multicolumn{9}{c}{not computed}" in tex
+    assert r"goal\_test & 12 & 3 & 20 & 3/12 & 1/12 & -- & -- & 0.4 & 150.0 & 120.0 & 200.0 \\" in tex
+    assert r"s10\_test & \multicolumn{11}{c}{not computed}" in tex
+    ms.ground_truth["goal_test"]["hold_squeezed"] = {"approaching": {"n_holds": 12, "n_success": 8},
+                                                     "manipulation": {"n_holds": 12, "n_success": 6}}
+    assert r"& 3/12 & 1/12 & 8/12 & 6/12 & 0.4" in T.tab_gt_diagnostics(ms)

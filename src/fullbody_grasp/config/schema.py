@@ -395,6 +395,8 @@ class EvalConfig:
                                          "(0 = the paper's protocol; > 0 is not, and the row says so)")
     hold_grasp_frame: str = const("kinematic success test, approaching: 'boundary' (the grasp frame the phase "
                                   "ends with, first contact) or 'reference' (the clip's best hand reference)")
+    hold_diagnostic_close_offset_rad: float = const("ground-truth diagnostic only (never a Tab. 1 row): the holds "
+                                                    "repeated with finger targets closed this far (0 = skip)")
     nconmax: int = scale("contacts per world in the evaluation scenes (holds, replays, rollouts): sized for a "
                          "humanoid lying on the floor (measured peak, docs/evaluation.md)")
 
