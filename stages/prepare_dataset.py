@@ -64,8 +64,10 @@ def main(argv=None) -> None:
                                     work_dir=results_dir(cfg) / ".cache" / "grasp_check", report=check,
                                     cache_dir=results_dir(cfg) / ".cache" / "coacd")
             if check.get("checked"):
-                log.info("grasp check: %d of %d candidates held (acceptance %.2f); %d of %d planned sequences kept",
-                         check["kept"], check["candidates"], check["acceptance_rate"], check["kept"], check["planned"])
+                log.info("training-data plausibility check: %d of %d training candidates held (acceptance %.2f; "
+                         "rejections %s); %d of %d planned sequences kept, %d test sequences kept as generated "
+                         "(never checked)", check["kept_train"], check["candidates_checked"], check["acceptance_rate"],
+                         check["rejections"] or "none", check["kept"], check["planned"], check["kept_test"])
             entries = []
             for r in rows:       # re-read every file: what we index is what the GRAB reader sees
                 seq = read_sequence(r["path"], tmp)
