@@ -24,7 +24,7 @@ data:
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
     workers: 1                    # scale; processes generating sequences (output independent of it)
-    test_sequences_per_object: 0  # scale; sequences per (subject, object) pair of a test split (test object or the last subject); 0 = sequences_per_object (issue 23: enough test clips to carry a number)
+    test_subject_sequences_per_object: 0  # scale; sequences per object of the last subject (s10: the s10 test split, and with a test object the GOAL test split); 0 = sequences_per_object (issue 23: enough test clips to carry a number, at one subject's cost)
     grasp_check_attempts: 5       # TRAINING candidates only: the grasp, as preprocessing will put it on the neutral body, held in the simulator with the squeeze below before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check). Test sequences are kept as generated (issue 23)
     grasp_check_close_offset_rad: 0.4   # training-data plausibility check only: finger PD targets closed 0.4 rad beyond the pose (0.15 held 1 of 6 synthetic frames, 0.4 held 4; chosen). The evaluation holds the pose itself (eval.hold_close_offset_rad: 0)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents

@@ -47,7 +47,7 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
     sc.workers = 1
     plan = synthetic.synthetic_plan(sc, 0)
     n_test = sum(synthetic.is_test_item(sc, it[0], it[1]) for it in plan)
-    assert n_test == 20 - 4 and len(plan) == 20      # smoke: 12 goal_test + 8 s10_test sequences, 4 training
+    assert n_test == 12 and len(plan) == 16      # smoke: 8 s10 sequences (4 with a test object), 4 more goal_test, 4 training
 
     def fake_one(model_file, sc_, seed, th, fps, out_root, item, attempt=0):
         p = tmp_path / f"{item[0]}_{item[1]}_{item[3]}_{attempt}.npz"
@@ -72,8 +72,8 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
     rep: dict = {}
     rows = synthetic.generate_dataset("m", sc, 0, 0.75, 120.0, tmp_path, check_cfg=CFG, report=rep)
     assert all(not synthetic.is_test_item(sc, r["subject"], r["object"]) for r in checked)
-    assert len(rows) == 20 and rep["kept"] == 20 and rep["kept_test"] == 16 and rep["kept_train"] == 4
-    assert rep["candidates_checked"] == 4 + 2 and rep["candidates"] == 16 + 6
+    assert len(rows) == 16 and rep["kept"] == 16 and rep["kept_test"] == 12 and rep["kept_train"] == 4
+    assert rep["candidates_checked"] == 4 + 2 and rep["candidates"] == 12 + 6
     assert rep["rejections"] == {"last_frame_slipped_out_of_hand": 1, "reference_frame_dropped_to_floor": 1}
     assert rep["test_selected_by_simulator"] is False and rep["acceptance_rate"] == pytest.approx(4 / 6)
     assert sum(1 for r in rows if r["grasp_check"]["checked"]) == 4

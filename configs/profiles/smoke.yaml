@@ -1,7 +1,7 @@
 # smoke: any CPU, CI. Synthetic data, a few worlds, a few iterations per stage.
 run: {device: cpu}
 data:
-  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, test_sequences_per_object: 2}   # test splits: 12 goal_test, 8 s10_test clips (issue 23: >= 8)
+  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, test_subject_sequences_per_object: 2}   # test splits: 8 goal_test, 8 s10_test clips (issue 23: >= 8)
 preprocess: {refine_iterations: 20, refine_surface_points: 1000}
 hand_prior: &prior {num_envs: 8, max_iterations: 4, ppo: {num_mini_batches: 2, save_interval: 2}}
 body_prior: *prior

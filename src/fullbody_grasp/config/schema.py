@@ -65,8 +65,8 @@ class SyntheticDataConfig:
     max_objects_per_subject: int = scale("0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const("length of a generated sequence")
     workers: int = scale("processes generating sequences (files do not depend on it)")
-    test_sequences_per_object: int = scale("sequences per (subject, object) pair of a test split (test object or "
-                                           "the last subject); 0 = sequences_per_object")
+    test_subject_sequences_per_object: int = scale("sequences per object of the last subject (s10, the IMoS test "
+                                                   "subject: both test splits); 0 = sequences_per_object")
     grasp_check_attempts: int = const("candidates per planned *training* sequence checked in the simulator before "
                                       "it is dropped (0: no check); test sequences are never checked")
     grasp_check_close_offset_rad: float = const("training-data plausibility check only: finger PD targets closed this "

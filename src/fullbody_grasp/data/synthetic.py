@@ -497,10 +497,13 @@ def is_test_item(sc, subject: str, obj: str) -> bool:
 
 def synthetic_plan(sc, seed: int) -> list[tuple]:
     """The (subject, object, intent, k) list the generator makes, seeded: ``sequences_per_object``
-    per (subject, object) pair, ``test_sequences_per_object`` (when > 0) for the pairs of a test
-    split (``is_test_item``), so the test splits hold enough clips to carry a number."""
+    per (subject, object) pair, ``test_subject_sequences_per_object`` (when > 0) for every object
+    of the last subject (s10, IMoS's test subject): its sequences fill the s10 test split, those
+    with a test object the GOAL test split too, so both test splits hold enough clips to carry a
+    number at the cost of one subject's extra sequences."""
     objs = list(sc.train_objects) + list(sc.test_objects)
-    n_test = int(getattr(sc, "test_sequences_per_object", 0) or 0)
+    n_test = int(getattr(sc, "test_subject_sequences_per_object", 0) or 0)
+    last = subject_names(sc.n_subjects)[-1]
     out = []
     for s in subject_names(sc.n_subjects):
         r = _rng(seed, "objects", s)
@@ -511,7 +514,7 @@ def synthetic_plan(sc, seed: int) -> list[tuple]:
             te = list(r.permutation(sc.test_objects))[: m // 2]
             chosen = sorted(tr + te)
         for o in chosen:
-            for k in range(n_test if n_test and is_test_item(sc, s, o) else sc.sequences_per_object):
+            for k in range(n_test if n_test and s == last else sc.sequences_per_object):
                 out.append((s, o, str(r.choice(sc.intents)), k))
     return out
 
