@@ -77,13 +77,22 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     cols = T.EVAL_COLUMNS
     spec = T.evaluation_rows(ms, paper)
     blocks: dict = {}
-    for sec, g, _name, doc, values, _pv in spec:
-        blocks.setdefault((sec, g), []).append(values if _provided(doc) else None)
+    ref = lambda name: name.startswith("Ground-truth")   # noqa: E731  reference rows: never bold nor compared
+    for sec, g, name, doc, values, _pv in spec:
+        if not ref(name):
+            blocks.setdefault((sec, g), []).append(values if _provided(doc) else None)
     best = {k: _block_best(cols, b) for k, b in blocks.items()}
-    rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc), best[(sec, g)])
+    rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc),
+                                                                {} if ref(name) else best[(sec, g)])
             for sec, g, name, doc, values, pv in spec]
-    note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
-            "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
+    note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Ground-truth rows (references, never "
+            "bold): every test clip, none selected by a simulator test; GD/FS/IV/ID/CR on the clips as recorded "
+            "(before the per-frame ground alignment). Success of kinematic rows (ground truth, baselines): the grasp "
+            "frame the approaching phase ends with / the last frame, initialised in the simulator without a table, "
+            "PD holding the input pose (fingers included), object not dropped (contact sensor: hand contact, no "
+            "floor contact) for 0.5 s. Success of ours: object touching the hand and neither table nor floor for "
+            "0.5 s (contact sensor). Diagnostics of the ground truth (how the holds ended, the clip replayed in the "
+            "simulator): paper_tables/<p>/tab_gt_diagnostics.tex.")
     return (_caption("Tab. 1, evaluation.", ms, [d for _s, _g, _n, d, _v, _p in spec], "Tab. 1", note)
             + _table(_header(["Method"], cols), rows))
 
