@@ -368,6 +368,7 @@ eval:                      # supp. Metric details
   hold_close_offset_rad: 0.0    # SPEC d.10: "the PD-controller only maintains the input pose", fingers included; > 0 closes the finger targets that far beyond the pose (not the paper's protocol: a row measured so is labelled)
   hold_grasp_frame: boundary    # SPEC d.10: approaching success holds the grasp frame the phase ends with (first hand-object contact, eval.phases); 'reference' = the clip's best hand reference frame
   hold_diagnostic_close_offset_rad: 0.4   # diagnostic only (metrics.json 'hold_squeezed', tab_gt_diagnostics; never a Tab. 1 row): the GT holds repeated with the finger targets closed 0.4 rad beyond the pose (the issue-18 squeeze), to show what it changes
+  replay_max_clips: 0           # scale; "ground truth, replayed" diagnostic on the first N clips of each test split (0 = all; a replay is the clip's whole length in the simulator: ~65 s per object on 2 CPU cores)
   nconmax: 640                  # scale; contacts per world in evaluation scenes: a humanoid lying on the floor: 175 contacts per world measured (scripts/contact_peak.py), 478 in 2 worlds logged before (issue 23); 640 = 2.7x headroom over the latter; pooled over worlds by MuJoCo Warp (docs/evaluation.md "Contact capacity")
 
 report:                    # reports/<p>/report.md (presentation only: no effect on any number)

@@ -94,7 +94,9 @@ def main(argv=None) -> None:
                 dataclasses.replace(cfg.eval, hold_close_offset_rad=off), frames),
                 **{ph: hold_summary([r for (_, p, _, _), r in zip(items, sq) if p == ph]) for ph in PHASES}}
         table = json.loads((root / "objects" / "table.json").read_text())
-        rep = replay_clips(cfg, root / "humanoid", root / "objects", [at_policy_rate(c, cfg.sim.policy_hz) for c in clips],
+        n_rep = cfg.eval.replay_max_clips or len(clips)
+        rep = replay_clips(cfg, root / "humanoid", root / "objects",
+                           [at_policy_rate(c, cfg.sim.policy_hz) for c in clips[:n_rep]],
                            table["top_center_local"], cfg.run.device)
         extra["replayed"] = {**replay_summary(rep), "per_clip": rep}
     phases = {p: aggregate(scored, p) for p in PHASES}

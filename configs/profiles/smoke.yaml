@@ -7,6 +7,6 @@ hand_prior: &prior {num_envs: 8, max_iterations: 4, ppo: {num_mini_batches: 2, s
 body_prior: *prior
 fullbody_prior: *prior
 hoi: {num_envs: 8, max_iterations: 4, ppo: {save_interval: 2}}
-eval: {max_test_clips: 2}
+eval: {max_test_clips: 2, replay_max_clips: 2}   # policy rollouts and GT replays: the first 2 test clips; GT rows: all
 objects: {target_faces: 600, coacd_threshold: 0.3, coacd_max_convex_hull: 4, coacd_preprocess_resolution: 20, coacd_resolution: 500, coacd_mcts_iterations: 20}
 prior_eval: {num_envs: 8, body_seconds: 5.0, style_steps: 20}

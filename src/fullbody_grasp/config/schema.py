@@ -397,6 +397,8 @@ class EvalConfig:
                                   "ends with, first contact) or 'reference' (the clip's best hand reference)")
     hold_diagnostic_close_offset_rad: float = const("ground-truth diagnostic only (never a Tab. 1 row): the holds "
                                                     "repeated with finger targets closed this far (0 = skip)")
+    replay_max_clips: int = scale("ground truth, replayed (a diagnostic): the first N clips of each test split "
+                                  "(0 = all)")
     nconmax: int = scale("contacts per world in the evaluation scenes (holds, replays, rollouts): sized for a "
                          "humanoid lying on the floor (measured peak, docs/evaluation.md)")
 

@@ -217,7 +217,7 @@ def replay_summary(rows: list) -> dict:
     """Means over the replayed clips (metres), for metrics.json and the report."""
     rows = [r for r in rows if r is not None]
     m = lambda k: float(np.mean([r[k] for r in rows])) if rows else None  # noqa: E731
-    return {"n_clips": len(rows), "object_lift_m": m("object_lift_m"), "clip_object_lift_m": m("clip_object_lift_m"),
+    return {"n_clips": len(rows), "clips": [r["clip"] for r in rows], "object_lift_m": m("object_lift_m"), "clip_object_lift_m": m("clip_object_lift_m"),
             "object_wrist_error_m": m("object_wrist_error_m"),
             "final_object_wrist_error_m": m("final_object_wrist_error_m"),
             "contact_overflow_worlds": sum(r["contact_overflow"] for r in rows),

@@ -287,7 +287,7 @@ def tab_gt_diagnostics(ms: MetricsSet) -> str:
                    "* Squeezed: the same holds with the finger PD targets closed eval.hold\\_diagnostic\\_close\\_offset\\_rad "
                    "beyond the pose: NOT the paper's protocol, shown only to measure what a squeeze changes. "
                    "Replayed: the whole clip followed in the simulator (root kinematic along the clip, PD targets = the "
-                   "clip's joint angles, object free on the table); lift = highest object origin above its start, "
+                   "clip's joint angles, object free on the table; the first eval.replay\\_max\\_clips clips of the split); lift = highest object origin above its start, "
                    "simulated vs in the clip; object-to-wrist error = $|(o-w)_{sim} - (o-w)_{clip}|$, mean from first "
                    "contact on and at the last frame.")
     lines += [r"\bottomrule", r"\end{tabular}", f"\\caption{{{cap}}}", r"\label{tab:gt_diagnostics}", r"\end{table}", ""]
