@@ -298,9 +298,10 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     obs_normalization: true  # ASE normalize_input
     init_std: 0.1            # constant std (Sec. 4.3 "constant variance"; value chosen)
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
-  reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
+  tpose_start_share: 0.25  # share of HOI resets that start as evaluation does (T-pose at the test root, clip frame 0; supp. Metric details; share chosen, docs/decisions.md)
+  reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.), one shift of the reference relative to the object
   target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
-  object_pos_noise_m: 0.05 # scale; not given: chosen
+  object_pos_noise_m: 0.05 # scale; rigid scene jitter (object, table, targets) in the horizontal plane; not given: chosen
   object_yaw_noise_rad: 0.5  # scale; not given: chosen
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)

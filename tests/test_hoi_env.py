@@ -27,7 +27,8 @@ BOX = 0.1   # m, box edge
 
 def _cfg(**hoi):
     cfg = load_config("smoke")
-    h = dict(reference_noise_m=0.0, target_noise_m=0.0, object_pos_noise_m=0.0, object_yaw_noise_rad=0.0)
+    h = dict(reference_noise_m=0.0, target_noise_m=0.0, object_pos_noise_m=0.0, object_yaw_noise_rad=0.0,
+             tpose_start_share=0.0)
     h.update(hoi)
     cfg.hoi = cfg_replace(cfg.hoi, **h)
     return cfg
@@ -86,7 +87,9 @@ def _refs(scene, mjcf, hand_names, n_clips=1, frames=40, first_contact=30, gap=-
         n_targets=torch.full((n_clips,), K, dtype=torch.long),
         ref_x=rep(x_obj[None], 1, J, 3), ref_q=rep(q_obj[None], 1, J, 4), ref_c=rep(c[None], 1, J),
         ref_object_pose=rep(o_pose[None], 1, 7), n_refs=torch.ones(n_clips, dtype=torch.long),
-        table_pose=rep(table, 7))
+        table_pose=rep(table, 7),
+        # the stick figure's T-pose start: hinges 0 at its rest root (it stands there), object at the reference
+        start_root_pose=rep(torch.tensor([0.0, 0.0, 0.98, 0.0, 0.0, 0.0, 1.0]), 7), start_object_pose=rep(o_pose, 7))
 
 
 @pytest.fixture(scope="module")
@@ -190,11 +193,12 @@ def test_reset_reproduces_the_reference_frame_and_object(env):
 
 
 def test_noise_keeps_targets_table_and_hand_reference_consistent_with_the_object(assets):
-    """The start jitter (paper's +-30 mm reference noise, +-5 cm / +-0.5 rad object noise) moves the
-    object, the table, the world-frame trajectory targets and the hand reference together: in the
-    object's frame they are the noise-free clip's, up to the +-2 mm per-target noise; the hand
-    reference stays the reference (object frame). Checked in the simulator's state after reset."""
-    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
+    """The rigid start jitter (+-5 cm horizontal / +-0.5 rad yaw) moves the object, the table and
+    the world-frame trajectory targets together: in the object's frame they are the noise-free
+    clip's, up to the +-2 mm per-target noise. On top, the paper's +-30 mm hand-pose reference
+    noise shifts the reference *relative to the object* (one shift per world, every joint alike),
+    and the policy's observation (g_x) and the position reward see that noisy reference."""
+    from fullbody_grasp.tasks.rotations import heading_quat, quat_conj, quat_mul, quat_rotate, quat_rotate_inverse
 
     e = _make(assets, _cfg(object_pos_noise_m=0.05, object_yaw_noise_rad=0.5, reference_noise_m=0.03,
                            target_noise_m=0.002), n=8)
@@ -203,10 +207,10 @@ def test_noise_keeps_targets_table_and_hand_reference_consistent_with_the_object
     p0, q0 = R.ref_object_pose[0, 0, :3], R.ref_object_pose[0, 0, 3:]
     po, qo = s["object_pos"], s["object_quat"]
     assert torch.allclose(po, cmd.object_pose[:, :3], atol=1e-5)
-    # the jitter is real: translations and turns of the object
+    # the jitter is real: translations and turns of the object, horizontal only
     d = po - p0
-    assert d[:, :2].norm(dim=-1).max() > 0.01 and d[:, :2].abs().max() <= 0.05 + 0.03 + 1e-6
-    assert d[:, 2].abs().max() <= 0.03 + 1e-6
+    assert d[:, :2].norm(dim=-1).max() > 0.01 and d[:, :2].abs().max() <= 0.05 + 1e-6
+    assert d[:, 2].abs().max() <= 1e-4
     rel_q = quat_mul(quat_conj(q0).expand(8, 4), qo)
     yaw = 2 * torch.atan2(rel_q[:, 2], rel_q[:, 3])
     assert yaw.abs().max() > 0.05 and yaw.abs().max() <= 0.5 + 1e-4
@@ -231,13 +235,64 @@ def test_noise_keeps_targets_table_and_hand_reference_consistent_with_the_object
     tq = quat_mul(quat_conj(qo), s["table_quat"])
     tq0 = quat_mul(quat_conj(q0), R.table_pose[0, 3:])
     assert torch.allclose(tq.abs(), tq0.abs().expand(W, 4), atol=1e-4)
-    # the hand reference is the reference, in the object frame
-    assert torch.equal(cmd.x_bar, one(R.ref_x[0, 0])) and torch.equal(cmd.q_bar, one(R.ref_q[0, 0]))
+    # the hand reference: shifted relative to the object by one +-30 mm offset per world
+    shift = cmd.x_bar - one(R.ref_x[0, 0])
+    assert torch.allclose(shift, shift[:, :1].expand_as(shift), atol=1e-6)     # a rigid shift of the hand
+    assert torch.allclose(shift[:, 0], cmd.hand_noise, atol=1e-6)
+    assert shift.abs().max() <= 0.03 + 1e-6 and shift[:, 0].norm(dim=-1).min() > 1e-3
+    assert torch.equal(cmd.q_bar, one(R.ref_q[0, 0]))
+    # the observation's g_x is the noisy reference minus the hand (root heading frame) ...
+    obs = e.obs_policy
+    J = e.J
+    ho = 15 + 3 * J + 6 * J + 2 * J + 6 + 3 * (J + 2) + 2
+    g_x = obs[:, obs.shape[1] - ho + 15: obs.shape[1] - ho + 15 + 3 * J].reshape(W, J, 3)
+    hq = heading_quat(s["body_quat"][:, e.bspec.root]).unsqueeze(1).expand(-1, J, 4)
+    oqJ = qo.unsqueeze(1).expand(-1, J, 4)
+    hand = s["body_pos"][:, e.hand_rows]
+    want = quat_rotate_inverse(hq, quat_rotate(oqJ, cmd.x_bar) + po.unsqueeze(1) - hand)
+    clean = quat_rotate_inverse(hq, quat_rotate(oqJ, one(R.ref_x[0, 0])) + po.unsqueeze(1) - hand)
+    assert torch.allclose(g_x, want, atol=1e-5) and not torch.allclose(g_x, clean, atol=1e-3)
+    # ... and r_x rewards that same noisy reference (maximal where the hand sits on it)
+    assert torch.allclose(e.reward_terms(s)["r_x"], H_r_x(e, in_obj(hand, po, qo), cmd.x_bar), atol=1e-6)
     # noise=False: the clip's own poses
     e.reset(noise=False)
     s = e.scene.state()
     assert torch.allclose(s["object_pos"], one(p0), atol=1e-5)
     assert torch.allclose(e.cmd.wrist_traj, one(R.wrist_target[0]), atol=1e-6)
+    assert torch.equal(e.cmd.x_bar, one(R.ref_x[0, 0]))
+
+
+def H_r_x(e, x, x_bar):
+    """r_x from the config's constants over the hand joints (the stick refs have no fingertips)."""
+    from fullbody_grasp.tasks import hoi as H
+
+    r = e.rw
+    return H.r_x(x_bar, x, r.beta_x, r.r_x_w_all, r.r_x_alpha_all, r.r_x_alpha_wrist, r.kernel_as_printed)
+
+
+def test_hand_reference_noise_is_uniform_30mm_per_axis_relative_to_the_object(env):
+    """The hand-pose reference noise drawn by the commands (8000 resets, no simulator): per axis
+    uniform on [-30, 30] mm (range, mean, standard deviation 30/sqrt(3) mm, a KS test), independent
+    of the scene jitter, the same shift for every joint of a world."""
+    from scipy import stats
+
+    from fullbody_grasp.tasks.envs.hoi_commands import HOICommands
+
+    cfg = _cfg(reference_noise_m=0.03, object_pos_noise_m=0.05, object_yaw_noise_rad=0.5)
+    n = 8000
+    gen = torch.Generator().manual_seed(3)
+    cmd = HOICommands(env.refs, cfg.hoi, torch.zeros(n, dtype=torch.long), env.scene.info.table_half_extents, gen, "cpu")
+    cmd.resample(torch.ones(n, dtype=torch.bool))
+    du = (cmd.x_bar - env.refs.ref_x[0, 0]).double()
+    assert torch.allclose(du, du[:, :1].expand_as(du), atol=1e-6)
+    u = du[:, 0].numpy()
+    assert np.abs(u).max() <= 0.03 + 1e-7 and np.abs(u).max() > 0.0295
+    assert np.abs(u.mean(0)).max() < 0.001
+    assert np.allclose(u.std(0), 0.03 / math.sqrt(3), rtol=0.03)
+    for k in range(3):
+        assert stats.kstest(u[:, k], "uniform", args=(-0.03, 0.06)).pvalue > 0.01
+    jit = (cmd.object_pose[:, :2] - env.refs.ref_object_pose[0, 0, :2]).numpy()
+    assert abs(np.corrcoef(jit[:, 0], u[:, 0])[0, 1]) < 0.05     # drawn independently of the scene jitter
 
 
 def test_contact_mask_and_position_rewards_at_their_maxima(env):

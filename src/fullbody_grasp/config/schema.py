@@ -353,6 +353,7 @@ class HOIConfig:
     max_iterations: int = scale("Sec. 5.1: 190k epochs")
     ppo: PPOConfig
     stage1_fraction: float = const("share of the iterations spent in stage 1 (object fixed)")
+    tpose_start_share: float = const("share of resets in the evaluation's T-pose start (issue 24; chosen)")
     reference_noise_m: float = const("uniform +-30 mm on hand pose references (supp.)")
     target_noise_m: float = const("uniform +-2 mm on trajectory targets (supp.)")
     object_pos_noise_m: float = scale("object position noise (not given: chosen)")

@@ -104,18 +104,25 @@ def ttr_sequential(wrist: np.ndarray, targets: np.ndarray, start_frame: int, fps
     ``start_frame``; an active target is *reached* at the first frame with ||wrist - target|| <=
     radius (12 cm), *failed* when it has been active for ``window_s`` (0.2 s) without being
     reached; either way the next target becomes active on the following frame. Targets still
-    pending when the sequence ends fail. Returns (N_success, N_tot = number of targets)."""
+    pending when the sequence ends fail. Returns (N_success, N_tot = number of targets). The step is
+    ``tasks.hoi.target_schedule_step``, the one the training env's targets follow."""
+    import torch
+
+    from ..tasks.hoi import target_schedule_step   # the schedule training follows (issue 24)
+
     wrist, targets = np.asarray(wrist, float), np.asarray(targets, float).reshape(-1, 3)
     window = int(round(window_s * fps))
-    k, since, n_ok = 0, start_frame, 0
-    for f in range(start_frame, len(wrist)):
+    L = lambda v: torch.tensor([int(v)])  # noqa: E731
+    idx, n_ok, since, started = L(0), L(0), L(start_frame), torch.tensor([False])
+    n_t, yes = L(len(targets)), torch.tensor([True])
+    for f in range(max(int(start_frame), 0), len(wrist)):
+        k = int(idx)
         if k >= len(targets):
             break
-        if np.linalg.norm(wrist[f] - targets[k]) <= radius_m:
-            n_ok, k, since = n_ok + 1, k + 1, f + 1
-        elif f - since + 1 >= window:
-            k, since = k + 1, f + 1
-    return n_ok, len(targets)
+        dist = torch.tensor([float(np.linalg.norm(wrist[f] - targets[k]))])
+        idx, n_ok, since, started = target_schedule_step(idx, n_ok, since, started, dist, L(f), yes, n_t,
+                                                         float(radius_m), window)
+    return int(n_ok), len(targets)
 
 
 def ttr_timed(wrist: np.ndarray, targets: np.ndarray, target_frames: np.ndarray, fps: float,

@@ -20,7 +20,6 @@ hand-object environment the same way.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional, Protocol
@@ -35,9 +34,8 @@ from .score import EvalSequence
 from .sequence import eval_sequence, smplx_forward
 from .smoothing import smooth_smplx_params
 
-# SMPL-X's canonical frame is y-up; GRAB's global_orient includes the y-up -> z-up turn (+90 deg
-# about x, NOTES "GRAB sequence files"); an upright body is that turn followed by a heading yaw.
-Y_UP_TO_Z_UP = Rotation.from_euler("x", np.pi / 2)
+# the start state lives in tasks.start_state (training resets call the same function, issue 24)
+from ..tasks.start_state import Y_UP_TO_Z_UP, tpose_start_state, upright_heading  # noqa: E402,F401
 
 
 @dataclass
@@ -58,26 +56,11 @@ class EvalEnv(Protocol):
     def step_eval(self, actions: torch.Tensor) -> object: ...
 
 
-def upright_heading(global_orient: np.ndarray) -> np.ndarray:
-    """The rotation (axis-angle) of an upright body facing like ``global_orient`` (yaw only)."""
-    rel = Rotation.from_rotvec(np.asarray(global_orient, float)) * Y_UP_TO_Z_UP.inv()
-    fwd = rel.apply([1.0, 0.0, 0.0])
-    yaw = math.atan2(fwd[1], fwd[0])
-    return (Rotation.from_euler("z", yaw) * Y_UP_TO_Z_UP).as_rotvec()
-
-
 def tpose_start(clip, model, mapping, table_top_local, ground_z: float = 0.0) -> EvalStart:
-    """The T-pose at the clip's first root position and heading, lowest vertex on the floor."""
-    go = upright_heading(clip.global_orient[0])
-    params = {"transl": np.asarray(clip.transl[:1], float), "global_orient": go[None]}
-    verts, _ = smplx_forward(model, params)
-    transl = params["transl"].copy()
-    transl[0, 2] += ground_z - verts[0, :, 2].min()
-    q = mapping.smplx_to_qpos(go[None], np.zeros((1, 63)), np.zeros((1, 45)), transl, quat_order="xyzw")[0]
-    obj = np.concatenate([clip.object_transl[0], Rotation.from_rotvec(clip.object_global_orient[0]).as_quat()])
-    R_t = Rotation.from_rotvec(clip.table_global_orient[0])
-    table = np.concatenate([clip.table_transl[0] + R_t.apply(np.asarray(table_top_local, float)), R_t.as_quat()])
-    return EvalStart(clip, q[:7], obj, table, int(clip.transl.shape[0]) - 1)
+    """The T-pose at the clip's first root position and heading, lowest vertex on the floor
+    (``tasks.start_state.tpose_start_state``, the function training's T-pose resets use)."""
+    st = tpose_start_state(clip, model, mapping, table_top_local, ground_z)
+    return EvalStart(clip, st["root_pose"], st["object_pose"], st["table_pose"], st["n_steps"])
 
 
 class SceneEvalEnv:

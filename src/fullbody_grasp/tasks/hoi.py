@@ -10,8 +10,9 @@ Choices where the supplementary is silent (cited in the config):
   contacts (the same normaliser c_bar^T c_bar as the contact-mask term), so the term stays in
   [0, exp(0.25 beta_c m_o)] whatever the number of target contacts; m_o is the mass in kg.
 - worlds without target contacts get c_mask = 0 and r_c,force = 0 (no division by zero).
-- a trajectory target counts as reached when the wrist is within ``reach_radius`` of it (the TTR
-  radius of the supp. metrics); then the next one is used and N_success grows by one.
+- trajectory targets follow one schedule with the TTR metric (``target_schedule_step``): active
+  after the grasp, reached within ``reach_radius`` (12 cm), dropped after 0.2 s; N_success counts
+  the reached ones (issue 24, SPEC d.11).
 - eta: "in contact" = any hand-object contact; "lifted" = in contact and no object-table force;
   "raised" = lifted and the object's z above its start by more than ``rise``.
 """
@@ -136,14 +137,25 @@ def current_targets(trajectory: torch.Tensor, idx: torch.Tensor) -> torch.Tensor
     return trajectory[torch.arange(trajectory.shape[0], device=trajectory.device), i]
 
 
-def advance_targets(idx: torch.Tensor, wrist_target: torch.Tensor, wrist: torch.Tensor, n_targets: int,
-                    reach_radius: float) -> torch.Tensor:
-    """Target index after this step: +1 where the wrist is within ``reach_radius`` of its target.
+def target_schedule_step(idx, n_ok, since, started, dist, frame, start_now, n_targets, radius: float,
+                         window: int):
+    """One frame of the trajectory-target schedule, shared by training (``hoi_commands.advance``)
+    and the TTR metric (``eval.metrics.ttr_sequential``), all (N,) tensors:
 
-    The index counts reached targets, so N_success = idx; it saturates at ``n_targets``.
-    """
-    reached = torch.linalg.norm(wrist_target - wrist, dim=-1) < reach_radius
-    return torch.where(reached & (idx < n_targets), idx + 1, idx)
+    ``idx`` targets resolved so far (the current one), ``n_ok`` reached so far (N_success),
+    ``since`` the frame the current target became current, ``started`` whether the schedule runs,
+    ``dist`` wrist distance to the current target at ``frame``, ``start_now`` where the schedule
+    may start at ``frame``. A running schedule's current target is *reached* when ``dist <=
+    radius``, *dropped* when it has been current for ``window`` frames without that; either way
+    the next target is current from the following frame. Returns (idx, n_ok, since, started)."""
+    begin = start_now & ~started
+    started = started | start_now
+    since = torch.where(begin, frame, since)
+    pending = started & (idx < n_targets)
+    reached = pending & (dist <= radius)
+    dropped = pending & ~reached & (frame - since + 1 >= window)
+    done = reached | dropped
+    return (idx + done.long(), n_ok + reached.long(), torch.where(done, frame + 1, since), started)
 
 
 # --- regularisation --------------------------------------------------------------------------
@@ -165,6 +177,9 @@ def r_reg(v_o: torch.Tensor, t_h_history: torch.Tensor, dt: float, order: int) -
 
 
 # --- phase variable --------------------------------------------------------------------------
+ETA_CONTACT_STATE = 3   # eta's "hand in contact" state: the grasp that starts targets and guidance
+
+
 def eta(wrist_obj_dist: torch.Tensor, hand_contact: torch.Tensor, obj_table_contact: torch.Tensor,
         obj_rise: torch.Tensor, *, far: float, near: float, rise: float, n_states: int) -> torch.Tensor:
     """Phase variable in [0, 1]: the highest of the six states reached, quantised k / (n_states - 1).

@@ -21,8 +21,8 @@ TERMS = ("r_x", "r_theta", "r_c_mask", "r_c_force", "r_c_tab", "r_xi", "r_reg")
 
 @dataclass
 class HOIRewardInputs:
-    x_bar: torch.Tensor        # (N, J, 3) target hand joint positions, object frame (wrist first)
-    x: torch.Tensor            # (N, J, 3) current hand joint positions, object frame
+    x_bar: torch.Tensor        # (N, J + T, 3) target hand joints (wrist first) and fingertip points, object frame
+    x: torch.Tensor            # (N, J + T, 3) current hand joints and fingertip points, object frame
     q_bar: torch.Tensor        # (N, J, 4) target hand joint rotations (x, y, z, w)
     q: torch.Tensor            # (N, J, 4) current hand joint rotations
     c_bar: torch.Tensor        # (N, J) target contacts (0/1)

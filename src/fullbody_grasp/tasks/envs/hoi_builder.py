@@ -130,8 +130,20 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
     wrist = cfg.sim.hand_root_body
     hand_names = [wrist] + [nm for nm in scene.hand_body_names if nm != wrist]
     seed = cfg.run.seed if seed is None else seed
+    from ...bodymodel.model import create_body_model
+    from ..start_state import tpose_start_state
+    from .kinematics import fingertip_offsets
+
+    bm = res / "body_model"
+    if not bm.is_dir():
+        raise FileNotFoundError(f"{bm} missing: run the prepare_body_model stage (the T-pose starts need the body model)")
+    model = create_body_model(bm, batch_size=1)
+    ground = float(cfg.eval.ground_z_m)
+    tips = list(cfg.prior_env.hand_tip_bodies)
     refs = references_from_clips(chosen, mapping, fk, scene.dof_names, hand_names, top, cfg.sim.policy_hz, dev, seed,
-                                 object_names=names)
+                                 object_names=names,
+                                 start_state=lambda c: tpose_start_state(c, model, mapping, top, ground),
+                                 tip_bodies=tips, tip_offsets=fingertip_offsets(mjcf, tips))
     pinned = object_pinned(variant, stage)
     c2 = _with_variant(cfg, variant)
     base = HOIEnv(c2, scene, refs, fk.parent_name, cols, pinned=pinned, decoupled=bool(variant.decoupling), seed=seed)

@@ -7,15 +7,28 @@ the world's own object (``scene.object_index``; ``clip`` forces one per world), 
 reference of that clip (``ref`` forces one), and the noise of supp. "Randomization" applied so
 that the set stays consistent with its object:
 
-* one rigid start jitter per world, ``T(x) = p_o + R_z(psi) (x - p_o) + u``, about the reference
-  object position ``p_o``: yaw ``psi ~ U(+-object_yaw_noise_rad)``, shift ``u`` = the paper's
-  hand-reference noise ``U(+-reference_noise_m)`` per axis plus ``U(+-object_pos_noise_m)`` in the
-  horizontal plane. T moves the object, the table and every world-frame trajectory target
-  (root and wrist) together; the hand pose reference is stored in the object frame, so it moves
-  with the object by construction (object-relative quantities stay object-relative). The
-  humanoid is not moved: its start relative to the object is what the noise randomises.
+* the paper's hand-pose reference noise: one shift ``U(+-reference_noise_m)`` per axis (+-30 mm)
+  of the whole hand pose reference (joints and fingertips) *relative to the object*, in the
+  object frame (issue 24: it used to shift the whole scene, so the reference never moved
+  relative to the object);
+* on top, one rigid start jitter per world, ``T(x) = p_o + R_z(psi) (x - p_o) + u``, about the
+  start object position ``p_o``: yaw ``psi ~ U(+-object_yaw_noise_rad)``, shift ``u ~
+  U(+-object_pos_noise_m)`` in the horizontal plane. T moves the object, the table and every
+  world-frame trajectory target (root and wrist) together; the (noisy) hand pose reference is
+  stored in the object frame, so it moves with the object. The humanoid is not moved: its start
+  relative to the object is what the jitter randomises.
 * ``U(+-target_noise_m)`` per target and axis on top (the paper's +-2 mm).
 ``noise=False`` gives the clip's own poses (evaluation). All draws use one seeded generator.
+
+Trajectory-target schedule (``advance``; the same step function, ``hoi.target_schedule_step``,
+counts TTR in ``eval.metrics.ttr_sequential``): the schedule starts at the first step at or after
+the clip's first target frame in which the hand is in contact with the object (the phase
+variable's "in contact" state, SPEC d.11: "target guidance is applied only after the object has
+been grasped"); from then the current target is *reached* when the wrist is within
+``reach_radius`` (12 cm) and *dropped* when it has been current for ``window_s`` (0.2 s) without
+that; either way the next one becomes current. ``n_reached`` is N_success. Before the start the
+first target is the current one (the trajectory reward pulls towards it), after the last the
+last one.
 """
 from __future__ import annotations
 
@@ -52,6 +65,12 @@ class HOICommands:
         self.clip = torch.zeros(W, dtype=torch.long, device=self.device)
         self.ref = torch.zeros(W, dtype=torch.long, device=self.device)
         self.x_bar, self.q_bar, self.c_bar = z(W, J, 3), z(W, J, 4), z(W, J)
+        self.tip_bar = z(W, refs.ref_tips.shape[2] if refs.ref_tips is not None else 0, 3)   # fingertips, object frame
+        self.hand_noise = z(W, 3)          # the hand-pose reference shift drawn at the last reset (object frame)
+        L = lambda: torch.zeros(W, dtype=torch.long, device=self.device)  # noqa: E731
+        self.frame, self.tgt_since, self.n_reached = L(), L(), L()
+        self.tgt_started = torch.zeros(W, dtype=torch.bool, device=self.device)
+        self.tgt_frames = torch.zeros(W, K, dtype=torch.long, device=self.device)
         self.root_traj, self.wrist_traj = z(W, K, 3), z(W, K, 3)
         self.n_tgt = torch.ones(W, dtype=torch.long, device=self.device)
         self.tgt_idx = torch.zeros(W, dtype=torch.long, device=self.device)
@@ -76,10 +95,14 @@ class HOICommands:
 
     def resample(self, mask: torch.Tensor, clip: Optional[torch.Tensor] = None, noise: bool = True,
                  ref: Optional[torch.Tensor] = None, object_pose: Optional[torch.Tensor] = None,
-                 table_pose: Optional[torch.Tensor] = None) -> None:
+                 table_pose: Optional[torch.Tensor] = None, tpose: Optional[torch.Tensor] = None,
+                 frame0: Optional[torch.Tensor] = None) -> None:
         """New commands for the worlds in ``mask`` (bool (W,)); ``clip``/``ref`` (W,) force the clip
         and the hand pose reference, ``object_pose``/``table_pose`` (W, 7) the start poses (e.g.
-        evaluation's; the jitter is then not applied to them). Full-width draws, masked writes."""
+        evaluation's; the jitter is then not applied to them). ``tpose`` (W,) bool: these worlds
+        start as evaluation does, the object at the clip's first frame (``refs.start_object_pose``)
+        instead of at the hand reference's object pose. ``frame0`` (W,) the clip frame the episode
+        starts at (the target schedule's clock). Full-width draws, masked writes."""
         R, W, h = self.refs, self.W, self.h
         if clip is None:
             c = self.sample_clips()
@@ -95,12 +118,21 @@ class HOICommands:
         else:
             r = torch.minimum(torch.as_tensor(ref, dtype=torch.long, device=self.device).reshape(W), R.n_refs[c] - 1)
         op = R.ref_object_pose[c, r]
+        if tpose is not None:
+            if not R.has_tpose_start:
+                raise ValueError("T-pose resets need HOIReferences.start_root_pose/start_object_pose "
+                                 "(references_from_clips(start_state=...)); or set hoi.tpose_start_share: 0")
+            op = torch.where(tpose.view(-1, 1), R.start_object_pose[c], op)
         tab = R.table_pose[c]
         rt, wt = R.root_target[c], R.wrist_target[c]
+        x_bar, tip_bar = R.ref_x[c, r], (R.ref_tips[c, r] if R.ref_tips is not None else self.tip_bar)
+        du = torch.zeros(W, 3, device=self.device)
         if noise:
+            du = self._uniform((W, 3), h.reference_noise_m)        # hand reference vs the object (supp.)
+            x_bar, tip_bar = x_bar + du.unsqueeze(1), tip_bar + du.unsqueeze(1)
             yaw = self._uniform((W,), h.object_yaw_noise_rad)
-            u = self._uniform((W, 3), h.reference_noise_m)
-            u[:, :2] += self._uniform((W, 2), h.object_pos_noise_m)
+            u = torch.zeros(W, 3, device=self.device)
+            u[:, :2] = self._uniform((W, 2), h.object_pos_noise_m)  # rigid scene jitter on top
             qy = quat_from_axis_angle(self._up, yaw)
             p0 = op[:, :3]
 
@@ -121,13 +153,22 @@ class HOICommands:
         m1, m2 = mask.view(-1, 1), mask.view(-1, 1, 1)
         self.clip.copy_(torch.where(mask, c, self.clip))
         self.ref.copy_(torch.where(mask, r, self.ref))
-        self.x_bar.copy_(torch.where(m2, R.ref_x[c, r], self.x_bar))
+        self.x_bar.copy_(torch.where(m2, x_bar, self.x_bar))
+        self.tip_bar.copy_(torch.where(m2, tip_bar, self.tip_bar))
+        self.hand_noise.copy_(torch.where(m1, du, self.hand_noise))
         self.q_bar.copy_(torch.where(m2, R.ref_q[c, r], self.q_bar))
         self.c_bar.copy_(torch.where(m1, R.ref_c[c, r], self.c_bar))
         self.root_traj.copy_(torch.where(m2, rt, self.root_traj))
         self.wrist_traj.copy_(torch.where(m2, wt, self.wrist_traj))
         self.n_tgt.copy_(torch.where(mask, R.n_targets[c], self.n_tgt))
         self.tgt_idx.masked_fill_(mask, 0)
+        self.n_reached.masked_fill_(mask, 0)
+        self.tgt_since.masked_fill_(mask, 0)
+        self.tgt_started.masked_fill_(mask, False)
+        self.tgt_frames.copy_(torch.where(m1, R.target_frames[c], self.tgt_frames))
+        f0 = torch.zeros(W, dtype=torch.long, device=self.device) if frame0 is None else \
+            torch.as_tensor(frame0, dtype=torch.long, device=self.device).reshape(W)
+        self.frame.copy_(torch.where(mask, f0, self.frame))
         self.object_pose.copy_(torch.where(m1, op, self.object_pose))
         self.table_pose.copy_(torch.where(m1, tab, self.table_pose))
         tq = self.table_pose[:, 3:7] / self.table_pose[:, 3:7].norm(dim=-1, keepdim=True)
@@ -139,7 +180,18 @@ class HOICommands:
         """(root target, wrist target) (W, 3) each: the current trajectory target, world frame."""
         return H.current_targets(self.root_traj, self.tgt_idx), H.current_targets(self.wrist_traj, self.tgt_idx)
 
-    def advance(self, wrist: torch.Tensor, reach_radius: float) -> None:
-        """Next target where the wrist is within ``reach_radius`` of the current one."""
+    def advance(self, wrist: torch.Tensor, in_contact: torch.Tensor, reach_radius: float, window_steps: int) -> None:
+        """One policy step of the target schedule (module docstring): the clock moves to the new
+        frame, the schedule starts where the hand is in contact (``in_contact`` (W,) bool, the
+        phase variable's contact state) at or after the first target's frame, then the current
+        target is reached (wrist within ``reach_radius``) or dropped after ``window_steps``."""
+        self.frame.add_(1)
         _, tw = self.targets()
-        self.tgt_idx.copy_(H.advance_targets(self.tgt_idx, tw, wrist, self.n_tgt, reach_radius))
+        start_now = in_contact & (self.frame >= self.tgt_frames[:, 0])
+        idx, ok, since, started = H.target_schedule_step(
+            self.tgt_idx, self.n_reached, self.tgt_since, self.tgt_started, torch.linalg.norm(tw - wrist, dim=-1),
+            self.frame, start_now, self.n_tgt, reach_radius, window_steps)
+        self.tgt_idx.copy_(idx)
+        self.n_reached.copy_(ok)
+        self.tgt_since.copy_(since)
+        self.tgt_started.copy_(started)

@@ -87,7 +87,8 @@ class HOIEnv(TaskEnv):
 
     LOG_KEYS = tuple(f"HOI/{t}" for t in TERMS) + ("HOI/r_c",) + tuple(f"HOI/weighted/{t}" for t in TERMS) + (
         "HOI/r_T", "HOI/contact_ratio", "HOI/hand_object_contact", "HOI/wrist_object_dist", "HOI/eta",
-        "HOI/held_raised", "HOI/targets_reached", "HOI/fell", "HOI/dropped", "HOI/terminated")
+        "HOI/held_raised", "HOI/targets_reached", "HOI/targets_active", "HOI/tpose_start", "HOI/fell", "HOI/dropped",
+        "HOI/terminated")
     terminated_key = "HOI/terminated"
 
     def __init__(self, cfg, scene, refs: HOIReferences, parent_of, action_cols: torch.Tensor, *, pinned: bool,
@@ -125,6 +126,22 @@ class HOIEnv(TaskEnv):
         self.guidance = bool(cfg.variant.target_guidance)
         self.m_o = scene.object_mass_w.to(dev)
         self.cmd = HOICommands(refs, h, scene.object_index, scene.info.table_half_extents, self.gen, dev)
+        self.tpose_share = float(h.tpose_start_share)
+        if not 0.0 <= self.tpose_share <= 1.0:
+            raise ValueError(f"hoi.tpose_start_share = {self.tpose_share}: a share in [0, 1] (configs/base.yaml)")
+        if self.tpose_share > 0 and not refs.has_tpose_start:
+            raise ValueError("hoi.tpose_start_share > 0 needs the references' T-pose starts "
+                             "(references_from_clips(start_state=tasks.start_state.tpose_start_state ...)); "
+                             "or set hoi.tpose_start_share: 0")
+        self.window_steps = int(round(cfg.eval.ttr_seconds * cfg.sim.policy_hz))   # TTR's 0.2 s
+        self.tip_rows = torch.tensor([names.index(n) for n in pe.hand_tip_bodies], device=dev) \
+            if refs.ref_tips is not None else None
+        if refs.ref_tips is not None:
+            from .kinematics import fingertip_offsets
+            self.tip_offsets = fingertip_offsets(scene.info.mjcf, list(pe.hand_tip_bodies)).to(dev)
+        else:
+            self.tip_offsets = None
+        self.tpose = torch.zeros(W, dtype=torch.bool, device=dev)   # episodes started in the T-pose
         self.obs = HOIObservations(self.bspec, self.hspec, self.hand_rows, self.hand_cols, decoupled, self.dt, self.rw)
         B = len(names)
         z = lambda *s: torch.zeros(*s, device=dev)  # noqa: E731
@@ -176,28 +193,55 @@ class HOIEnv(TaskEnv):
         return m.seg_start[c] + torch.minimum(local, seg_len - 2)
 
     def _reset_worlds(self, mask: torch.Tensor, clip=None, ref=None, noise: bool = True, start: Optional[dict] = None,
-                      guided: Optional[bool] = None) -> None:
+                      guided: Optional[bool] = None, tpose=None) -> None:
         cmd, m, W = self.cmd, self.refs.motion, self.num_envs
         start = start or {}
-        cmd.resample(mask, clip=clip, noise=noise, ref=ref, object_pose=start.get("object_pose"),
-                     table_pose=start.get("table_pose"))
-        m1, m3 = mask.view(-1, 1), mask.view(-1, 1, 1)
         sc = self.scene
+        m1, m3 = mask.view(-1, 1), mask.view(-1, 1, 1)
         if "root_pose" in start:            # a given humanoid state, at rest (evaluation)
+            cmd.resample(mask, clip=clip, noise=noise, ref=ref, object_pose=start.get("object_pose"),
+                         table_pose=start.get("table_pose"), frame0=torch.zeros(W, dtype=torch.long, device=self.device))
             sc.reset(mask, root_pose=start["root_pose"], joint_q=start["joint_q"], object_pose=cmd.object_pose,
                      table_pose=cmd.table_pose, object_vel=self._zero_vel)
             s = sc.state()
             pp, pq = s["body_pos"], s["body_quat"]
             bp = pp
-        else:                               # reference-state initialisation in the approach phase
-            g = self._approach_frames(cmd.clip)
+            self.tpose.masked_fill_(mask, True)
+        else:
+            # a share of the resets starts as evaluation does (tasks.start_state: T-pose, standing at
+            # rest at the clip's test-time root, clip frame 0); the rest from a random approach frame
+            if tpose is None:
+                tp = self._rand(W) < self.tpose_share
+            else:
+                tp = torch.as_tensor(tpose, device=self.device).bool().expand(W).clone()
+            c = cmd.sample_clips() if clip is None else torch.as_tensor(clip, dtype=torch.long, device=self.device)
+            g = self._approach_frames(c)
+            f0 = torch.where(tp, torch.zeros_like(g), g - m.seg_start[c])
+            cmd.resample(mask, clip=c, noise=noise, ref=ref, object_pose=start.get("object_pose"),
+                         table_pose=start.get("table_pose"), tpose=tp if bool(tp.any()) else None, frame0=f0)
             st = m.state(g)
-            root = {"root_pose": st["root_pose"], "root_vel": st["root_vel"]} if sc.root_q is not None else {}
-            sc.reset(mask, joint_q=st["joint_q"], joint_qd=st["joint_qd"], object_pose=cmd.object_pose,
+            root = {}
+            if sc.root_q is not None:
+                rp, rv = st["root_pose"], st["root_vel"]
+                if bool(tp.any()):
+                    rp = torch.where(tp.view(-1, 1), self.refs.start_root_pose[c], rp)
+                    rv = torch.where(tp.view(-1, 1), torch.zeros_like(rv), rv)
+                root = {"root_pose": rp, "root_vel": rv}
+            tp2 = tp.view(-1, 1)
+            jq = torch.where(tp2, torch.zeros_like(st["joint_q"]), st["joint_q"])
+            jqd = torch.where(tp2, torch.zeros_like(st["joint_qd"]), st["joint_qd"])
+            sc.reset(mask, joint_q=jq, joint_qd=jqd, object_pose=cmd.object_pose,
                      table_pose=cmd.table_pose, object_vel=self._zero_vel, **root)
             self.ref_frame.copy_(torch.where(mask, g, self.ref_frame))
             pp, pq = m.bodies(g - 1)
             bp, _ = m.bodies(g)
+            if bool(tp.any()):                # at rest: the previous state is the state itself
+                s = sc.state()
+                tp3 = tp.view(-1, 1, 1)
+                pp = torch.where(tp3, s["body_pos"], pp)
+                pq = torch.where(tp3, s["body_quat"], pq)
+                bp = torch.where(tp3, s["body_pos"], bp)
+            self.tpose.copy_(torch.where(mask, tp, self.tpose))
         self.prev_pos.copy_(torch.where(m3, pp, self.prev_pos))
         self.prev_quat.copy_(torch.where(m3, pq, self.prev_quat))
         th = (bp[:, self.bspec.wrist] - bp[:, self.bspec.root]).unsqueeze(1).expand_as(self.hist)
@@ -212,14 +256,16 @@ class HOIEnv(TaskEnv):
         self.episode_length_buf.masked_fill_(mask, 0)
 
     def reset(self, mask: Optional[torch.Tensor] = None, *, clip=None, ref=None, noise: bool = True,
-              start: Optional[dict] = None, guided: Optional[bool] = None) -> TensorDict:
+              start: Optional[dict] = None, guided: Optional[bool] = None, tpose=None) -> TensorDict:
         """Start new episodes in the worlds of ``mask`` (None = all) and return the observations.
         ``clip``/``ref`` (W,) force clip and hand pose reference, ``noise`` the randomisation
         (``HOICommands.resample``); ``start`` = {root_pose, joint_q, object_pose, table_pose} (W, ...)
         puts the humanoid at rest there instead of a reference frame (evaluation's T-pose start);
-        ``guided`` forces target guidance on/off for these episodes (default: alternate)."""
+        ``guided`` forces target guidance on/off for these episodes (default: alternate); ``tpose``
+        (bool or (W,)) forces the evaluation's T-pose start (True) or an approach frame (False)
+        instead of drawing it with ``hoi.tpose_start_share``."""
         mask = self._all if mask is None else torch.as_tensor(mask, device=self.device).bool()
-        self._reset_worlds(mask, clip=clip, ref=ref, noise=noise, start=start, guided=guided)
+        self._reset_worlds(mask, clip=clip, ref=ref, noise=noise, start=start, guided=guided, tpose=tpose)
         self._observe_state(self.scene.state())
         return self.get_observations()
 
@@ -253,13 +299,20 @@ class HOIEnv(TaskEnv):
         weighted terms (``weighted/<term>``) and r_T."""
         t = _reward_terms(s, self.cmd, root=self.bspec.root, wrist=self.bspec.wrist, hand_rows=self.hand_rows,
                           hand_cols=self.hand_cols, c_prev=self.c_prev, hist=self.hist, m_o=self.m_o, rw=self.rw,
-                          dt=self.dt)
+                          dt=self.dt, tips=self._tips(s))
         t.pop("_hist"), t.pop("_f_h")
         return t
 
     def hand_state(self, s):
         """(hand positions, rotations (world), the same in the object frame, f_h) of state ``s``."""
         return hand_in_object_frame(s, self.hand_rows, self.hand_cols)
+
+    def _tips(self, s):
+        """Simulated fingertip points (W, T, 3), world frame (None without reference tips)."""
+        if self.tip_rows is None:
+            return None
+        from .kinematics import points_in_frames
+        return points_in_frames(s["body_pos"][:, self.tip_rows], s["body_quat"][:, self.tip_rows], self.tip_offsets)
 
     def _scene_actions(self, a: torch.Tensor) -> torch.Tensor:
         self._full_a[:, self.action_cols] = a
@@ -269,7 +322,8 @@ class HOIEnv(TaskEnv):
         pos = s["body_pos"]
         b, w = self.bspec.root, self.bspec.wrist
         terms = _reward_terms(s, self.cmd, root=b, wrist=w, hand_rows=self.hand_rows, hand_cols=self.hand_cols,
-                              c_prev=self.c_prev, hist=self.hist, m_o=self.m_o, rw=self.rw, dt=self.dt)
+                              c_prev=self.c_prev, hist=self.hist, m_o=self.m_o, rw=self.rw, dt=self.dt,
+                              tips=self._tips(s))
         hist, f_h = terms.pop("_hist"), terms.pop("_f_h")
         c = H.contacts(f_h, self.rw.contact_force_threshold)
         # discriminator pairs (s, s') before any reset
@@ -279,19 +333,21 @@ class HOIEnv(TaskEnv):
         # bookkeeping after the reward: contacts, wrist history, targets
         self.c_prev.copy_(c)
         self.hist.copy_(hist)
-        self.cmd.advance(pos[:, w], self.rw.reach_radius)
+        n = self.rw.eta_states - 1
+        eta_state = phase(s, pos[:, w], c, self.obj_start_z, self.pinned, self.rw) * n
+        self.cmd.advance(pos[:, w], eta_state > H.ETA_CONTACT_STATE - 0.5, self.rw.reach_radius, self.window_steps)
         t = terminations(pos[:, b, 2], s["object_pos"][:, 2], self.obj_start_z, fall_height=self.fall_height,
                          drop_height=self.drop_height, pinned=self.pinned)
         terminated = t["fell"] | t["dropped"]
-        n = self.rw.eta_states - 1
-        eta_state = phase(s, pos[:, w], c, self.obj_start_z, self.pinned, self.rw) * n
         n_tc = self.cmd.c_bar.sum(-1).clamp_min(1.0)
         log = {f"HOI/{k}": v.mean() for k, v in terms.items()}
         log.update({"HOI/contact_ratio": ((self.cmd.c_bar * c).sum(-1) / n_tc).mean(),
                     "HOI/hand_object_contact": (c.amax(-1) > 0).float().mean(),
                     "HOI/wrist_object_dist": (pos[:, w] - s["object_pos"]).norm(dim=-1).mean(),
                     "HOI/eta": eta_state.mean() / n, "HOI/held_raised": (eta_state > n - 0.5).float().mean(),
-                    "HOI/targets_reached": self.cmd.tgt_idx.float().mean(),
+                    "HOI/targets_reached": self.cmd.n_reached.float().mean(),
+                    "HOI/targets_active": self.cmd.tgt_started.float().mean(),
+                    "HOI/tpose_start": self.tpose.float().mean(),
                     "HOI/fell": t["fell"].float().mean(), "HOI/dropped": t["dropped"].float().mean()})
         return terms["r_T"], terminated, extras, log
 

@@ -79,6 +79,6 @@ class HOIObservations:
         return {"policy": torch.cat([phi_b, phi_h, phi_ho], -1),
                 "prior_body": phi_b if self.decoupled else torch.cat([phi_b, phi_h], -1),
                 "prior_hand": phi_h, "targets_gt": goals_local(tb, tw, rp, rq),
-                "tguid_active": (guided & grasped_now).float().unsqueeze(-1),
+                "tguid_active": (guided & cmd.tgt_started).float().unsqueeze(-1),
                 "disc_b": d_b if self.decoupled else torch.cat([d_b, d_h], -1), "disc_h": d_h,
                 "eta": eta_, "grasped": grasped_now}

@@ -6,12 +6,13 @@ humanoid's SMPL-X mapping and the MJCF forward kinematics; read by ``hoi_command
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 import torch
 
 from ..rotations import quat_conj, quat_mul, quat_rotate_inverse
+from .kinematics import points_in_frames
 from .motion_lib import MotionLib
 
 
@@ -33,10 +34,28 @@ class HOIReferences:
     table_pose: torch.Tensor     # (C, 7) table top centre, world
     clip_object: Optional[torch.Tensor] = None   # (C,) index into ``object_names`` (None: all 0)
     object_names: list = field(default_factory=lambda: ["object"])
+    # the evaluation's start of each clip (``tasks.start_state.tpose_start_state``): the T-pose root
+    # pose and the clip's first object pose; None = no T-pose resets (hoi.tpose_start_share must be 0)
+    start_root_pose: Optional[torch.Tensor] = None    # (C, 7) free-joint pose, hinges 0
+    start_object_pose: Optional[torch.Tensor] = None  # (C, 7) object at clip frame 0
+    # policy frame (clip-local) each trajectory target is due at; None = from the first contact every
+    # 2 frames (1/15 s at 30 Hz, supp. Preprocessing)
+    target_frames: Optional[torch.Tensor] = None      # (C, K)
+    # fingertip points of each hand pose reference, object frame (``kinematics.fingertip_offsets`` on
+    # the tip bodies); they join the J joints in r_x's x_all (supp. Position Reward). None = no tips
+    ref_tips: Optional[torch.Tensor] = None           # (C, R, T, 3)
 
     def __post_init__(self):
+        dev = self.n_refs.device
         if self.clip_object is None:
-            self.clip_object = torch.zeros(len(self.names), dtype=torch.long, device=self.n_refs.device)
+            self.clip_object = torch.zeros(len(self.names), dtype=torch.long, device=dev)
+        if self.target_frames is None:
+            K = self.root_target.shape[1]
+            self.target_frames = self.first_contact.view(-1, 1) + 2 * torch.arange(K, device=dev).view(1, -1)
+
+    @property
+    def has_tpose_start(self) -> bool:
+        return self.start_root_pose is not None and self.start_object_pose is not None
 
     @property
     def num_clips(self) -> int:
@@ -51,6 +70,10 @@ class HOIReferences:
             raise ValueError(f"HOIReferences: references have {self.ref_x.shape[2]} hand joints, the scene {J}")
         if self.clip_object.numel() != C or int(self.clip_object.max()) >= len(self.object_names):
             raise ValueError(f"HOIReferences: clip_object must name one of {self.object_names} for each of {C} clips")
+        for key in ("start_root_pose", "start_object_pose"):
+            v = getattr(self, key)
+            if v is not None and tuple(v.shape) != (C, 7):
+                raise ValueError(f"HOIReferences.{key}: shape {tuple(v.shape)}, expected ({C}, 7)")
         if bool((self.n_targets < 1).any()) or bool((self.n_refs < 1).any()):
             raise ValueError("HOIReferences: every clip needs >= 1 trajectory target and >= 1 hand pose reference")
 
@@ -60,13 +83,17 @@ def _pad(arrs: list, n: int) -> np.ndarray:
 
 
 def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names: list, table_top_local,
-                          policy_hz: float, device, seed: int = 0, object_names: Optional[list] = None) -> HOIReferences:
+                          policy_hz: float, device, seed: int = 0, object_names: Optional[list] = None,
+                          start_state: Optional[Callable] = None, tip_bodies: Optional[list] = None,
+                          tip_offsets: Optional[torch.Tensor] = None) -> HOIReferences:
     """Preprocessed ``data.Clip`` s (capture rate) -> ``HOIReferences`` through the humanoid's
     SMPL-X mapping (``humanoid.mapping.PoseMapping``) and the MJCF forward kinematics (``fk``):
     hand references are the simulator's hand-body poses of the reference frame's full-body pose
     with the refined hand pose, expressed in that reference's object frame. ``object_names``: the
     scene's objects in world-block order (default: the clips' objects, sorted); every clip's object
-    must be one of them."""
+    must be one of them. ``start_state(clip) -> dict`` (``tasks.start_state.tpose_start_state`` bound
+    to the body model and mapping) gives each clip's evaluation start (``start_*``); None = none.
+    ``tip_bodies``/``tip_offsets`` (T, 3): the fingertip points (``ref_tips``) on those bodies."""
     from scipy.spatial.transform import Rotation
 
     from .motion_lib import sim_segments
@@ -85,6 +112,8 @@ def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names:
     top = np.asarray(table_top_local, np.float64)
     objs = list(object_names) if object_names else sorted({c.object_name for c in clips})
     segs, fc, rt, wt, nt, rx, rq, rc, ro, nr, tab, names, co = [], [], [], [], [], [], [], [], [], [], [], [], []
+    s_root, s_obj, tfs, tips = [], [], [], []
+    tip_rows = [fk.body_names.index(n) for n in tip_bodies] if tip_bodies else []
     for c in clips:
         step = int(round(c.fps / policy_hz))
         if step < 1 or abs(c.fps / policy_hz - step) > 1e-6:
@@ -98,15 +127,23 @@ def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names:
         rt.append(np.asarray(c.root_target_pos, np.float32))
         wt.append(np.asarray(c.wrist_target_pos, np.float32))
         nt.append(len(c.target_frames))
+        tfs.append(np.asarray(p.target_frames, np.int64))
+        if start_state is not None:
+            st = start_state(p)
+            s_root.append(np.asarray(st["root_pose"], np.float32))
+            s_obj.append(np.asarray(st["object_pose"], np.float32))
         f = np.asarray(c.ref_frames, np.int64)
         q = mapping.smplx_to_qpos(c.global_orient[f], c.body_pose[f], c.ref_right_hand_pose, c.transl[f],
                                   quat_order="xyzw")
         t = lambda a: torch.as_tensor(np.asarray(a, np.float32))  # noqa: E731
-        P, Q = fk.fk(t(q[:, :3]), t(q[:, 3:7]), t(q[:, cols]))
-        P, Q = P[:, rows], Q[:, rows]
+        P_all, Q_all = fk.fk(t(q[:, :3]), t(q[:, 3:7]), t(q[:, cols]))
+        P, Q = P_all[:, rows], Q_all[:, rows]
         o_t = t(c.ref_object_transl)
         o_q = t(Rotation.from_rotvec(np.asarray(c.ref_object_global_orient, np.float64)).as_quat())
         oq = o_q[:, None].expand(-1, len(rows), 4)
+        if tip_rows:
+            tw = points_in_frames(P_all[:, tip_rows], Q_all[:, tip_rows], torch.as_tensor(tip_offsets).float())
+            tips.append(quat_rotate_inverse(o_q[:, None].expand(-1, len(tip_rows), 4), tw - o_t[:, None]).numpy())
         rx.append(quat_rotate_inverse(oq, P - o_t[:, None]).numpy())
         rq.append(quat_mul(quat_conj(oq), Q).numpy())
         rc.append(np.asarray(c.ref_contact_joints, np.float32)[:, c_cols])
@@ -126,4 +163,7 @@ def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names:
     f32 = lambda a: torch.as_tensor(np.asarray(a, np.float32), device=dev)  # noqa: E731
     i64 = lambda a: torch.as_tensor(np.asarray(a, np.int64), device=dev)  # noqa: E731
     return HOIReferences(names, motion, i64(fc), f32(_pad(rt, K)), f32(_pad(wt, K)), i64(nt), f32(_pad(rx, R)),
-                         f32(_pad(rq, R)), f32(_pad(rc, R)), f32(_pad(ro, R)), i64(nr), f32(np.stack(tab)), i64(co), objs)
+                         f32(_pad(rq, R)), f32(_pad(rc, R)), f32(_pad(ro, R)), i64(nr), f32(np.stack(tab)), i64(co), objs,
+                         start_root_pose=f32(np.stack(s_root)) if s_root else None,
+                         start_object_pose=f32(np.stack(s_obj)) if s_obj else None,
+                         target_frames=i64(_pad(tfs, K)), ref_tips=f32(_pad(tips, R)) if tips else None)

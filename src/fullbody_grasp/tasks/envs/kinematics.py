@@ -171,3 +171,61 @@ class ChainFK:
         P = torch.stack(pos, 1)[:, self.out_rows]
         Q = torch.stack(quat, 1)[:, self.out_rows]
         return P, Q
+
+
+def fingertip_offsets(mjcf: Path, tip_bodies: list[str]) -> torch.Tensor:
+    """(T, 3) fingertip points in the frames of the distal bodies ``tip_bodies`` (the simulator has
+    no fingertip bodies; the paper's x_all includes the fingertips, issue 24): the support point of
+    the body's collision geom along the bone direction (the body's offset from its parent joint),
+    i.e. the end of the distal phalanx. Capsule/sphere: the far end point plus the radius; cylinder:
+    the far rim; box: the far corner. The same offsets give the reference's tips (``hoi_refs``, by
+    FK) and the simulated ones (``HOIEnv``), so the two are comparable by construction."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    mjcf = Path(mjcf)
+    root = ET.parse(mjcf).getroot()
+    bodies = {b.get("name"): b for b in root.iter("body")}
+    out = []
+    for name in tip_bodies:
+        b = bodies.get(name)
+        if b is None:
+            raise ValueError(f"{mjcf}: no body '{name}' (prior_env.hand_tip_bodies)")
+        d = np.asarray(_vec(b.get("pos"), "0 0 0"), float)
+        if np.linalg.norm(d) < 1e-9:
+            raise ValueError(f"{mjcf}: body '{name}' sits on its parent's joint; no bone direction for its tip")
+        d /= np.linalg.norm(d)
+        g = b.find("geom")
+        if g is None:
+            out.append(np.zeros(3))
+            continue
+        kind = g.get("type", "sphere")
+        size = np.asarray(_vec(g.get("size"), "0"), float)
+        if kind in ("capsule", "cylinder") and g.get("fromto"):
+            ft = np.asarray(_vec(g.get("fromto"), ""), float)
+            a, e = ft[:3], ft[3:]
+            end = e if e @ d >= a @ d else a
+            u = (e - a) / max(np.linalg.norm(e - a), 1e-12)
+            if kind == "capsule":
+                p = end + size[0] * d
+            else:
+                perp = d - (d @ u) * u
+                n = np.linalg.norm(perp)
+                p = end + (size[0] * perp / n if n > 1e-9 else 0.0)
+        elif kind == "sphere":
+            p = np.asarray(_vec(g.get("pos"), "0 0 0"), float) + size[0] * d
+        elif kind == "box":
+            c = np.asarray(_vec(g.get("pos"), "0 0 0"), float)
+            w, x, y, z = _vec(g.get("quat"), "1 0 0 0")
+            R = Rotation.from_quat([x, y, z, w]).as_matrix()
+            p = c + sum(size[i] * np.sign(R[:, i] @ d) * R[:, i] for i in range(3))
+        else:
+            raise ValueError(f"{mjcf}: body '{name}' geom type '{kind}' (or capsule without fromto) has no "
+                             "fingertip rule; use a capsule/cylinder (fromto), sphere or box")
+        out.append(p)
+    return torch.tensor(np.stack(out), dtype=torch.float32)
+
+
+def points_in_frames(pos: torch.Tensor, quat: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
+    """World points (..., T, 3) of body-frame points ``local`` (T, 3) on bodies (..., T, 3/4)."""
+    return pos + quat_rotate(quat, local.expand_as(pos))
