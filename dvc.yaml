@@ -197,6 +197,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - configs/ablations/none.yaml
     - results/smoke/priors/fullbody
     params:
@@ -207,6 +208,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/none/stage1:
         cache: true
@@ -227,6 +229,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - configs/ablations/decoupling.yaml
     - results/smoke/priors/body
     - results/smoke/priors/hand
@@ -238,6 +241,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/decoupling/stage1:
         cache: true
@@ -258,6 +262,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - configs/ablations/no_tguid.yaml
     - results/smoke/priors/body
     - results/smoke/priors/hand
@@ -269,6 +274,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/no_tguid/stage1:
         cache: true
@@ -289,6 +295,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - configs/ablations/full.yaml
     - results/smoke/priors/body
     - results/smoke/priors/hand
@@ -300,6 +307,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/full/stage1:
         cache: true
@@ -320,6 +328,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - results/smoke/hoi/none/stage1
     - configs/ablations/none.yaml
     - results/smoke/priors/fullbody
@@ -331,6 +340,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/none/stage2:
         cache: true
@@ -351,6 +361,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - results/smoke/hoi/decoupling/stage1
     - configs/ablations/decoupling.yaml
     - results/smoke/priors/body
@@ -363,6 +374,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/decoupling/stage2:
         cache: true
@@ -383,6 +395,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - results/smoke/hoi/no_tguid/stage1
     - configs/ablations/no_tguid.yaml
     - results/smoke/priors/body
@@ -395,6 +408,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/no_tguid/stage2:
         cache: true
@@ -415,6 +429,7 @@ stages:
     - results/smoke/humanoid
     - results/smoke/objects
     - results/smoke/preprocessed
+    - results/smoke/body_model
     - results/smoke/hoi/full/stage1
     - configs/ablations/full.yaml
     - results/smoke/priors/body
@@ -427,6 +442,7 @@ stages:
       - humanoid
       - run
       - variant
+      - eval
     outs:
     - results/smoke/hoi/full/stage2:
         cache: true

@@ -628,3 +628,96 @@ def test_load_hoi_policy_round_trip(env, tmp_path):
     assert policy(obs).shape == (W, h_env.num_actions)
     with pytest.raises(FileNotFoundError, match="env.json"):
         load_hoi_policy(tmp_path / "missing")
+
+
+# ------------------------------------------------------------------ issue 24: what is tested is trained
+def test_evaluation_start_is_a_training_start(assets):
+    """The evaluation's start (HOIEvalEnv: ``reset(start=...)`` with the T-pose root, hinges 0, the
+    clip's first object and table pose) is exactly a state the training resets produce: a T-pose
+    reset (``hoi.tpose_start_share``) without noise gives the same simulator state and the same
+    observation; with the training noise the humanoid's state is still the evaluation's. The share
+    is what the config says, and the target clock starts at clip frame 0 as in evaluation."""
+    e = _make(assets, _cfg(tpose_start_share=1.0), n=W)
+    R = e.refs
+    one = lambda x: x.expand(W, *x.shape).clone()  # noqa: E731
+    start = {"root_pose": one(R.start_root_pose[0]), "joint_q": torch.zeros(W, e.scene.num_actions),
+             "object_pose": one(R.start_object_pose[0]), "table_pose": one(R.table_pose[0])}
+    o_eval = e.reset(None, clip=torch.zeros(W, dtype=torch.long), ref=torch.zeros(W, dtype=torch.long), noise=False,
+                     start=start, guided=False)
+    s_eval = {k: v.clone() for k, v in e.scene.state().items() if torch.is_tensor(v)}
+    o_train = e.reset(None, noise=False, guided=False)            # training's own draw, share 1.0
+    s_train = e.scene.state()
+    assert bool(e.tpose.all()) and bool((e.cmd.frame == 0).all())
+    for k in ("root_pos", "root_quat", "joint_q", "joint_qd", "body_pos", "body_quat", "object_pos", "object_quat",
+              "table_pos", "table_quat", "body_lin_vel"):
+        assert torch.allclose(s_train[k], s_eval[k], atol=1e-6), k
+    assert s_train["joint_q"].abs().max() == 0 and s_train["joint_qd"].abs().max() == 0
+    assert torch.allclose(o_train["policy"], o_eval["policy"], atol=1e-5)
+    # with the training noise: the humanoid starts exactly there, the scene is jittered around it
+    e2 = _make(assets, _cfg(tpose_start_share=1.0, object_pos_noise_m=0.05, reference_noise_m=0.03), n=W)
+    s = e2.scene.state()
+    assert torch.allclose(s["root_pos"], s_eval["root_pos"], atol=1e-6) and s["joint_q"].abs().max() == 0
+    # the share: about a quarter of 4 x 200 resets start in the T-pose, the rest from approach frames
+    e3 = _make(assets, _cfg(tpose_start_share=0.25), n=W)
+    n_tp = 0
+    for _ in range(200):
+        e3.reset()
+        n_tp += int(e3.tpose.sum())
+        app = ~e3.tpose
+        if bool(app.any()):   # approach resets: at a reference frame (not the T-pose), clock at that frame
+            assert bool((e3.cmd.frame[app] > 0).all())
+    assert abs(n_tp / 800 - 0.25) < 0.05, n_tp
+
+
+def test_target_schedule_on_a_scripted_wrist_path(env):
+    """Targets start after the grasp (contact, at or after the clip's first target frame), count as
+    reached within 12 cm, are dropped after 0.2 s (6 policy frames): the training commands
+    (``HOICommands.advance``) on a scripted wrist path give the hand-computed counts, the same as
+    the TTR metric (``eval.metrics.ttr_sequential``) started at the grasp frame; guidance
+    (``tguid_active``) switches on at the same step."""
+    from fullbody_grasp.eval import metrics as M
+    from fullbody_grasp.tasks.envs.hoi_commands import HOICommands
+
+    cfg = _cfg()
+    n = 3
+    cmd = HOICommands(env.refs, cfg.hoi, torch.zeros(n, dtype=torch.long), env.scene.info.table_half_extents,
+                      torch.Generator().manual_seed(0), "cpu")
+    cmd.resample(torch.ones(n, dtype=torch.bool), noise=False)
+    T = torch.tensor([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0], [0.6, 0.0, 1.0]])
+    cmd.wrist_traj.copy_(T.expand(n, 3, 3))
+    cmd.tgt_frames.copy_(torch.tensor([4, 6, 8]).expand(n, 3))
+    cmd.n_tgt.fill_(3)
+    far = torch.tensor([0.0, 0.5, 1.0])
+    # world 0: far until frame 5, on T0 from frame 6, jumps 10 cm from T2 at frame 15; contact from frame 8
+    # world 1: on T0 from frame 1, never in contact (no schedule, no targets reached)
+    # world 2: contact from frame 6, wrist stays far: every target dropped (frames 11, 17, 23)
+    def wrist_at(f):
+        w0 = far if f < 6 else (T[0] if f < 15 else T[2] + torch.tensor([0.0, 0.1, 0.0]))
+        return torch.stack([w0, T[0], far])
+
+    contact_from = torch.tensor([8, 10 ** 6, 6])
+    idx_at, path = {}, []
+    for f in range(1, 30):
+        w = wrist_at(f)
+        path.append(w)
+        cmd.advance(w, f >= contact_from, 0.12, 6)
+        assert int(cmd.frame[0]) == f
+        idx_at[f] = cmd.tgt_idx.tolist()
+        if f == 7:
+            assert cmd.tgt_started.tolist() == [False, False, True]
+        if f == 8:
+            assert cmd.tgt_started.tolist() == [True, False, True]
+    # world 0: starts at 8 on T0 -> reached at 8; T1 current 9..14 -> dropped at 14; T2 current from
+    # 15, wrist 10 cm from it -> reached at 15
+    assert idx_at[8][0] == 1 and idx_at[13][0] == 1 and idx_at[14][0] == 2 and idx_at[15][0] == 3
+    # world 2: T0 current 6..11 -> dropped at 11, T1 12..17, T2 18..23
+    assert [idx_at[f][2] for f in (10, 11, 16, 17, 22, 23)] == [0, 1, 1, 2, 2, 3]
+    assert cmd.n_reached.tolist() == [2, 0, 0] and cmd.tgt_idx.tolist() == [3, 0, 3]
+    wp = torch.stack(path, 1).numpy()                        # (3, 29, 3): frames 1..29 -> index f - 1
+    pad = np.concatenate([wp[:, :1], wp], 1)                 # frame 0 in front (never scored)
+    assert M.ttr_sequential(pad[0], T.numpy(), 8, 30.0, 0.12, 0.2) == (2, 3)
+    assert M.ttr_sequential(pad[2], T.numpy(), 6, 30.0, 0.12, 0.2) == (0, 3)
+    # guidance: on for a guided episode exactly when the schedule runs
+    e = env
+    e.reset(guided=True)
+    assert float(e.get_observations()["tguid_active"].sum()) == float(e.cmd.tgt_started.sum())

@@ -83,11 +83,17 @@ def test_targets_reached_and_next_sampled():
     idx = torch.tensor([0, 2])
     tgt = H.current_targets(traj, idx)
     wrist = torch.tensor([[0.0, 0.05, 1.0], [0.0, 1.0, 1.0]])
-    new = H.advance_targets(idx, tgt, wrist, n_targets=3, reach_radius=0.12)
-    assert torch.equal(new, torch.tensor([1, 3]))  # world 0 -> next target; world 1 finished
+    L = lambda *v: torch.tensor(v)  # noqa: E731
+    run = L(True, True)
+    step = lambda i, ok, since, tg: H.target_schedule_step(  # noqa: E731
+        i, ok, since, run, (tg - wrist).norm(dim=-1), L(5, 5), run, L(3, 3), 0.12, 6)
+    new, ok, since, _ = step(idx, L(0, 2), L(5, 5), tgt)
+    assert torch.equal(new, torch.tensor([1, 3])) and torch.equal(ok, L(1, 3))  # world 0 -> next; world 1 finished
+    assert torch.equal(since, L(6, 6))
     assert torch.equal(H.current_targets(traj, new), traj[0, [1, 2]])
     # next target is 0.45 m away: not reached; the finished world stays finished (no double counting)
-    assert torch.equal(H.advance_targets(new, H.current_targets(traj, new), wrist, 3, 0.12), torch.tensor([1, 3]))
+    new2, ok2, _, _ = step(new, ok, since, H.current_targets(traj, new))
+    assert torch.equal(new2, torch.tensor([1, 3])) and torch.equal(ok2, L(1, 3))
     # r_xi counts successes: on target at both, beta 0.01
     z = torch.zeros(1, 3)
     r = H.r_xi(z, z, z, z, torch.tensor([4.0]), beta_b=0.01, beta_h=0.01, alpha_b=1.25, alpha_h=3.0, alpha_s=0.008)
