@@ -182,6 +182,45 @@ def table_half_extents(cfg, object_dir: Path) -> tuple:
     return tuple(float(v) / 2.0 for v in cfg.sim.table_size)
 
 
+def solref_to_ke_kd(timeconst: float, dampratio: float) -> tuple[float, float]:
+    """Newton's shape (ke, kd) that SolverMuJoCo turns into MuJoCo's solref (timeconst, dampratio)
+    (``convert_solref``: timeconst = 2 / kd, dampratio = kd / 2 sqrt(1 / ke))."""
+    if timeconst <= 0 or dampratio <= 0:
+        raise ValueError(f"sim.finger_solref = [{timeconst}, {dampratio}]: both must be > 0 (MuJoCo's "
+                         "[timeconst, dampratio]; timeconst >= 2 physics steps)")
+    kd = 2.0 / timeconst
+    return (kd / (2.0 * dampratio)) ** 2, kd
+
+
+def finger_contact_params(b, shapes: list, sc) -> None:
+    """The hand's contact parameters (issue 24, docs/decisions.md "Finger contacts"): MuJoCo solref
+    (``sim.finger_solref``, as Newton's shape ke/kd), solimp (``sim.finger_solimp``) and solmix
+    (``sim.finger_solmix``: the weight of the finger's solref/solimp when mixed with the other
+    geom's, MuJoCo's contact-parameter mixing) on every shape of the right hand."""
+    import warp as wp
+
+    ke, kd = solref_to_ke_kd(*[float(v) for v in sc.finger_solref])
+    imp = [float(v) for v in sc.finger_solimp]
+    if len(imp) != 5 or not (0 < imp[0] < 1 and 0 < imp[1] < 1 and imp[2] > 0):
+        raise ValueError(f"sim.finger_solimp = {imp}: MuJoCo's [dmin, dmax, width, midpoint, power] with "
+                         "0 < dmin, dmax < 1 and width > 0")
+
+    def put(key, s, v):
+        attr = b.custom_attributes.get(key)
+        if attr is None:
+            raise KeyError(f"{key}: SolverMuJoCo.register_custom_attributes(builder) must run first")
+        if attr.values is None:
+            attr.values = {}
+        if isinstance(attr.values, list):
+            attr.values.extend([attr.default] * max(0, s + 1 - len(attr.values)))
+        attr.values[s] = v
+
+    for s in shapes:
+        b.shape_material_ke[s], b.shape_material_kd[s] = ke, kd
+        put("mujoco:geom_solimp", s, wp.types.vector(5, wp.float32)(*imp))
+        put("mujoco:geom_solmix", s, float(sc.finger_solmix))
+
+
 def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_dir: Path | None = None):
     """Return ``(builder, TemplateInfo)`` of one world."""
     import newton
@@ -254,6 +293,8 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
         for s in hand_shapes:
             if b.shape_collision_group[s] != 0:
                 b.shape_collision_group[s] = _GROUP_HAND_NO_SELF
+
+    finger_contact_params(b, hand_shapes, cfg.sim)
 
     if not cfg.sim.body_self_collision:     # body parts skip each other; hand vs body and vs object stay on
         hand_set = set(hand_shapes)
