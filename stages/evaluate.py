@@ -74,6 +74,7 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
         by_obj.setdefault(c.object_name, []).append(i)
     seqs, raw, joints, recs = [None] * len(clips), [None] * len(clips), [None] * len(clips), {}
     params = [None] * len(clips)
+    creep: list = [None] * len(clips)
     for obj, idx in sorted(by_obj.items()):
         env, policy = env_and_policy(kind, cfg, root, obj, len(idx), split)
         starts = [R.tpose_start(clips[i], model, mapping, table["top_center_local"], cfg.eval.ground_z_m) for i in idx]
@@ -89,6 +90,9 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
         for k, i in enumerate(idx):
             seqs[i], raw[i], joints[i], params[i] = s[k], u[k], j[k], pk[k]
         recs[obj] = (idx, rec)
+        for k, i in enumerate(idx):     # in-hand creep of the held object (issue 24), mm/s in the wrist frame
+            _, held = R.sim_success(rec, k, _visual_vertices(root / "objects" / obj), table["extents"], cfg.eval, fps)
+            creep[i] = R.in_hand_creep(rec, k, held, wrist_row, fps)
         hand_names, body_names = list(env.scene.hand_body_names), list(env.scene.body_names)
         log.info("%s: %d worlds rolled out, %d NaN-guard resets", obj, len(idx), int(rec["nan_resets"]))
     cache: dict = {}
@@ -97,7 +101,7 @@ def evaluate_clips(cfg, root: Path, clips: list, kind: str, split: str, log) -> 
     return {"phases": {p: aggregate(scored, p) for p in PHASES},
             "phases_unsmoothed": {p: aggregate(scored_raw, p) for p in PHASES},
             "per_object": per_object(scored, [c.object_name for c in clips]),
-            "seqs": seqs, "scored": scored, "joints": joints, "recs": recs,
+            "seqs": seqs, "scored": scored, "joints": joints, "recs": recs, "creep": creep,
             "rollouts": {**_rollout_arrays(clips, joints, recs, scored, params), "hand_body_names": np.array(hand_names),
                          "body_names": np.array(body_names)}}
 
@@ -146,6 +150,14 @@ def _rollout_arrays(clips, joints, recs, scored, params=None) -> dict:
     return out
 
 
+def _creep_summary(creep: list) -> dict:
+    """Mean/max in-hand creep rate (mm/s) over the clips whose object was held for >= 1 s."""
+    v = [c for c in creep if c is not None]
+    return {"rate_mm_s_mean": float(sum(v) / len(v)) if v else None, "rate_mm_s_max": max(v) if v else None,
+            "clips_held_1s": len(v), "clips": len(creep),
+            "definition": "slope of the object's displacement in the simulated wrist frame over its longest held run"}
+
+
 def main(argv=None) -> None:
     import numpy as np
     import torch
@@ -173,7 +185,8 @@ def main(argv=None) -> None:
                               n_clips=len(clips), policy=args.policy,
                               success_protocol="object held (above the surface beneath it, touching the hand) "
                                                f"for {cfg.eval.success_hold_seconds} s in the policy rollout",
-                              smoothing_sigma_frames=cfg.eval.smoothing_sigma_frames)
+                              smoothing_sigma_frames=cfg.eval.smoothing_sigma_frames,
+                              in_hand_creep=_creep_summary(res["creep"]))
     out = results.ours_path(root / "eval", out_name, args.split).parent
     with atomic_dir(out) as tmp:
         write_json(tmp / "metrics.json", doc)

@@ -153,3 +153,25 @@ def test_evaluate_stand_in_policy_writes_complete_metrics(eval_root):
     ro = res["rollouts"]
     assert ro["joints"].shape == (2, 10, 55, 3) and ro["n_frames"].tolist() == [10, 8]
     assert ro["targets"].shape == (2, 3, 3) and not ro["success"].any()
+
+
+def test_in_hand_creep_is_the_slip_in_the_wrist_frame():
+    """Creep (issue 24): an object sliding 2 mm/s in the wrist's frame while wrist and object swing
+    together through the world reads 2 mm/s; a rigidly carried object reads 0; a hold under 1 s
+    reads None."""
+    T, fps = 60, 30.0
+    t = np.arange(T) / fps
+    ang = 0.8 * t                                          # the wrist turns and travels
+    Rw = Rotation.from_euler("z", ang[:, None])
+    wrist = np.stack([0.3 * t, 0.1 * np.sin(t), np.full(T, 1.0)], 1)
+    local = np.stack([0.05 + 0.002 * t, np.zeros(T), np.zeros(T)], 1)
+    rec = {"body_quat": Rw.as_quat()[None, :, None].astype(np.float32),
+           "body_pos": wrist[None, :, None].astype(np.float32),
+           "object_pos": (wrist + Rw.apply(local))[None].astype(np.float32)}
+    held = np.ones(T, bool)
+    assert R.in_hand_creep(rec, 0, held, 0, fps) == pytest.approx(2.0, abs=0.05)
+    rec0 = dict(rec, object_pos=(wrist + Rw.apply(np.tile(local[:1], (T, 1))))[None].astype(np.float32))
+    assert abs(R.in_hand_creep(rec0, 0, held, 0, fps)) < 0.02
+    short = np.zeros(T, bool)
+    short[10:35] = True
+    assert R.in_hand_creep(rec, 0, short, 0, fps) is None

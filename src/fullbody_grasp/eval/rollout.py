@@ -200,3 +200,27 @@ def to_sequences(rec: dict, starts: list, mapping, scene_dof_names: list, model,
         seqs.append(seq)
         joints.append(smplx_forward(model, params)[1][:, :55].astype(np.float32) if smooth else None)
     return seqs, joints
+
+
+def in_hand_creep(rec: dict, w: int, held: np.ndarray, wrist_row: int, fps: float, min_s: float = 1.0):
+    """Creep of a held object in world ``w`` (issue 24): the least-squares slope (mm/s) of the
+    object's displacement in the simulated wrist's frame over the longest run of held frames
+    (``held`` from ``sim_success``), from the run's first frame; None when no run lasts ``min_s``.
+    A firm grasp has ~0; the grasp rig measures the same quantity (``sim.grasp_rig.creep_stats``)."""
+    from ..sim.grasp_rig import creep_stats
+
+    h = np.asarray(held, bool)
+    best, cur, start, best_start = 0, 0, 0, 0
+    for t, v in enumerate(h):
+        cur = cur + 1 if v else 0
+        if cur == 1:
+            start = t
+        if cur > best:
+            best, best_start = cur, start
+    if best < max(int(round(min_s * fps)), 3):
+        return None
+    sl = slice(best_start, best_start + best)
+    R = Rotation.from_quat(rec["body_quat"][w, sl, wrist_row].astype(float))
+    local = R.inv().apply(rec["object_pos"][w, sl].astype(float) - rec["body_pos"][w, sl, wrist_row].astype(float))
+    disp = np.linalg.norm(local[1:] - local[0], axis=1)
+    return creep_stats(disp, 1.0 / fps, settle_s=0.0)["creep_rate_mm_s"]

@@ -1,0 +1,198 @@
+"""Learning evidence for the hand-object policy with the configured optimiser (issue 24).
+
+Slow CPU test: HOI stage 1 (object pinned) trained with ``configs/base.yaml``'s PPO settings for the
+hand-object policy (lr, gamma, lambda, epochs, clip, network sizes [1024, 512, 256], init std;
+only the iteration count, the world count and the episode length are scaled down), from the
+evaluation's start state (``hoi.tpose_start_share`` 1: T-pose, at rest, at the clip's root), on
+the simplest rig that still has the real humanoid's arm and hand: the humanoid built from the
+synthetic SMPL-X model with its pelvis welded in place, a box pinned under the fingers of a
+reaching pose (the right arm lowered 0.6 rad about the shoulder's z hinge; the wrist 31 cm from the
+T-pose's), frozen test priors in which z_b's first latent drives that hinge (the other latents a
+little sideways), a hand prior that holds the fingers and style discriminators that judge every
+motion alike. Passing: after training, the deterministic policy brings the wrist within 8 cm of the
+grasp reference's wrist (mean over the last third of an episode, every world) on two seeds; the
+curve (distance after every chunk of iterations) is printed.
+"""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
+
+torch.set_num_threads(1)
+BOX = 0.1
+DELTA = 0.6            # rad, right_shoulder_z of the grasp pose (+z lowers the right arm)
+WORLDS = 8
+ITERS, CHUNK = 24, 6   # scaled down (paper 190k); the curve is measured every CHUNK iterations
+EPISODE_S = 1.5
+
+
+def _hinge_cols(sc, hinge):
+    from fullbody_grasp.sim.grasp_rig import hinge_names
+
+    return hinge_names(sc.dof_names).index(hinge)
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    from fullbody_grasp.bodymodel.synthetic import write_synthetic_smplx
+    from fullbody_grasp.humanoid.build import build_humanoid
+    from fullbody_grasp.sim.testing import primitive_object
+
+    d = tmp_path_factory.mktemp("hoi_learn")
+    cfg = load_config("smoke", "full")
+    model = write_synthetic_smplx(d / "SMPLX_NEUTRAL.npz", seed=0)
+    summary = build_humanoid(model, cfg.humanoid, d / "humanoid")
+    (d / "humanoid" / "summary.json").write_text(json.dumps(summary))
+    primitive_object(d / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
+    return d
+
+
+def _refs(sc, mjcf, hand_names, frames=45, first_contact=30):
+    """The reaching clip on the real humanoid: T-pose, pelvis at its rest pose, the right shoulder's z
+    hinge going 0 -> DELTA over the approach (smoothstep), then held; the box under the fingers of
+    the final pose (4 mm overlap, pinned), every finger body a target contact; the hand reference =
+    that pose in the box frame; targets at the wrist there; the T-pose start at the rest root."""
+    from fullbody_grasp.tasks.envs.hoi_env import HOIReferences
+    from fullbody_grasp.tasks.envs.kinematics import ChainFK, parse_mjcf_tree
+    from fullbody_grasp.tasks.envs.motion_lib import MotionLib, Segment
+    from fullbody_grasp.tasks.rotations import quat_conj, quat_mul, quat_rotate_inverse
+
+    fk = ChainFK(mjcf, sc.dof_names, sc.body_names)
+    root = parse_mjcf_tree(mjcf)[0]
+    rp, rq = np.asarray(root.pos, np.float32), np.asarray(root.quat_xyzw, np.float32)
+    col = _hinge_cols(sc, "right_shoulder_z")
+    u = np.clip(np.arange(frames) / first_contact, 0.0, 1.0)
+    q = np.zeros((frames, sc.num_actions), np.float32)
+    q[:, col] = DELTA * u * u * (3 - 2 * u)
+    seg = Segment("reach", np.tile(rp, (frames, 1)), np.tile(rq, (frames, 1)), q)
+    motion = MotionLib([seg], fk, 1 / 30, "cpu", 0)
+    rows = [sc.body_names.index(n) for n in hand_names]
+    pos, quat = motion.bodies(torch.tensor([first_contact]))
+    hp, hq = pos[0, rows], quat[0, rows]
+    fing = hp[1:]
+    centre = fing.mean(0)
+    centre[2] = fing[:, 2].min() - 0.008 + 0.004 - BOX / 2
+    o_pose = torch.cat([centre, torch.tensor([0.0, 0.0, 0.0, 1.0])])
+    oq = o_pose[3:].expand(len(rows), 4)
+    J, K = len(rows), 3
+    c = torch.ones(J)
+    c[0] = 0.0
+    pelvis = pos[0, sc.body_names.index("pelvis")]
+    start = torch.cat([torch.as_tensor(rp), torch.as_tensor(rq)])[None]
+    return HOIReferences(
+        names=["reach"], motion=motion, first_contact=torch.tensor([first_contact]),
+        root_target=pelvis.expand(1, K, 3).clone(), wrist_target=hp[0].expand(1, K, 3).clone(),
+        n_targets=torch.tensor([K]), ref_x=quat_rotate_inverse(oq, hp - centre)[None, None],
+        ref_q=quat_mul(quat_conj(oq), hq)[None, None], ref_c=c[None, None], ref_object_pose=o_pose[None, None],
+        n_refs=torch.tensor([1]), table_pose=torch.tensor([[50.0, 0.0, 0.75, 0.0, 0.0, 0.0, 1.0]]),
+        start_root_pose=start, start_object_pose=o_pose[None])
+
+
+def _priors(base, latent=4, gain=0.8, side=0.15, seed=0):
+    """Body prior: hold the T-pose + latent 0 drives right_shoulder_z by ``gain`` rad per unit
+    (other latents: a little of the shoulder's x and y); hand prior holds; flat discriminators."""
+    from fullbody_grasp.rl.hierarchical import FrozenDiscriminator, FrozenPrior
+
+    sc = base.scene
+    g = torch.Generator().manual_seed(seed)
+    ob, oh = base.obs_prior_body.shape[-1] + 6, base.obs_prior_hand.shape[-1]
+    body_dofs = base.action_cols[: int((~sc.is_hand).sum())]
+    hand_dofs = base.action_cols[body_dofs.numel():]
+    names = [sc.dof_names[i] for i in body_dofs.tolist()]
+    A = torch.zeros(len(names), latent)
+    for r, n in enumerate(names):
+        if n.startswith("right_shoulder"):
+            k = float(sc.k_s[body_dofs[r]])
+            A[r, 1:] = side * gain * (2 * torch.rand(latent - 1, generator=g) - 1) / k
+            if n.endswith(":2"):
+                A[r, 0] = gain / k
+    body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
+    hold = (torch.zeros(sc.num_actions) - sc.limit_centre) / sc.k_s
+    eye = torch.eye(latent)
+    with torch.no_grad():
+        for p in body.parameters():
+            p.zero_()
+        body.actor.mlp[0].weight[:, ob:] = torch.cat([eye, -eye])
+        body.actor.mlp[2].weight.copy_(torch.cat([A, -A], 1))
+        body.actor.mlp[2].bias.copy_(hold[body_dofs])
+    hand = FrozenPrior(oh, latent, hand_dofs.numel(), [2], "relu", False)
+    with torch.no_grad():
+        for p in hand.parameters():
+            p.zero_()
+    db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
+    dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
+    with torch.no_grad():
+        for p in list(db.parameters()) + list(dh.parameters()):
+            p.zero_()
+    return body, hand, db, dh
+
+
+def _wrist_to_reference(env, policy, steps, seed=123):
+    """Mean distance (m) of the wrist to the grasp reference's wrist (world) over the last third of an
+    episode from the evaluation's start, deterministic policy, every world."""
+    from fullbody_grasp.tasks.rotations import quat_rotate
+
+    base = env.base
+    d = []
+    with torch.inference_mode():
+        base.gen.manual_seed(seed)
+        obs = env.reset()
+        for _ in range(steps):
+            obs, _, _, _ = env.step(policy(obs))
+            s = base.scene.state()
+            ref = s["object_pos"] + quat_rotate(s["object_quat"], base.cmd.x_bar[:, 0])
+            d.append(float((s["body_pos"][:, base.bspec.wrist] - ref).norm(dim=-1).mean()))
+    k = steps - steps // 3
+    return float(np.mean(d[k:]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, seed):
+    from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.sim import Scene
+    from fullbody_grasp.sim.builder import find_mjcf
+    from fullbody_grasp.tasks.envs.hoi_builder import object_pinned
+    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv, HOIHierarchicalEnv
+    from fullbody_grasp.tasks.envs.kinematics import ChainFK
+
+    base_cfg = load_config("smoke", "full")          # base.yaml's PPO settings: lr 2e-5, gamma 0.99, [1024, 512, 256]
+    cfg = dataclasses.replace(base_cfg)
+    cfg.hoi = dataclasses.replace(base_cfg.hoi, episode_seconds=EPISODE_S, tpose_start_share=1.0)
+    sc = Scene(cfg, rig / "humanoid", rig / "objects" / "box", WORLDS, "cpu")
+    from test_hoi_env import _weld_root
+
+    _weld_root(sc)
+    mjcf = find_mjcf(rig / "humanoid")
+    wrist = cfg.sim.hand_root_body
+    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
+    refs = _refs(sc, mjcf, hand_names)
+    fk = ChainFK(mjcf, sc.dof_names, sc.body_names)
+    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+
+    class _Rig(HOIEnv):
+        def step(self, actions):
+            s = self.scene
+            s.jq[:, s.root_q:s.root_q + 7] = s.snap_q[:, s.root_q:s.root_q + 7]
+            s.jqd[:, :6] = 0.0
+            return super().step(actions)
+
+    base = _Rig(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
+    r = cfg.hoi.reward
+    env = HOIHierarchicalEnv(base, *_priors(base), r.w_task, r.w_style, r.style_eps)
+    h = cfg.hoi.ppo
+    assert (h.learning_rate, h.gamma, list(h.actor_hidden_dims)) == (2e-5, 0.99, [1024, 512, 256])
+    steps = base.max_episode_length
+    torch.manual_seed(seed)
+    curve = []
+    for it in range(0, ITERS + 1, CHUNK):
+        runner = train_hoi(env, cfg.hoi, tmp_path / "s1", total=it)
+        curve.append((it, _wrist_to_reference(env, runner.get_inference_policy("cpu"), steps)))
+        print(f"seed {seed} iteration {it}: wrist to grasp reference {curve[-1][1]:.3f} m", flush=True)
+    print(f"seed {seed} curve (iteration, m):", [(i, round(v, 3)) for i, v in curve])
+    assert curve[-1][1] < 0.08, curve
