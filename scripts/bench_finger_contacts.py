@@ -32,6 +32,17 @@ SETTINGS = {
     "imp_vhard_mix10": {"sim": {"finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0], "finger_solmix": 10.0}},
     "tc2dt_imp_hard_mix10": {"sim": {"finger_solref": [0.0167, 1.0], "finger_solimp": HARD, "finger_solmix": 10.0}},
     "imp_hard_mix10_arm3": {"sim": {"finger_solimp": HARD, "finger_solmix": 10.0}, "humanoid": {"armature_hand": 0.003}},
+    "direct2e4_imp_vhard_mix10": {"sim": {"finger_solref": [-2.0e4, -283.0], "finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0],
+                                          "finger_solmix": 10.0}},
+    "imp_vhard_mix10_impratio50": {"sim": {"finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0], "finger_solmix": 10.0,
+                                           "impratio": 50.0}},
+    "imp_vhard_mix10_arm03": {"sim": {"finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0], "finger_solmix": 10.0},
+                              "humanoid": {"armature_hand": 0.0003}},
+    "overdamped_imp_vhard_mix10": {"sim": {"finger_solref": [0.02, 2.0], "finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0],
+                                           "finger_solmix": 10.0}},
+    "overdamped_imp_vhard_mix10_impratio50": {"sim": {"finger_solref": [0.02, 2.0],
+                                                      "finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0],
+                                                      "finger_solmix": 10.0, "impratio": 50.0}},
     "overdamped_imp_hard_mix10": {"sim": {"finger_solref": [0.02, 2.0], "finger_solimp": HARD, "finger_solmix": 10.0}},
 }
 
@@ -66,6 +77,7 @@ def measure(cfg, work: Path, hold_s: float) -> dict:
     f = h["f_hand"][0]
     return {"press": {"box_peak_speed_m_s": round(p["v_peak"], 4), "box_final_speed_m_s": round(p["v_end"], 4),
                       "box_moved_m": round(p["moved"], 4), "finger_sink_max_m": round(p["sink"], 4),
+                      "finger_sink_end_m": round(p["sink_end"], 4),
                       "finger_sink_at_start_m": round(p["sink_start"], 5), "hand_force_peak_n": round(p["force_peak"], 1),
                       "touched": p["touched"], "nan_resets": p["nan"], "wall_s": round(t1 - t0, 1)},
             "hold": {**{k: round(v, 5) for k, v in h["creep"].items()}, "open_hand_drop_m": round(drop, 4),

@@ -107,6 +107,7 @@ def grasp_rows(cfg, sets: list, out: Path, log) -> list:
             f = g["f_hand"][0]
             rows.append({"setting": name, "held_max_displacement_m": round(float(disp.max()), 5),
                          "held_final_displacement_m": round(float(disp[-1]), 5),
+                         "creep_rate_mm_s": round(g["creep"]["creep_rate_mm_s"], 3),
                          "open_hand_drop_m": round(float(g["p0"][1, 2] - g["traj"][-1, 1, 2]), 4),
                          "hand_bodies_in_contact": int((f.norm(dim=1) > 1e-3).sum()), "nan_resets": g["nan"],
                          "wall_s": round(time.perf_counter() - t0, 1)})

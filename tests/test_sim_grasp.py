@@ -17,21 +17,21 @@ import pytest
 import torch
 
 from fullbody_grasp.config import load_config
-from fullbody_grasp.sim.grasp_rig import FINGERS, cylinder_hold
+from fullbody_grasp.sim.grasp_rig import FINGERS, HOLD_STEPS, cylinder_hold
 
 torch.set_num_threads(1)
 
 
 @pytest.fixture(scope="module")
 def grasp(tmp_path_factory):
-    out = cylinder_hold(load_config("smoke"), tmp_path_factory.mktemp("grasp"))
+    out = cylinder_hold(load_config("smoke"), tmp_path_factory.mktemp("grasp"), hold_steps=180)   # 6 s
     assert int((out["closed_goal"] > 0).sum()) == 3 * (len(FINGERS) + 1)
     return out
 
 
 def test_closed_hand_holds_cylinder_2s(grasp):
-    disp = (grasp["traj"][:, 0] - grasp["p0"][0]).norm(dim=1)
-    drop = grasp["p0"][0, 2] - grasp["traj"][-1, 0, 2]
+    disp = (grasp["traj"][:HOLD_STEPS, 0] - grasp["p0"][0]).norm(dim=1)
+    drop = grasp["p0"][0, 2] - grasp["traj"][HOLD_STEPS - 1, 0, 2]
     print(f"closed hand: max displacement {disp.max():.4f} m, final drop {drop:.4f} m")
     assert grasp["nan"] == 0
     assert disp.max() < 0.03, disp.max()
@@ -44,6 +44,19 @@ def test_closed_hand_holds_cylinder_2s(grasp):
     q, goal = grasp["closed_q"], grasp["closed_goal"]
     flex = goal > 0
     assert (q[flex] > 0.2 * goal[flex]).all()
+
+
+@pytest.mark.xfail(strict=True, reason="issue 24 target not met by the swept finger contact parameters: "
+                   "6.3 mm in 6 s (0.26 mm/s) with the defaults, 15.5 mm (2.0 mm/s) before; "
+                   "reports/bench/finger_contacts_cpu.json")
+def test_held_cylinder_creeps_less_than_5mm_in_6s(grasp):
+    """Issue 24: the in-hand creep does not go on: the held cylinder's displacement from its
+    release pose stays under 5 mm over 6 s (the creep rate, mm/s after the first second, is the
+    rig's metric, ``sim.grasp_rig.creep_stats``)."""
+    c = grasp["creep"]
+    print("creep:", c)
+    assert c["duration_s"] == pytest.approx(6.0, abs=0.05)
+    assert c["disp_6s_m"] < 0.005, c
 
 
 def test_open_hand_drops_cylinder(grasp):

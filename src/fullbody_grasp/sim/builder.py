@@ -185,7 +185,7 @@ def table_half_extents(cfg, object_dir: Path) -> tuple:
 def solref_to_ke_kd(timeconst: float, dampratio: float) -> tuple[float, float]:
     """Newton's shape (ke, kd) that SolverMuJoCo turns into MuJoCo's solref (timeconst, dampratio)
     (``convert_solref``: timeconst = 2 / kd, dampratio = kd / 2 sqrt(1 / ke))."""
-    if timeconst <= 0 or dampratio <= 0:
+    if timeconst <= 0 or dampratio <= 0:   # (the direct form, both < 0, is handled by finger_contact_params)
         raise ValueError(f"sim.finger_solref = [{timeconst}, {dampratio}]: both must be > 0 (MuJoCo's "
                          "[timeconst, dampratio]; timeconst >= 2 physics steps)")
     kd = 2.0 / timeconst
@@ -199,7 +199,9 @@ def finger_contact_params(b, shapes: list, sc) -> None:
     geom's, MuJoCo's contact-parameter mixing) on every shape of the right hand."""
     import warp as wp
 
-    ke, kd = solref_to_ke_kd(*[float(v) for v in sc.finger_solref])
+    ref = [float(v) for v in sc.finger_solref]
+    raw = ref[0] < 0 and ref[1] < 0          # MuJoCo's direct form (-stiffness, -damping), passed as is
+    ke, kd = (0.0, 0.0) if raw else solref_to_ke_kd(*ref)
     imp = [float(v) for v in sc.finger_solimp]
     if len(imp) != 5 or not (0 < imp[0] < 1 and 0 < imp[1] < 1 and imp[2] > 0):
         raise ValueError(f"sim.finger_solimp = {imp}: MuJoCo's [dmin, dmax, width, midpoint, power] with "
@@ -216,7 +218,13 @@ def finger_contact_params(b, shapes: list, sc) -> None:
         attr.values[s] = v
 
     for s in shapes:
-        b.shape_material_ke[s], b.shape_material_kd[s] = ke, kd
+        if raw:
+            from newton._src.solvers.mujoco.constants import SOLREF_MODE_RAW
+
+            put("mujoco:solref", s, wp.vec2(*ref))
+            put("mujoco:solref_mode", s, int(SOLREF_MODE_RAW))
+        else:
+            b.shape_material_ke[s], b.shape_material_kd[s] = ke, kd
         put("mujoco:geom_solimp", s, wp.types.vector(5, wp.float32)(*imp))
         put("mujoco:geom_solmix", s, float(sc.finger_solmix))
 

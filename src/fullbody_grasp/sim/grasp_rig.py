@@ -167,13 +167,15 @@ def _capsules(hand_xml, names):
     return out
 
 
-def finger_sink(body_pos, body_quat, caps: dict, names: list, box_pos, box_quat, half: float, n: int = 21) -> float:
-    """Deepest penetration (m, >= 0) of the finger capsules into an axis-aligned-in-its-frame box:
-    ``radius - signed distance`` of points along each capsule's segment to the box, maximised."""
+def finger_sink(body_pos, body_quat, caps: dict, names: list, box_pos, box_quat, half: float, n: int = 21,
+                per_body: bool = False):
+    """Deepest penetration (m, >= 0) of the finger capsules into a box (its own frame): ``radius -
+    signed distance`` of points along each capsule's segment to the box, maximised; with
+    ``per_body`` a {body: depth} dict instead."""
     from scipy.spatial.transform import Rotation
 
     Rb = Rotation.from_quat(np.asarray(box_quat, float))
-    deep = 0.0
+    per = {}
     for k, nm in enumerate(names):
         if nm not in caps:
             continue
@@ -183,8 +185,8 @@ def finger_sink(body_pos, body_quat, caps: dict, names: list, box_pos, box_quat,
         loc = Rb.inv().apply(w - np.asarray(box_pos, float))
         q = np.abs(loc) - half
         sdf = np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
-        deep = max(deep, float((r - sdf).max()))
-    return max(deep, 0.0)
+        per[nm] = max(float((r - sdf).max()), 0.0)
+    return per if per_body else max(per.values(), default=0.0)
 
 
 def press_in_contact(cfg, workdir: Path, model_file: Path | None = None, steps: int = PRESS_STEPS,
@@ -264,16 +266,17 @@ def press_in_contact(cfg, workdir: Path, model_file: Path | None = None, steps: 
     goal = torch.zeros(2, len(hinges))
     goal[:, close] = scene.limit_upper[close].float()
     p0 = scene.state()["object_pos"][0].clone()
-    v, sink, force, touched = [], 0.0, 0.0, False
+    v, sink, force, touched, sinks = [], 0.0, 0.0, False, []
     for _ in range(steps):
         scene.step((goal - scene.state()["joint_q"]) / scene.k_s)
         s = scene.state()
         v.append(float(s["object_lin_vel"][0].norm()))
         f = float(s["contact_hand_object"][0].norm(dim=1).sum())
         force, touched = max(force, f), touched or f > 1e-3
-        sink = max(sink, finger_sink(s["body_pos"][0, rows].numpy(), s["body_quat"][0, rows].numpy(), caps, fingers,
-                                     s["object_pos"][0].numpy(), s["object_quat"][0].numpy(), box / 2))
+        sinks.append(finger_sink(s["body_pos"][0, rows].numpy(), s["body_quat"][0, rows].numpy(), caps, fingers,
+                                 s["object_pos"][0].numpy(), s["object_quat"][0].numpy(), box / 2))
+        sink = max(sink, sinks[-1])
     s = scene.state()
-    return dict(sink_start=sink0, v_peak=max(v), v_end=max(v[-5:]), moved=float((s["object_pos"][0] - p0).norm()), sink=sink,
-                force_peak=force, touched=bool(touched), nan=int(scene.nan_count), mass=info["mass"],
+    return dict(sink_start=sink0, sink_end=sinks[-1], v_peak=max(v), v_end=max(v[-5:]), moved=float((s["object_pos"][0] - p0).norm()), sink=sink,
+                force_peak=force, touched=bool(touched), sink_series=sinks, v_series=v, nan=int(scene.nan_count), mass=info["mass"],
                 closed_q=s["joint_q"][0].clone(), free_q=s["joint_q"][1].clone(), goal=goal[0])
