@@ -39,15 +39,20 @@ skeleton (shared with the priors), and ``hoi_builder.build_hoi_env``.
 Task reward: ``hoi_reward.task_reward_terms`` on the state after the step against the targets the
 policy observed; x and x_bar in the object frame (supp.); contacts c_h from the per-hand-body
 hand-object forces (> ``contact_force_threshold``); f_tab = the net force on the table (humanoid-
-table collisions are off, so it is the object's); targets advance when the wrist is within
-``reach_radius`` of the current wrist target (N_success = targets reached).
+table collisions are off, so it is the object's); r_x's x_all adds the 5 fingertip points
+(``kinematics.fingertip_offsets``); targets follow the TTR schedule (``hoi_commands.advance``:
+active after the grasp, reached within ``reach_radius``, dropped after ``eval.ttr_seconds``;
+N_success = targets reached).
 
-Episodes (Sec. 4.2 "Training"): a random train clip of the world's object, a random frame of its approaching phase
-(clip frames before the first contact, at the policy rate), the humanoid at that reference frame
-(velocities from finite differences), one random hand pose reference of the clip, the object at
-that reference's object pose and the table at the clip's table pose. Noise (supp. Randomization,
-Sec. 4.2): one rigid start jitter per world moving the object, its hand pose reference (object
-frame), the table and the world-frame targets together, plus +-``target_noise_m`` per target
+Episodes (Sec. 4.2 "Training"): a share ``hoi.tpose_start_share`` starts exactly as evaluation does
+(``tasks.start_state``: T-pose at rest at the clip's test-time root, clip frame 0); the others: a
+random train clip of the world's object, a random frame of its approaching phase (clip frames
+before the first contact, at the policy rate), the humanoid at that reference frame (velocities
+from finite differences), one random hand pose reference of the clip, the object at that
+reference's object pose and the table at the clip's table pose. Noise (supp. Randomization,
+Sec. 4.2): +-30 mm on the hand pose reference relative to the object, and one rigid start jitter
+per world moving the object, its (noisy) hand pose reference (object frame), the table and the
+world-frame targets together, plus +-``target_noise_m`` per target
 (``hoi_commands``). Early termination: a fall (root below
 ``prior_env.fall_height_m``), the object dropped (``hoi.drop_height_m`` below its start, free
 object only), the simulator's NaN guard; time-out after ``hoi.episode_seconds``.
