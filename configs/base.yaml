@@ -191,6 +191,9 @@ sim:
   body_self_collision: true   # collisions between non-adjacent humanoid body parts (outside the right hand); false = one negative group
   cone: elliptic           # MuJoCo friction cone: elliptic (true Coulomb cone); needed for impratio > 1 (MuJoCo XML reference, option/impratio: high impratio not recommended with pyramidal). Newton default pyramidal let a grasped cylinder creep out of the hand (tests/test_sim_grasp.py)
   impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/test_sim_grasp.py)
+  finger_solref: [0.02, 2.0]   # MuJoCo [timeconst s, dampratio] of the right hand's geoms: over-damped (MuJoCo default [0.02, 1]); chosen by the issue-24 sweep, reports/bench/finger_contacts_cpu.json, docs/decisions.md "Finger contacts"
+  finger_solimp: [0.95, 0.99, 0.001, 0.5, 2.0]  # MuJoCo [dmin, dmax, width m, midpoint, power] of the hand's geoms: harder than MuJoCo's default [0.9, 0.95, ...] (issue-24 sweep)
+  finger_solmix: 10.0      # weight of the hand's solref/solimp when mixed with the object's (MuJoCo default 1 = average; 10: the finger's dominate, issue-24 sweep)
   integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)
   enable_multiccd: true    # up to 4 contacts per convex pair (NOTES.md: a single hull rests flat)
   max_joint_speed: 1000.0  # NaN guard: worlds with |qd| above this are reset (chosen)
@@ -300,9 +303,10 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     obs_normalization: true  # ASE normalize_input
     init_std: 0.1            # constant std (Sec. 4.3 "constant variance"; value chosen)
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
-  reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
+  tpose_start_share: 0.25  # share of HOI resets that start as evaluation does (T-pose at the test root, clip frame 0; supp. Metric details; share chosen, docs/decisions.md)
+  reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.), one shift of the reference relative to the object
   target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
-  object_pos_noise_m: 0.05 # scale; not given: chosen
+  object_pos_noise_m: 0.05 # scale; rigid scene jitter (object, table, targets) in the horizontal plane; not given: chosen
   object_yaw_noise_rad: 0.5  # scale; not given: chosen
   target_guidance_weight: 1.0  # weight of L_xi = |xi_bar - xi~|^2 (Sec. 4.2; weight not given: chosen)
   episode_seconds: 4.0     # time-out; reference motions are at most 4 s (supp. Preprocessing; chosen)

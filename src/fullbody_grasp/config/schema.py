@@ -205,6 +205,9 @@ class SimConfig:
     body_self_collision: bool = const("collisions between non-adjacent humanoid bodies outside the hand")
     cone: str = const("MuJoCo friction cone (elliptic: impratio > 1 applies cleanly)")
     impratio: float = const("MuJoCo frictional-to-normal impedance ratio: > 1 = stiffer friction, less grasp slip")
+    finger_solref: list = const("MuJoCo solref [timeconst, dampratio] of the hand's geoms (issue 24)")
+    finger_solimp: list = const("MuJoCo solimp [dmin, dmax, width, midpoint, power] of the hand's geoms (issue 24)")
+    finger_solmix: float = const("MuJoCo solmix of the hand's geoms: their weight in the contact-parameter mix")
     integrator: str = const("MuJoCo integrator (implicit PD damping, NOTES.md)")
     enable_multiccd: bool = const("up to 4 contacts per convex pair: a single hull rests flat (NOTES.md)")
     max_joint_speed: float = const("NaN guard: a world faster than this (rad/s or m/s) is reset")
@@ -357,6 +360,7 @@ class HOIConfig:
     max_iterations: int = scale("Sec. 5.1: 190k epochs")
     ppo: PPOConfig
     stage1_fraction: float = const("share of the iterations spent in stage 1 (object fixed)")
+    tpose_start_share: float = const("share of resets in the evaluation's T-pose start (issue 24; chosen)")
     reference_noise_m: float = const("uniform +-30 mm on hand pose references (supp.)")
     target_noise_m: float = const("uniform +-2 mm on trajectory targets (supp.)")
     object_pos_noise_m: float = scale("object position noise (not given: chosen)")
