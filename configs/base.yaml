@@ -173,6 +173,7 @@ sim:
   sim_hz: 120              # supp. Simulation environment
   policy_hz: 30            # paper Sec. 5.1 (4 physics steps per policy step)
   njmax: 400               # scale; constraint rows per world (NOTES.md)
+  njmax_rows_per_contact: 4   # scale; njmax >= this x nconmax + DoF (today's floor; 0 = njmax as given, sized from a measured peak)
   nconmax: 192             # scale; contacts per world (NOTES.md had 100; the bone-aligned primitives needed 104 in broadphase at rest: chosen with headroom)
   table_height: 0.75       # m, used when the data gives no table pose
   object_density: 500.0    # kg/m^3, "constant density" (supp.; value not given: chosen)
@@ -191,6 +192,8 @@ sim:
   impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/test_sim_grasp.py)
   integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)
   enable_multiccd: true    # up to 4 contacts per convex pair (NOTES.md: a single hull rests flat)
+  max_hull_vertices: 64    # MuJoCo maxhullvert of object hulls and the humanoid's foot/ankle mesh hulls (newton's default 64; issue 25 sweeps 32)
+  contact_margin: 0.0      # m, MuJoCo geom margin of every shape (0 = MJCF/newton default; newton zeroes it under multiccd when box geoms exist)
   max_joint_speed: 1000.0  # NaN guard: worlds with |qd| above this are reset (chosen)
 
 objects:                   # supp.: decimated meshes, convex decomposition, mass = volume x density
@@ -226,6 +229,9 @@ hand_prior: &prior
     activation: relu         # Sec. 4.3, ReLU after every layer
     obs_normalization: true  # ASE normalize_input
     init_std: 0.0550         # exp(-2.9), constant (paper "constant variance"; value ASE's)
+    use_mixed_precision: false   # issue 25 lever (rl.perf): bf16 autocast of the update's forward; off = today
+    fused_adam: false        # issue 25 lever (rl.perf): torch.optim.Adam(fused=True); off = today
+    defer_loss_reads: false  # issue 25 lever (rl.perf): rsl-rl's per-minibatch loss .item() read once per update; off = today
   disc_hidden: [1024, 1024, 512]         # Sec. 4.1, shared by discriminator and encoder
   latent_dim: 64           # ASE default (SPEC d.3)
   latent_steps_min: 1      # ASE: resampled every randint(1, 150) steps
@@ -297,6 +303,9 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     activation: relu         # chosen, as the priors (Sec. 4.3)
     obs_normalization: true  # ASE normalize_input
     init_std: 0.1            # constant std (Sec. 4.3 "constant variance"; value chosen)
+    use_mixed_precision: false   # issue 25 lever (rl.perf): bf16 autocast of the update's forward; off = today
+    fused_adam: false        # issue 25 lever (rl.perf): torch.optim.Adam(fused=True); off = today
+    defer_loss_reads: false  # issue 25 lever (rl.perf): rsl-rl's per-minibatch loss .item() read once per update; off = today
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
   reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.)
   target_noise_m: 0.002    # uniform [-2, 2] mm on trajectory targets (supp.)
@@ -307,6 +316,7 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   drop_height_m: 0.1       # object 10 cm below its start = dropped -> early termination (chosen; paper silent)
   train_object: ""         # scale; '' = every train object of the split (one per block of worlds); a name = that object only
   max_clips: 0             # scale; train clips per object (0 = all)
+  batched_frozen_nets: false   # issue 25 lever (rl.perf): both frozen priors / both discriminators in one stacked call each; off = today
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)

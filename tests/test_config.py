@@ -260,7 +260,10 @@ def test_script_reports_missing_and_accepts_yaml(tmp_path):
 _PPO_PATH = {"actor_hidden_dims": ("actor", "hidden_dims"), "critic_hidden_dims": ("critic", "hidden_dims"),
              "init_std": ("actor", "distribution_cfg", "init_std"), "activation": ("actor", "activation"),
              "obs_normalization": ("actor", "obs_normalization"), "num_steps_per_env": ("num_steps_per_env",),
-             "save_interval": ("save_interval",)}
+             "save_interval": ("save_interval",),
+             # the project's levers (rl.perf.DeferredPPO's perf_cfg), not rsl-rl keys
+             "fused_adam": ("algorithm", "perf_cfg", "fused_adam"),
+             "defer_loss_reads": ("algorithm", "perf_cfg", "defer_loss_reads")}
 
 
 def test_one_rsl_rl_builder_for_priors_and_hoi():
@@ -280,7 +283,7 @@ def test_one_rsl_rl_builder_for_priors_and_hoi():
             for k in _PPO_PATH.get(f.name, ("algorithm", f.name)):
                 node = node[k]
             assert node == getattr(sec.ppo, f.name), f.name
-        extra = set(built["algorithm"]) - {"class_name", "ase_cfg", "tguid_cfg"}
+        extra = set(built["algorithm"]) - {"class_name", "ase_cfg", "tguid_cfg", "perf_cfg"}
         assert extra <= ppo_args, f"not rsl-rl PPO arguments: {extra - ppo_args}"
     a, b = rsl_train_cfg(cfg.hand_prior), hoi_train_cfg(cfg.hoi, 64, 64)
     assert set(a) == set(b) and set(a["algorithm"]) - {"ase_cfg"} == set(b["algorithm"]) - {"tguid_cfg"}

@@ -183,6 +183,8 @@ class SimConfig:
     sim_hz: int = const("physics rate (supp. Simulation environment)")
     policy_hz: int = const("policy rate (Sec. 5.1)")
     njmax: int = scale("constraint buffer per world (NOTES.md)")
+    njmax_rows_per_contact: int = scale("njmax is at least this x nconmax + DoF (4 = today; 0 = njmax as given, "
+                                        "e.g. sized from a measured peak: stages/bench_contacts.py --peak)")
     nconmax: int = scale("contact buffer per world (100 in NOTES.md overflowed the broadphase with the bone-aligned "
                          "primitives: 104 needed at rest)")
     table_height: float = const("table top height when the data gives none (m)")
@@ -203,6 +205,10 @@ class SimConfig:
     impratio: float = const("MuJoCo frictional-to-normal impedance ratio: > 1 = stiffer friction, less grasp slip")
     integrator: str = const("MuJoCo integrator (implicit PD damping, NOTES.md)")
     enable_multiccd: bool = const("up to 4 contacts per convex pair: a single hull rests flat (NOTES.md)")
+    max_hull_vertices: int = const("MuJoCo maxhullvert of the object hulls and the humanoid's mesh hulls (feet, "
+                                   "ankles); 64 = newton's default")
+    contact_margin: float = const("MuJoCo geom margin (m) of every shape; 0 = today (newton zeroes margins "
+                                  "under multiccd with box geoms)")
     max_joint_speed: float = const("NaN guard: a world faster than this (rad/s or m/s) is reset")
 
 
@@ -240,6 +246,11 @@ class PPOConfig:
     activation: str = const("MLP activation (actor/critic key activation)")
     obs_normalization: bool = const("running mean/std of the policy inputs (actor/critic key obs_normalization)")
     init_std: float = const("constant action std (distribution_cfg init_std; learn_std off)")
+    use_mixed_precision: bool = scale("rsl-rl's bf16 autocast of PPO's update forward (+ the discriminator's; output "
+                                      "layers fp32: rl.perf); issue-25 lever, off = today")
+    fused_adam: bool = scale("torch.optim.Adam(fused=True) for the policy and discriminator (rl.perf); off = today")
+    defer_loss_reads: bool = scale("read rsl-rl's per-minibatch losses once per update, not per minibatch (rl.perf); "
+                                   "off = today")
 
 
 @dataclass
@@ -362,6 +373,8 @@ class HOIConfig:
     drop_height_m: float = const("object dropped = 10 cm below its start -> early termination (chosen)")
     train_object: str = scale("'' = every train object of the split (one per block of worlds); a name = only it")
     max_clips: int = scale("train clips per object used (0 = all)")
+    batched_frozen_nets: bool = scale("the two frozen priors and the two frozen discriminators in one stacked call "
+                                      "each (rl.perf); off = today")
     reward: HOIRewardConfig
 
 

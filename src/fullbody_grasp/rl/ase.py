@@ -29,6 +29,7 @@ from ..tasks.hoi import style_reward
 from . import ase_losses as L
 from .buffers import RingBuffer
 from .networks import DiscEncoder
+from .perf import DeferredPPO, adam
 
 LATENT_GROUP = "latent"
 
@@ -54,7 +55,7 @@ def with_latent(obs: TensorDict, z: torch.Tensor) -> TensorDict:
     return out
 
 
-class ASE(PPO):
+class ASE(DeferredPPO):
     def __init__(self, actor, critic, storage, *, ase_cfg: dict, **ppo_kwargs):
         super().__init__(actor, critic, storage, **ppo_kwargs)
         c = dict(ase_cfg)
@@ -63,10 +64,9 @@ class ASE(PPO):
         d, cond, zdim = c["disc_obs_dim"], c.get("enc_cond_dim", 0), c["latent_dim"]
         dev = self.device
         self.disc = DiscEncoder(d, c["disc_hidden"], zdim, cond, c["disc_normalize_input"]).to(dev)
-        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=c["disc_learning_rate"])
+        self.disc_optimizer = adam(self.disc.parameters(), c["disc_learning_rate"], self.fused_adam)
         # replace PPO's optimiser with one that can add the diversity loss (same params, same lr)
-        self.optimizer = AuxLossAdam([p for g in self.optimizer.param_groups for p in g["params"]],
-                                      lr=self.learning_rate)
+        self.optimizer = self.policy_adam(AuxLossAdam)
         # every buffer allocated here, outside the rollout's inference_mode
         self.latents = L.sample_latents(n, zdim, dev)
         self.latent_timer = torch.randint(c["latent_steps_min"], c["latent_steps_max"] + 1, (n,), device=dev)
@@ -214,16 +214,17 @@ class ASE(PPO):
                 if have_replay:
                     pol = torch.cat([pol[: mb // 2], self.replay_buffer.sample(mb - mb // 2)])
                 demo_n = self.disc.normalize(self.demo_buffer.sample(pol.shape[0])).requires_grad_(True)
-                logit_demo = self.disc.disc_logits_normalized(demo_n)
-                logit_pol = self.disc.disc_logits(pol)
-                bce = L.disc_bce(logit_demo, logit_pol)
-                gp = L.gradient_penalty(logit_demo, demo_n)
-                disc_loss = (bce + c["logit_reg"] * L.sum_of_squares([self.disc.disc_head.weight])
-                             + c["gradient_penalty"] * gp
-                             + c["disc_weight_decay"] * L.sum_of_squares(self.disc.disc_weights()))
-                enc_loss = L.encoder_loss(self.disc.enc(agent[idx], cond_all[idx] if cond_all is not None else None),
-                                          z_all[idx])
-                loss = c["disc_coef"] * disc_loss + c["enc_coef"] * enc_loss
+                with self.autocast():     # bf16 lever (rl.perf); a no-op by default
+                    logit_demo = self.disc.disc_logits_normalized(demo_n)
+                    logit_pol = self.disc.disc_logits(pol)
+                    bce = L.disc_bce(logit_demo, logit_pol)
+                    gp = L.gradient_penalty(logit_demo, demo_n)
+                    disc_loss = (bce + c["logit_reg"] * L.sum_of_squares([self.disc.disc_head.weight])
+                                 + c["gradient_penalty"] * gp
+                                 + c["disc_weight_decay"] * L.sum_of_squares(self.disc.disc_weights()))
+                    enc_loss = L.encoder_loss(self.disc.enc(agent[idx], cond_all[idx] if cond_all is not None else None),
+                                              z_all[idx])
+                    loss = c["disc_coef"] * disc_loss + c["enc_coef"] * enc_loss
                 self.disc_optimizer.zero_grad()
                 loss.backward()
                 if self.is_multi_gpu:

@@ -23,13 +23,13 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from rsl_rl.algorithms import PPO
 from rsl_rl.env import VecEnv
 from rsl_rl.models import MLPModel
 from tensordict import TensorDict
 
 from .ase import LATENT_GROUP, AuxLossAdam
 from .networks import DiscEncoder
+from .perf import BatchedPriors, DeferredPPO
 from ..tasks.hoi import style_reward
 
 TARGET_DIM = 6  # root (3) + wrist (3)
@@ -121,6 +121,15 @@ class HierarchicalVecEnv(VecEnv):
         self.latent_h = hand.latent_dim if hand is not None else 0
         self.num_actions = self.latent_b + self.latent_h + TARGET_DIM
         self._obs = base.get_observations()
+        self.batched = None      # rl.perf.BatchedPriors once ``batch_frozen_nets()`` ran (hoi.batched_frozen_nets)
+
+    def batch_frozen_nets(self) -> None:
+        """Decode both priors in one stacked MLP call from now on (issue 25 lever; same actions
+        within fp32 rounding). Needs a hand prior of the body prior's hidden sizes."""
+        if self.hand is None:
+            raise ValueError("batch_frozen_nets: there is one prior (no-decoupling ablation): nothing to batch; "
+                             "set hoi.batched_frozen_nets: false")
+        self.batched = BatchedPriors(self.body, self.hand)
 
     @property
     def episode_length_buf(self):
@@ -138,6 +147,9 @@ class HierarchicalVecEnv(VecEnv):
         feats = obs["prior_body"]
         if self.body_takes_targets:  # the goal-conditioned body prior reads (phi_b, t_b, t_h)
             feats = torch.cat([feats, guided_targets(obs["targets_gt"], t_pred, obs["tguid_active"])], -1)
+        if self.batched is not None:
+            a_b, a_h = self.batched.decode(feats, z_b, obs["prior_hand"], z_h)
+            return torch.cat([a_b, a_h], -1)
         a = self.body.decode(feats, z_b)
         if self.hand is not None:
             a = torch.cat([a, self.hand.decode(obs["prior_hand"], z_h)], -1)
@@ -149,13 +161,13 @@ class HierarchicalVecEnv(VecEnv):
         return self._obs, rewards, dones, extras
 
 
-class HOIPPO(PPO):
+class HOIPPO(DeferredPPO):
     """PPO with the target-guidance loss L_xi on the actor's predicted-target outputs."""
 
     def __init__(self, actor, critic, storage, *, tguid_cfg: dict, **ppo_kwargs):
         super().__init__(actor, critic, storage, **ppo_kwargs)
         self.tg = dict(tguid_cfg)  # target_slice: [start, stop) of the predicted targets; weight
-        self.optimizer = AuxLossAdam([p for g in self.optimizer.param_groups for p in g["params"]], lr=self.learning_rate)
+        self.optimizer = self.policy_adam(AuxLossAdam)
         self._mb_obs = None
         self._tg_sum, self._tg_n = 0.0, 0
         actor.register_forward_pre_hook(self._capture, with_kwargs=True)

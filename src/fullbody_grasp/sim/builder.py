@@ -198,7 +198,10 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
     info.mjcf = str(mjcf)
 
     b0, j0, s0, d0 = b.body_count, b.joint_count, b.shape_count, b.joint_dof_count
-    b.add_mjcf(str(mjcf), floating=info.floating, enable_self_collisions=True)
+    maxhv = int(cfg.sim.max_hull_vertices)
+    if maxhv < 4:
+        raise ValueError(f"sim.max_hull_vertices={maxhv}: a convex hull needs at least 4 vertices (configs/base.yaml, sim:)")
+    b.add_mjcf(str(mjcf), floating=info.floating, enable_self_collisions=True, mesh_maxhullvert=maxhv)
     info.humanoid_bodies = list(range(b0, b.body_count))
     info.body_names = [short_name(b.body_label[i]) for i in info.humanoid_bodies]
     info.humanoid_joints = list(range(j0, b.joint_count))
@@ -250,6 +253,11 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
                     len(no_armature), no_armature[0], cfg.sim.sim_hz)
     hand_shapes = [s for s in range(s0, b.shape_count) if b.shape_body[s] in set(info.hand_bodies)]
     humanoid_shapes = list(range(s0, b.shape_count))
+    margin = float(cfg.sim.contact_margin)
+    if margin < 0.0:
+        raise ValueError(f"sim.contact_margin={margin}: must be >= 0 m (configs/base.yaml, sim:)")
+    for s in humanoid_shapes:    # 0 = today (the MJCF's and newton's default); newton zeroes it under multiccd with boxes
+        b.shape_margin[s] = max(float(b.shape_margin[s]), margin)
     if not (hand_only and cfg.sim.hand_prior_self_collision):
         for s in hand_shapes:
             if b.shape_collision_group[s] != 0:
@@ -264,7 +272,8 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
     # table: a box on a body welded to the world (mocap body in MuJoCo)
     hx, hy, hz = table_half_extents(cfg, Path(object_dir))
     info.table_half_extents = (hx, hy, hz)
-    tcfg = newton.ModelBuilder.ShapeConfig(density=0.0, mu=cfg.sim.friction, collision_group=_GROUP_DEFAULT)
+    tcfg = newton.ModelBuilder.ShapeConfig(density=0.0, mu=cfg.sim.friction, collision_group=_GROUP_DEFAULT,
+                                           margin=margin)
     info.table_body = b.add_link(xform=wp.transform((0.0, 0.0, 0.0), wp.quat_identity()), label="table")
     table_top = cfg.sim.table_height
     info.table_joint = b.add_joint_fixed(-1, info.table_body,
@@ -286,9 +295,10 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
                                   label="object")
     info.object_joint = b.add_joint_free(info.object_body, label="object_free")
     b.add_articulation([info.object_joint], label="object")
-    ocfg = newton.ModelBuilder.ShapeConfig(density=0.0, mu=cfg.sim.friction, collision_group=_GROUP_DEFAULT)
+    ocfg = newton.ModelBuilder.ShapeConfig(density=0.0, mu=cfg.sim.friction, collision_group=_GROUP_DEFAULT,
+                                           margin=margin)
     for k, (v, f) in enumerate(hulls):
-        b.add_shape_convex_hull(info.object_body, mesh=newton.Mesh(v, f, compute_inertia=False),
+        b.add_shape_convex_hull(info.object_body, mesh=newton.Mesh(v, f, compute_inertia=False, maxhullvert=maxhv),
                                 cfg=ocfg, label=f"object_hull_{k}")
     log.info("template world: %d humanoid bodies (%d hand), %d actuated DoF, object %.3f kg in %d hulls",
              len(info.humanoid_bodies), len(info.hand_bodies), len(info.act_dof_names), info.object_mass,

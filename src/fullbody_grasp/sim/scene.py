@@ -89,7 +89,7 @@ class Scene:
 
         n_act = len(info.act_dof_names)
         self.nconmax = int(cfg.sim.nconmax)
-        self.njmax = max(int(cfg.sim.njmax), 4 * self.nconmax + self.D)
+        self.njmax = max(int(cfg.sim.njmax), int(cfg.sim.njmax_rows_per_contact) * self.nconmax + self.D)
         with wp.ScopedDevice(self.wp_device):
             self.solver = newton.solvers.SolverMuJoCo(
                 m, njmax=self.njmax, nconmax=self.nconmax, iterations=cfg.sim.solver_iterations,

@@ -146,6 +146,8 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
                              "retrain the priors with this humanoid/config")
     r = cfg.hoi.reward
     env = HOIHierarchicalEnv(base, body, hand, db, dh, r.w_task, r.w_style, r.style_eps)
+    if cfg.hoi.batched_frozen_nets and hand is not None:   # issue-25 lever (rl.perf), off by default
+        env.batch_frozen_nets()
     used = objects_with_clips(refs)
     env.meta = {"object": names[0] if len(names) == 1 else None, "objects": used, "clips": refs.names,
                 "worlds_per_object": {o: int((scene.object_index == k).sum()) for k, o in enumerate(names)},

@@ -314,13 +314,23 @@ class HOIHierarchicalEnv(HierarchicalVecEnv):
     def step(self, actions):
         obs, r_T, dones, extras = super().step(actions)
         pairs = extras.pop("hoi")
-        s_b = self.disc_body.style(pairs["disc_body"], self.eps)
-        s_h = self.disc_hand.style(pairs["disc_hand"], self.eps) if self.disc_hand is not None else torch.zeros_like(s_b)
+        if getattr(self, "batched_discs", None) is not None:     # hoi.batched_frozen_nets (rl.perf)
+            s_b, s_h = self.batched_discs.styles(pairs["disc_body"], pairs["disc_hand"], self.eps)
+        else:
+            s_b = self.disc_body.style(pairs["disc_body"], self.eps)
+            s_h = self.disc_hand.style(pairs["disc_hand"], self.eps) if self.disc_hand is not None else torch.zeros_like(s_b)
         r_S = s_b + s_h
         reward = H.r_HO(r_T, r_S, self.w_task, self.w_style)
         extras["log"].update({"HOI/r_S": r_S.mean(), "HOI/r_S_body": s_b.mean(), "HOI/r_S_hand": s_h.mean(),
                               "HOI/r_HO": reward.mean()})
         return obs, reward, dones, extras
+
+    def batch_frozen_nets(self) -> None:
+        """Both priors and both discriminators in one stacked call each (hoi.batched_frozen_nets)."""
+        from ...rl.perf import BatchedDiscriminators
+
+        super().batch_frozen_nets()
+        self.batched_discs = BatchedDiscriminators(self.disc_body, self.disc_hand)
 
     def reset(self, mask=None, **kw):
         """``HOIEnv.reset`` on the base env (same arguments); returns (and keeps) the observations."""
