@@ -92,7 +92,7 @@ def _parser():
     p.add_argument("--worlds", type=int, nargs="+", default=[4096], help="world counts")
     p.add_argument("--steps", type=int, default=None, help="timed policy steps (default 100 on CUDA, 10 on CPU)")
     p.add_argument("--warmup", type=int, default=None, help="untimed policy steps (default 20 / 3)")
-    p.add_argument("--sets", nargs="+", default=list(SETTINGS), choices=list(SETTINGS) + ["issue25"],
+    p.add_argument("--sets", nargs="+", default=list(SETTINGS), choices=list(SETTINGS) + ["issue25"], metavar="SET",
                    help="settings to run, in this order (default: all; 'issue25' = the issue-25 table's rows)")
     p.add_argument("--humanoid", default=None,
                    help="humanoid folder (default results/<profile>/humanoid; else one is built from the "
@@ -113,6 +113,9 @@ def _parser():
     p.add_argument("--resume", action="store_true",
                    help="keep the rows already in <out-dir>/contacts.json and run only the missing ones "
                         "(a time-limited call can be repeated until the table is complete)")
+    p.add_argument("--budget-s", type=float, default=None,
+                   help="start no new row after this many seconds (with --resume, the same command run again "
+                        "continues; the exit message says how many rows are left)")
     p.add_argument("--out-dir", default=str(ROOT / "results" / "contacts"), help="where contacts.json/.md go")
     return p
 
@@ -361,6 +364,15 @@ def main(argv=None) -> None:
                                          + ("\n" + rig_table([x for x in doc["rigs"] if "error" not in x])
                                             if doc["rigs"] else ""))
 
+    t_start = time.perf_counter()
+    skipped = []
+
+    def out_of_time(what) -> bool:
+        if args.budget_s is not None and time.perf_counter() - t_start > args.budget_s:
+            skipped.append(what)
+            return True
+        return False
+
     need_peak = args.peak or args.peak_only or any("@peak" in SETTINGS[n].values() for n in sets)
     with tempfile.TemporaryDirectory() as td:
         hum, obj, label = _assets_full(cfg, args, Path(td), _assets)
@@ -375,7 +387,7 @@ def main(argv=None) -> None:
         sized = doc.get("peak", {}).get("sized")
         for w in args.worlds:
             for name in sets:
-                if (name, w) in done:
+                if (name, w) in done or out_of_time(f"{name}@{w}"):
                     continue
                 t0 = time.perf_counter()
                 try:
@@ -396,7 +408,7 @@ def main(argv=None) -> None:
                 save()
         if args.rig:
             for name in sets:
-                if name in rigs_done:
+                if name in rigs_done or out_of_time(f"rig {name}"):
                     continue
                 try:
                     row = rig_rows_one(with_sim(cfg, SETTINGS[name], sized), name, args.device, args.hold_s,
@@ -410,6 +422,11 @@ def main(argv=None) -> None:
     print(table([x for x in doc["results"] if "error" not in x]))
     if doc["rigs"]:
         print(rig_table([x for x in doc["rigs"] if "error" not in x]))
+    if skipped:
+        log.warning("time budget (%.0f s) spent: %d rows not run (%s ...): run the same command again with --resume",
+                    args.budget_s, len(skipped), ", ".join(skipped[:3]))
+        raise SystemExit(3)
+    log.info("table complete: %s", out / "contacts.json")
 
 
 def _assets_full(cfg, args, tmp: Path, bench_assets):
