@@ -193,7 +193,7 @@ sim:
   integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)
   enable_multiccd: true    # up to 4 contacts per convex pair (NOTES.md: a single hull rests flat)
   max_hull_vertices: 64    # MuJoCo maxhullvert of object hulls and the humanoid's foot/ankle mesh hulls (newton's default 64; issue 25 sweeps 32)
-  contact_margin: 0.0      # m, MuJoCo geom margin of every shape (0 = MJCF/newton default; newton zeroes it under multiccd when box geoms exist)
+  contact_margin: 0.0      # m, MuJoCo geom margin of every shape (0 = MJCF/newton default; newton zeroes it whenever box geoms exist under nativeccd/multiccd: a no-op with our box-bone humanoid)
   max_joint_speed: 1000.0  # NaN guard: worlds with |qd| above this are reset (chosen)
 
 objects:                   # supp.: decimated meshes, convex decomposition, mass = volume x density

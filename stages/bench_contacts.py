@@ -77,9 +77,11 @@ SETTINGS = {
                                             "njmax": "@peak", "njmax_rows_per_contact": 0, "max_hull_vertices": 32,
                                             "ls_iterations": 5},
 }
-# the issue-25 table: what ``--sets issue25`` runs (in this order)
+# the issue-25 table: what ``--sets issue25`` runs (in this order). margin1mm is a control: newton
+# zeroes every MuJoCo geom margin when box geoms exist and nativeccd (MuJoCo's default) or multiccd
+# is on (newton #2106, SolverMuJoCo._zero_margins_for_native_ccd), so it must equal the baseline.
 ISSUE25 = ["baseline", "tol1e-4", "tol1e-5", "tol1e-6", "it10", "it30", "ls3", "ls5", "ls20", "lstol0.1", "noself",
-           "ncon_peak", "hull32", "hull16", "margin1mm", "margin1mm_nomulticcd", "nomulticcd",
+           "ncon_peak", "hull32", "hull16", "margin1mm", "nomulticcd",
            "tol1e-5_noself_ncon_peak", "tol1e-5_noself_ncon_peak_hull32", "tol1e-6_noself_ncon_peak_hull32_ls5"]
 PEAK_HEADROOM = 1.25   # buffers sized at 1.25 x the measured per-world peak (rounded up to 8)
 

@@ -208,7 +208,7 @@ class SimConfig:
     max_hull_vertices: int = const("MuJoCo maxhullvert of the object hulls and the humanoid's mesh hulls (feet, "
                                    "ankles); 64 = newton's default")
     contact_margin: float = const("MuJoCo geom margin (m) of every shape; 0 = today (newton zeroes margins "
-                                  "under multiccd with box geoms)")
+                                  "when box geoms exist under nativeccd/multiccd: a no-op for our humanoid)")
     max_joint_speed: float = const("NaN guard: a world faster than this (rad/s or m/s) is reset")
 
 
