@@ -241,14 +241,14 @@ def table(rows: list) -> str:
 
 
 def rig_table(rows: list) -> str:
-    head = ("| setting | device | held max move 2 s (mm) | held max move (mm, whole hold) | creep (mm/s) | open-hand drop (m) "
+    head = ("| setting | device | held max move 2 s (mm) | held max move (mm, whole hold) | creep 0-end / 2 s-end (mm/s) | open-hand drop (m) "
             "| press: box speed (m/s) | press: box moved (mm) | NaN |\n|---|---|---|---|---|---|---|---|---|\n")
     out = []
     for r in rows:
         h, p = r.get("hold", {}), r.get("press", {})
         f = lambda d, k, m=1.0: ("" if not isinstance(d.get(k), (int, float)) else f"{m * d[k]:.1f}")  # noqa: E731
         out.append(f"| {r['setting']} | {r['device']} | {f(h, 'max_displacement_2s_m', 1e3)} | "
-                   f"{f(h, 'max_displacement_m', 1e3)} | {f(h, 'creep_mm_per_s')} | "
+                   f"{f(h, 'max_displacement_m', 1e3)} | {f(h, 'creep_mm_per_s')} / {f(h, 'creep_after_2s_mm_per_s')} | "
                    f"{'' if 'open_hand_drop_m' not in h else format(h['open_hand_drop_m'], '.3f')} | "
                    f"{p.get('box_speed_max_m_s', p.get('status', ''))} | {f(p, 'box_displacement_m', 1e3)} | "
                    f"{h.get('nan_resets', '')} |")
@@ -296,9 +296,15 @@ def rig_rows_one(cfg, name: str, device: str, hold_s: float, workdir: Path) -> d
                        "max_displacement_m": round(float(disp.max()), 5),
                        "final_displacement_m": round(float(disp[-1]), 5),
                        "creep_mm_per_s": round(1e3 * float(disp[-1]) / (len(disp) / hz), 3),
+                       # the rate once settled: from 2 s to the end of the hold
+                       "creep_after_2s_mm_per_s": (round(1e3 * float(disp[-1] - disp[n2 - 1]) / ((len(disp) - n2) / hz), 3)
+                                                   if len(disp) > n2 else None),
                        "open_hand_drop_m": round(float(g["p0"][1, 2] - g["traj"][-1, 1, 2]), 4),
                        "hand_bodies_in_contact": int((f.norm(dim=1) > 1e-3).sum()), "nan_resets": g["nan"],
                        "free_steps": len(disp)}
+        if len(disp) != hold_steps:     # grasp_rig changed how it sets its duration: say so, do not mislabel
+            row["hold"]["warning"] = (f"the rig ran {len(disp)} free steps, {hold_steps} asked: sim.grasp_rig no longer "
+                                      "reads HOLD_STEPS; update stages/bench_contacts.py _rig_on")
         press = getattr(rig, "finger_press", None)
         if press is None:
             row["press"] = {"status": "not run: sim.grasp_rig has no finger_press (the contact-start press rig of issue 24)"}
