@@ -362,6 +362,7 @@ def main(argv=None) -> None:
             raise SystemExit(f"--resume: {out / 'contacts.json'} was measured on {prev.get('device_name')}, this is "
                              f"{doc['device_name']}: use another --out-dir or drop --resume")
         doc.update({k: prev[k] for k in ("results", "rigs", "peak") if k in prev})
+        doc["settings"] = {**prev.get("settings", {}), **doc["settings"]}
         doc["resumed_from"] = prev.get("date")
     done = {(r["setting"], r["worlds"]) for r in doc["results"] if "error" not in r}
     rigs_done = {r["setting"] for r in doc["rigs"] if "error" not in r}
