@@ -385,7 +385,10 @@ def main(argv=None) -> None:
     need_peak = args.peak or args.peak_only or any("@peak" in SETTINGS[n].values() for n in sets)
     with tempfile.TemporaryDirectory() as td:
         hum, obj, label = _assets_full(cfg, args, Path(td), _assets)
-        doc.update(label)
+        if prev and any(prev.get(k) != v for k, v in label.items()):
+            log.warning("--resume: the earlier rows ran on %s; this call has %s (its new rows say so)",
+                        {k: prev.get(k) for k in label}, label)
+        doc.update(label if not prev else {k: prev.get(k, v) for k, v in label.items()})
         if need_peak and "peak" not in doc:
             pw = args.peak_worlds or args.worlds[0]
             doc["peak"] = contact_peak(cfg, hum, obj, pw, args.device, args.peak_s, log)
@@ -408,7 +411,7 @@ def main(argv=None) -> None:
                     save()
                     continue
                 it = r["accuracy_limit_worlds_by_kind"].get("ITERATIONS", 0)
-                r = {"setting": name, "sim_overrides": {k: getattr(c.sim, k) for k in SETTINGS[name]}, **r,
+                r = {"setting": name, "sim_overrides": {k: getattr(c.sim, k) for k in SETTINGS[name]}, **label, **r,
                      "converged_share": round(1.0 - it / w, 5), "wall_s": round(time.perf_counter() - t0, 1)}
                 doc["results"] = [x for x in doc["results"] if (x["setting"], x["worlds"]) != (name, w)] + [r]
                 log.info("%s %d worlds: raw %.0f, env %.0f steps/s; converged %.3f; iteration caps %s; overflow %d; "
