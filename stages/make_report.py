@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
-from fullbody_grasp.pipeline.registry import MAIN_VARIANT, TEST_SPLITS  # noqa: E402
+from fullbody_grasp.pipeline.registry import ABLATIONS, MAIN_VARIANT, TEST_SPLITS  # noqa: E402
 from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 
 NAME = "make_report"
@@ -154,7 +154,7 @@ def main(argv=None) -> None:
     args, cfg = parse(argv)
     root = results_dir(cfg)
     rep = reports_root(cfg)
-    ms = tables.load_metrics_set(root / "eval", cfg.profile, cfg.eval.baselines)
+    ms = tables.load_metrics_set(root / "eval", cfg.profile, cfg.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = tables.load_paper_reported(REPO_ROOT / cfg.eval.paper_reported)
     source = read_index(root / "preprocessed").get("data_source", "unknown")
     cap = f"profile {cfg.profile}, data {source}"

@@ -19,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 from fullbody_grasp.config.loader import REPO_ROOT  # noqa: E402
 from fullbody_grasp.eval import results  # noqa: E402
 from fullbody_grasp.log import get_logger  # noqa: E402
+from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS  # noqa: E402
 from fullbody_grasp.pipeline.stage import atomic_dir, parse_stage_args, provenance, results_dir, run_stage, write_json  # noqa: E402
 from fullbody_grasp.report import tables  # noqa: E402
 
@@ -37,10 +38,10 @@ def parse(argv=None):
 def expected_inputs(eval_root: Path, baselines: list) -> dict:
     """Every metrics file the tables read -> the stage that writes it."""
     need = {}
-    for v in tables.VARIANTS:
-        for s in tables.SPLITS:
+    for v in ABLATIONS.variants:
+        for s in TEST_SPLITS:
             need[results.ours_path(eval_root, v, s)] = f"evaluate (variant {v}, split {s})"
-    for s in tables.SPLITS:
+    for s in TEST_SPLITS:
         need[results.ground_truth_path(eval_root, s)] = f"evaluate_ground_truth (split {s})"
     for name, _phase, split in baselines:
         need[results.baseline_path(eval_root, name, split)] = f"evaluate_baselines ({name}, {split})"
@@ -58,7 +59,7 @@ def main(argv=None) -> None:
                                 f"(snakemake paper_tables/{cfg.profile}/tables.tex), or pass --allow-missing.")
     for p in missing:
         log.warning("missing %s: its rows read 'not provided'", p.relative_to(REPO_ROOT))
-    ms = tables.load_metrics_set(eval_root, cfg.profile, cfg.eval.baselines)
+    ms = tables.load_metrics_set(eval_root, cfg.profile, cfg.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = tables.load_paper_reported(REPO_ROOT / cfg.eval.paper_reported)
     sources = sorted({str(d.get("data_source")) for d in ms.found() if d.get("provided")})
     with atomic_dir(REPO_ROOT / "paper_tables" / cfg.profile) as tmp:

@@ -56,13 +56,14 @@ def main(argv=None) -> None:
         else:
             from fullbody_grasp.bodymodel.model import resolve_model_dir
             from fullbody_grasp.data.synthetic import generate_dataset
+            from fullbody_grasp.eval.grasp_check import GraspChecker
 
             model_file, model_source = resolve_model_dir(cfg, results_dir(cfg) / "body_model")
             check = {}
+            checker = GraspChecker(cfg, model_file, results_dir(cfg) / ".cache" / "grasp_check",
+                                   cache_dir=results_dir(cfg) / ".cache" / "coacd")
             rows = generate_dataset(model_file, d.synthetic, cfg.run.seed, cfg.sim.table_height,
-                                    float(d.framerate), tmp, progress, check_cfg=cfg,
-                                    work_dir=results_dir(cfg) / ".cache" / "grasp_check", report=check,
-                                    cache_dir=results_dir(cfg) / ".cache" / "coacd")
+                                    float(d.framerate), tmp, progress, checker=checker, report=check)
             if check.get("checked"):
                 log.info("grasp check: %d of %d candidates held (acceptance %.2f); %d of %d planned sequences kept",
                          check["kept"], check["candidates"], check["acceptance_rate"], check["kept"], check["planned"])

@@ -1,24 +1,19 @@
 """prepare_dataset's two paths: indexing a (tiny, fake) GRAB tree and the source selection; each bad input."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from conftest import load_stage
 from fullbody_grasp.config import load_config
 from fullbody_grasp.data.dataset import copy_object_meshes, index_grab
 from fullbody_grasp.data.grab import write_sequence
 from fullbody_grasp.data.splits import assign
 from test_data_grab import fake_sequence
 
-STAGE = Path(__file__).resolve().parents[1] / "stages" / "prepare_dataset.py"
-
 
 def _stage():
-    spec = importlib.util.spec_from_file_location("prepare_dataset_stage", STAGE)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_stage("prepare_dataset")
 
 
 def _tree(root: Path):

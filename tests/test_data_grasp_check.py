@@ -1,4 +1,4 @@
-"""The generator's simulator grasp check (data/grasp_check.py): a candidate whose object sits in
+"""The generator's simulator grasp check (eval/grasp_check.py): a candidate whose object sits in
 the closed hand is judged by the PD hold; the same candidate with its object moved 30 cm away
 from the hand (nothing holds it) is rejected, and the dataset loop redraws and reports."""
 import copy
@@ -21,7 +21,7 @@ def model_file(tmp_path_factory):
 
 @pytest.mark.slow
 def test_object_away_from_the_hand_is_rejected(tmp_path, model_file):
-    from fullbody_grasp.data.grasp_check import GraspChecker
+    from fullbody_grasp.eval.grasp_check import GraspChecker
     from fullbody_grasp.data.synthetic import _generate_one
 
     row = _generate_one(model_file, CFG.data.synthetic, 0, CFG.sim.table_height, float(CFG.data.framerate),

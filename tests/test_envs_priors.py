@@ -254,7 +254,7 @@ def test_env_logs_exactly_its_declared_log_keys(which, hand_env, body_env):
 def test_stale_hand_prior_env_json_fails_clearly(hand_env):
     """A hand prior trained on the old 15-joint features (no wrist) is refused with the fix named;
     the current env's own env.json passes."""
-    from fullbody_grasp.pipeline.training import check_prior_dims, prior_env_json
+    from fullbody_grasp.compose.hierarchical_hoi import check_prior_dims, prior_env_json
 
     info = prior_env_json("hand", hand_env, 8)
     assert info["hand_joints"][0] == hand_env.cfg_full.sim.hand_root_body and len(info["hand_joints"]) == 16

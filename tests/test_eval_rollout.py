@@ -1,6 +1,5 @@
 """Policy rollouts for evaluation: T-pose start, recording (cut at terminations), scoring through
 stages/evaluate.py with a stand-in policy on the CPU scene (metrics file with the right keys)."""
-import importlib.util
 import json
 from pathlib import Path
 from types import SimpleNamespace
@@ -10,8 +9,8 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from conftest import load_stage
 from fullbody_grasp.config import load_config
-from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.eval import rollout as R
 
 torch.set_num_threads(1)
@@ -105,10 +104,7 @@ def _clip(name, x, T=10):
 
 
 def _stage():
-    spec = importlib.util.spec_from_file_location("evaluate_stage", REPO_ROOT / "stages" / "evaluate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_stage("evaluate")
 
 
 def test_tpose_start_stands_on_the_floor(eval_root):

@@ -333,7 +333,7 @@ def test_pinned_object_stays_free_object_falls_and_terminates(assets):
 
 def test_hierarchical_env_adds_the_style_reward(env):
     from fullbody_grasp.rl.hierarchical import FrozenDiscriminator, FrozenPrior
-    from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
+    from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
     torch.manual_seed(0)
     ob, oh = env.obs_prior_body.shape[-1], env.obs_prior_hand.shape[-1]
@@ -464,7 +464,7 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     0.098 -> 0.315; seed 1 0.195 -> 0.170 m, 0.158 -> 0.367)."""
     from fullbody_grasp.rl.hoi import train_hoi
     from fullbody_grasp.rl.train import hoi_train_cfg, run_training
-    from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
+    from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
     cfg = load_config("smoke", "full")              # the paper's / config's noise, variant full
     cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0)
@@ -478,7 +478,7 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     refs = _reach_refs(sc, stick, hand_names)
     fk = ChainFK(stick, sc.dof_names, sc.body_names)
     cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
-    from fullbody_grasp.tasks.envs.hoi_builder import object_pinned
+    from fullbody_grasp.compose.hierarchical_hoi import object_pinned
 
     base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     assert base.pinned
@@ -537,7 +537,7 @@ def test_commands_sample_only_clips_of_the_worlds_object():
 
 def test_stage_split_and_pinning_per_variant():
     from fullbody_grasp.rl.hoi import stage_iterations
-    from fullbody_grasp.tasks.envs.hoi_env import object_pinned
+    from fullbody_grasp.compose.hierarchical_hoi import object_pinned
 
     h = cfg_replace(load_config("smoke").hoi, max_iterations=10, stage1_fraction=0.3)
     assert (stage_iterations(h, 1), stage_iterations(h, 2)) == (3, 7)
@@ -552,7 +552,7 @@ def test_stage_split_and_pinning_per_variant():
 def test_load_hoi_policy_round_trip(env, tmp_path):
     """A trained stage folder -> (build args, policy) giving the runner's deterministic actions."""
     from fullbody_grasp.rl.hoi import load_hoi_policy, policy_env_json, train_hoi
-    from fullbody_grasp.tasks.envs.hoi_env import HOIHierarchicalEnv
+    from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
     stage_dir = tmp_path / "stage2"
     torch.manual_seed(0)

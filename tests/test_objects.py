@@ -1,16 +1,13 @@
 """Object preparation: decimation, mass from volume x density, CoACD hulls (cached), the stage."""
-import importlib.util
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
+from conftest import load_stage
 from fullbody_grasp.config import load_config
 from fullbody_grasp.objects import convex_decompose, decimate, mass_properties, prepare_object, table_box
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -81,9 +78,7 @@ def test_table_box(tmp_path):
 
 
 def test_stage_writes_objects_and_fails_clearly_without_dataset(cfg, tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location("prepare_objects_stage", REPO / "stages" / "prepare_objects.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_stage("prepare_objects")
     monkeypatch.setattr(mod, "results_dir", lambda c: tmp_path)
     with pytest.raises(FileNotFoundError, match="prepare_dataset"):
         mod.main(["--profile", "smoke"])

@@ -9,6 +9,7 @@ from dataclasses import replace
 import pytest
 import yaml
 
+from conftest import snakemake_dry_run
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.pipeline import dvcgen
 from fullbody_grasp.pipeline.registry import DVC_PROFILE, STAGES, Stage, concrete_stages
@@ -68,17 +69,7 @@ def test_registry_dependencies_are_produced_or_source():
 
 
 def _snakemake_jobs(profile: str) -> set:
-    snk = shutil.which("snakemake", path=str(REPO_ROOT / ".venv" / "bin")) or shutil.which("snakemake")
-    cmd = [sys.executable, "-m", "snakemake", "-n", "--nolock", "--forceall", "--cores", "1", "--quiet", "rules", "all",
-           "--config", f"profile={profile}"]
-    r = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr[-2000:]
-    jobs = set()
-    for line in (r.stdout + r.stderr).splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[-1].isdigit() and parts[0] not in ("total", "job", "Job", "count"):
-            jobs.add(parts[0])
-    return jobs - {"all"}
+    return snakemake_dry_run(["all"], config=(f"profile={profile}",)) - {"all"}
 
 
 def test_snakemake_dry_run_matches_dvc_stage_list():

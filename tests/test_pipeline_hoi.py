@@ -1,25 +1,13 @@
 """The HOI stages in the DAG: one chain per ablation variant, each with only its own priors."""
-import subprocess
-import sys
 
-from fullbody_grasp.config.loader import REPO_ROOT
+from conftest import snakemake_dry_run
 from fullbody_grasp.pipeline.registry import VARIANTS, concrete_stages
 
 UPSTREAM = {"prepare_body_model", "prepare_dataset", "preprocess", "prepare_objects", "build_humanoid"}
 
 
 def _dry_run(target: str) -> set:
-    # the target before the options: --quiet takes several values
-    cmd = [sys.executable, "-m", "snakemake", target, "-n", "--nolock", "--forceall", "--cores", "1", "--quiet",
-           "rules", "--config", "profile=smoke"]
-    r = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr[-2000:]
-    jobs = set()
-    for line in (r.stdout + r.stderr).splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[-1].isdigit() and parts[0] not in ("total", "job", "Job", "count"):
-            jobs.add(parts[0])
-    return jobs
+    return snakemake_dry_run([target])
 
 
 def test_hoi_stage2_target_runs_only_its_variant_chain():

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from conftest import dry_run_jobs
 from checkout_copy import copy_checkout, git_commit
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.pipeline import dvcgen
@@ -152,12 +153,7 @@ def _fbg(args, cwd):
 def _planned(cwd) -> set:
     """The jobs a Snakemake dry run of TARGETS plans (no --forceall: what is missing or changed)."""
     out = _run([sys.executable, "-m", "snakemake"] + TARGETS + ["-n", "--quiet", "rules"] + SNK, cwd)
-    jobs = set()
-    for line in out.splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[-1].isdigit() and parts[0] not in ("total", "job", "Job", "count"):
-            jobs.add(parts[0])
-    return jobs
+    return dry_run_jobs(out)
 
 
 def _reasons(cwd) -> str:

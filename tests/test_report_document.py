@@ -1,6 +1,5 @@
 """stages/make_report.py on a fixture: report.md with the tables (same numbers as the LaTeX), a
 GIF per test split with more than one frame, relative links, captions with profile and data."""
-import importlib.util
 import json
 import shutil
 from pathlib import Path
@@ -8,7 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import load_stage
 from fullbody_grasp.config.loader import REPO_ROOT
+from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
 FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
 
@@ -37,9 +38,7 @@ def stage(tmp_path, monkeypatch):
 
     from fullbody_grasp.data.preprocess_io import FORMAT_VERSION
 
-    spec = importlib.util.spec_from_file_location("make_report_stage", REPO_ROOT / "stages" / "make_report.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_stage("make_report")
     (tmp_path / "configs").mkdir()
     shutil.copy(REPO_ROOT / "configs" / "paper_reported.yaml", tmp_path / "configs")
     res = tmp_path / "results" / "smoke"
@@ -102,7 +101,7 @@ def test_markdown_tables_carry_the_latex_numbers():
 
     from fullbody_grasp.report import markdown, tables
 
-    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]])
+    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]], ABLATIONS, TEST_SPLITS)
     paper = tables.load_paper_reported(REPO_ROOT / "configs" / "paper_reported.yaml")
     num = re.compile(r"(?<![\w.])\d+\.\d+(?:/\d+\.\d+\*)?")
     for tex, md in ((tables.tab_evaluation, markdown.md_evaluation), (tables.tab_ablation, markdown.md_ablation),
@@ -142,7 +141,7 @@ def test_markdown_ours_and_paper_in_separate_labelled_columns():
 
     from fullbody_grasp.report import markdown, tables
 
-    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]])
+    ms = tables.load_metrics_set(FIXTURE, "smoke", [["goal", "approaching", "goal_test"], ["imos", "manipulation", "s10_test"]], ABLATIONS, TEST_SPLITS)
     paper = tables.load_paper_reported(REPO_ROOT / "configs" / "paper_reported.yaml")
     num = re.compile(r"(?<![\w.])\d+\.\d+(?:/\d+\.\d+\*)?")
     n_bold = 0

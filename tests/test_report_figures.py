@@ -8,6 +8,7 @@ from fullbody_grasp.config import load_config
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.report import figures as F
 from fullbody_grasp.report import tables as T
+from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
 FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
 CFG = load_config("smoke", None)
@@ -20,7 +21,7 @@ def _png_size(path):
 
 
 def test_per_object_and_metrics_plots_are_byte_stable(tmp_path):
-    ms = T.load_metrics_set(FIXTURE, "smoke", CFG.eval.baselines)
+    ms = T.load_metrics_set(FIXTURE, "smoke", CFG.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
     po = ms.ours[("full", "goal_test")]["per_object"]
     a = F.plot_per_object(po, paper["tab_trajectory_per_object"], tmp_path / "a.png")
@@ -69,7 +70,7 @@ def test_training_curves_from_csv(tmp_path):
 
 
 def test_write_eval_figures_with_nothing_computed(tmp_path):
-    ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines)
+    ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
     paths = F.write_eval_figures(ms, paper, tmp_path / "fig")
     assert [p.name for p in paths] == ["per_object.png", "metrics_vs_paper.png"]

@@ -1,14 +1,13 @@
 """Rendered videos and exports (issue 15): an exported .npz reproduces the rollout's SMPL-X
 vertices through plain smplx (< 1 mm); a rendered MP4 has one frame per policy step and shows
 contacts in red; a rerun recording holds one body mesh per frame and the contact forces."""
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from fullbody_grasp.config.loader import REPO_ROOT
+from conftest import load_stage
 
 
 @pytest.fixture(scope="module")
@@ -24,10 +23,7 @@ def model_dir(tmp_path_factory):
 
 
 def _evaluate_stage():
-    spec = importlib.util.spec_from_file_location("evaluate_stage", REPO_ROOT / "stages" / "evaluate.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_stage("evaluate")
 
 
 def _params(T: int, rng) -> dict:

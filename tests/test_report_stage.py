@@ -1,5 +1,4 @@
 """stages/make_tables.py: fails clearly on missing inputs, renders a complete fixture."""
-import importlib.util
 import shutil
 import subprocess
 import sys
@@ -7,15 +6,14 @@ from pathlib import Path
 
 import pytest
 
+from conftest import load_stage
 from fullbody_grasp.config.loader import REPO_ROOT
 
 FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
 
 
 def _stage(tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location("make_tables_stage", REPO_ROOT / "stages" / "make_tables.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_stage("make_tables")
     (tmp_path / "configs").mkdir()
     shutil.copy(REPO_ROOT / "configs" / "paper_reported.yaml", tmp_path / "configs")
     monkeypatch.setattr(mod, "REPO_ROOT", tmp_path)

@@ -13,6 +13,7 @@ import pytest
 from fullbody_grasp.config import load_config
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.report import tables as T
+from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
 GOLDEN = Path(__file__).parent / "golden"
 FIXTURE = GOLDEN / "metrics_fixture" / "eval"
@@ -22,7 +23,7 @@ CFG = load_config("smoke", None)
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     out = tmp_path_factory.mktemp("tables")
-    ms = T.load_metrics_set(FIXTURE, "smoke", CFG.eval.baselines)
+    ms = T.load_metrics_set(FIXTURE, "smoke", CFG.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
     return out, T.write_tables(ms, paper, out)
 
@@ -71,7 +72,7 @@ def test_content_rules(written):
 
 
 def test_empty_results_give_not_provided_everywhere(tmp_path):
-    ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines)
+    ms = T.load_metrics_set(tmp_path / "eval", "smoke", CFG.eval.baselines, ABLATIONS, TEST_SPLITS)
     paper = T.load_paper_reported(REPO_ROOT / CFG.eval.paper_reported)
     ev = T.tab_evaluation(ms, paper)
     assert ev.count("not provided}") == 7 and "data: none (no metrics files found)" in ev

@@ -3,6 +3,7 @@ import math
 import pytest
 import torch
 
+from fullbody_grasp.rl import style as S
 from fullbody_grasp.tasks import hoi as H
 from fullbody_grasp.tasks.rotations import quat_from_axis_angle
 
@@ -117,9 +118,9 @@ def test_eta_six_states():
 
 def test_style_and_total():
     logits = torch.tensor([0.0, 100.0])
-    s = H.style_reward(logits, eps=1e-4)
+    s = S.style_reward(logits, eps=1e-4)
     assert torch.allclose(s, torch.tensor([math.log(2.0), -math.log(1e-4)]))
-    rs = H.r_S(logits, torch.zeros(2), 1e-4)
+    rs = S.r_S(logits, torch.zeros(2), 1e-4)
     assert torch.allclose(rs, s + math.log(2.0))
     assert torch.allclose(H.r_HO(torch.ones(2), rs, 0.9, 0.1), 0.9 + 0.1 * rs)
     assert torch.allclose(H.r_T(*(torch.ones(1),) * 5), torch.tensor([5.0]))

@@ -8,6 +8,7 @@
     fbg push [--profile P]     align, then dvc push the profile's finished outputs to the DVC remote
     fbg pull [--profile P] [--models]   dvc pull what the committed dvc.lock names, then align
     fbg show CLIP [--out DIR]  render (MP4/GIF/PNG) and export (SMPL-X .npz, rerun .rrd) one clip
+    fbg trace TABLE ROW COLUMN where a cell of Tab. 1 / Tab. 3 comes from (e.g. fbg trace tab_ablation full success)
 """
 from __future__ import annotations
 
@@ -68,6 +69,17 @@ def main(argv=None) -> int:
     w.add_argument("--open", action="store_true", help="open the .rrd in the rerun viewer (needs a display)")
     w.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override, e.g. render.view_width=640")
+    t = sub.add_parser("trace", formatter_class=argparse.RawDescriptionHelpFormatter,
+                       help="where one cell of Tab. 1 or Tab. 3 comes from: metrics key, rule, stage and function, config keys",
+                       description="Print, in four lines, the metrics JSON key, the rule, the stage and function and the "
+                                   "config keys that made one table cell (read from the metrics file's computed_by).",
+                       epilog="examples:\n  fbg trace tab_ablation full success\n  fbg trace tab_ablation none decoupling\n"
+                              "  fbg trace tab_evaluation manipulation_s10/imos gd\n  fbg trace tab_evaluation --list")
+    t.add_argument("table", choices=["tab_evaluation", "tab_ablation"])
+    t.add_argument("row", nargs="?", help="Tab. 1: a paper_reported.yaml key (approaching/ours, ...); Tab. 3: a variant")
+    t.add_argument("column", nargs="?", help="a metric (success, gd, fs, iv, id, ttr, cr) or a Tab. 3 switch column")
+    t.add_argument("--list", action="store_true", help="list the table's rows and columns, then exit")
+    t.add_argument("--profile", default="smoke", help=f"one of {available('profiles')}")
     args = p.parse_args(argv)
 
     if args.cmd == "stages":
@@ -103,6 +115,8 @@ def main(argv=None) -> int:
         return 0
     if args.cmd == "show":
         return _show(args)
+    if args.cmd == "trace":
+        return _trace(args)
     if args.cmd in ("align", "push", "pull"):
         import subprocess
 
@@ -165,6 +179,25 @@ def _show(args) -> int:
     print(f"{args.clip} ({entry['split']}; {' + '.join(entry['rows'])}; {entry['frames']} frames at {entry['fps']} fps):")
     for pth in entry["paths"]:
         print(f"  {pth}")
+    return 0
+
+
+def _trace(args) -> int:
+    from .config.loader import CONFIG_DIR, REPO_ROOT
+    from .pipeline.registry import ABLATIONS
+    from .report import trace
+
+    if args.list or not (args.row and args.column):
+        print(f"rows:    {', '.join(trace.rows(args.table, ABLATIONS))}")
+        print(f"columns: {', '.join(trace.columns(args.table, ABLATIONS))}")
+        return 0 if args.list else 2
+    try:
+        lines = trace.trace(args.table, args.row, args.column, REPO_ROOT / "results" / args.profile / "eval", ABLATIONS,
+                            REPO_ROOT, CONFIG_DIR)
+    except trace.TraceError as e:
+        print(f"fbg trace: {e}", file=sys.stderr)
+        return 2
+    print("\n".join(lines))
     return 0
 
 

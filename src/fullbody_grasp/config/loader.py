@@ -3,7 +3,7 @@
 ``configs/base.yaml`` is the one source of every value: the typed ``Config`` is built from it
 (``build``), and it must set every field the schema declares, no more (a missing or unknown key
 fails naming the file, the dotted key and the fix). Merging on top of it is strict: an unknown key, a value of the wrong type, a profile that touches a
-non-scale key, or a variant that touches anything but ``variant`` fails *before any work*, with
+non-scale key, or a variant that touches a key off ``ablations.ABLATION_KEYS`` fails *before any work*, with
 the file, the dotted key and the fix in the message.
 """
 from __future__ import annotations
@@ -17,11 +17,15 @@ from typing import Any, Optional, Union
 
 import yaml
 
+from . import ablations
 from .schema import Config
 
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)   # libyaml when built: same YAML, ~10x faster
 REPO_ROOT = Path(__file__).resolve().parents[3]
 CONFIG_DIR = REPO_ROOT / "configs"
+
+
+_WHITELIST = "the method keys of config.ablations.ABLATION_KEYS (" + ", ".join(ablations.ABLATION_KEYS) + ")"
 
 
 class ConfigError(ValueError):
@@ -68,16 +72,16 @@ def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None
         f = fields[key]
         current = getattr(obj, key)
         if dataclasses.is_dataclass(current):
-            if allowed == "variant" and not dotted.startswith("variant"):
-                raise ConfigError(f"{source}: an ablation variant may only set 'variant.*', not '{dotted}'.")
+            if allowed == "variant" and not ablations.allowed_section(dotted):
+                raise ConfigError(f"{source}: an ablation variant may only set {_WHITELIST}, not '{dotted}'.")
             _merge(current, value, source, dotted + ".", allowed)
             continue
         if allowed == "scale" and not f.metadata.get("scale", False):
             raise ConfigError(
                 f"{source}: '{dotted}' is a constant of the method, not a scale setting; profiles "
                 f"change only scale keys. Put it in configs/base.yaml if it really must change.")
-        if allowed == "variant" and not dotted.startswith("variant."):
-            raise ConfigError(f"{source}: an ablation variant may only set 'variant.*', not '{dotted}'.")
+        if allowed == "variant" and not ablations.allowed(dotted):
+            raise ConfigError(f"{source}: an ablation variant may only set {_WHITELIST}, not '{dotted}'.")
         tp = hints[key]
         if not _type_ok(value, tp):
             raise ConfigError(

@@ -512,7 +512,7 @@ _SUBJECTS: dict = {}
 
 def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item, attempt: int = 0) -> dict:
     """Generate and write one planned sequence (also the process-pool worker). The row carries
-    what the simulator check needs (``grasp_check.GraspChecker.check``): the subject template,
+    what the simulator check needs (``eval.grasp_check.GraspChecker.check``): the subject template,
     the object mesh, the motion and the per-frame hand contact counts."""
     from .grab import write_sequence
 
@@ -546,15 +546,14 @@ def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic se
 
 
 def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,
-                     check_cfg=None, work_dir=None, report: dict | None = None, cache_dir=None) -> list:
+                     checker=None, report: dict | None = None) -> list:
     """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
     one summary dict per kept sequence, in plan order. ``sc.workers`` > 1 spreads the sequences
     over processes (each sequence is seeded by its own keys, so the files do not depend on it).
     ``progress`` wraps the iterable (tqdm) if given.
 
-    With ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every candidate's
-    grasp is checked in the simulator (``grasp_check``; work files under ``work_dir``, CoACD hulls
-    cached in ``cache_dir``) before it
+    With a ``checker`` (``eval.grasp_check.GraspChecker``, injected by the stage: ``check(rows)`` -> [bool],
+    ``protocol``) and ``sc.grasp_check_attempts`` > 0, every candidate's grasp is checked in the simulator before it
     is kept; a failed candidate is deleted and redrawn (``attempt`` 1, 2, ...) up to that many
     times, then dropped. Each row's ``grasp_check`` says how many candidates it took; ``report``
     (a dict, if given) receives the totals and the acceptance rate (kept / candidates)."""
@@ -563,7 +562,7 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     plan = synthetic_plan(sc, seed)
     job = partial(_generate_one, model_file, sc, seed, table_height, fps, out_root)
     rows = _run(job, [(item, 0) for item in plan], sc.workers, progress)
-    attempts = max(0, int(sc.grasp_check_attempts)) if check_cfg is not None else 0
+    attempts = max(0, int(sc.grasp_check_attempts)) if checker is not None else 0
     report = report if report is not None else {}
     if not attempts:
         for r in rows:
@@ -572,10 +571,6 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
         return rows
     from pathlib import Path
 
-    from .grasp_check import GraspChecker
-
-    checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
-                           cache_dir=cache_dir)
     final: list = [None] * len(plan)
     pending = list(range(len(plan)))
     tries = [0] * len(plan)
@@ -604,8 +599,5 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     report.update({"checked": True, "planned": len(plan), "kept": len(out), "candidates": int(sum(tries)),
                    "acceptance_rate": len(out) / max(1, sum(tries)), "max_attempts": attempts,
                    "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
-                   "protocol": "on the neutral body as preprocess presents it: best reference frame and the test "
-                               f"clip's last frame held with the PD for {check_cfg.eval.success_hold_seconds} s, "
-                               "table removed, root free, finger targets closed "
-                               f"{check_cfg.eval.hold_close_offset_rad} rad (eval.hold, data/grasp_check.py)"})
+                   "protocol": checker.protocol})
     return out

@@ -1,6 +1,6 @@
 """The trained hand-object policy as an ``eval.rollout.EvalEnv`` + policy pair.
 
-``tasks.envs.hoi_env.build_hoi_env`` builds the training environment (random clip, random
+``compose.hierarchical_hoi.build_hoi_env`` builds the training environment (random clip, random
 approaching frame, noise on references/targets/object, auto-reset). Evaluation needs none of
 that: ``HOIEvalEnv.reset_eval`` puts each world in its ``EvalStart`` (T-pose, the clip's first
 object and table pose) through the env's public ``reset(clip=, ref=, noise=False, start=,
@@ -60,7 +60,7 @@ def hoi_env_and_policy(cfg, root: Path, object_name: str, n_worlds: int, split: 
     the actor's mean, frozen) on ``object_name``'s clips of ``split``
     (``results/<p>/hoi/<variant>/stage2``), the env built by ``build_hoi_env`` as in training."""
     from ..rl.hoi import load_hoi_policy
-    from ..tasks.envs.hoi_env import build_hoi_env
+    from ..compose.hierarchical_hoi import build_hoi_env
 
     stage2 = Path(root) / "hoi" / cfg.variant.name / "stage2"
     if not stage2.is_dir():

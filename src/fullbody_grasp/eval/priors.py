@@ -220,9 +220,8 @@ def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, with
 def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
     """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
     from ..data.preprocess_io import load_clips
-    from ..pipeline.training import check_prior_dims, data_source, pick_object_dir
+    from ..compose.hierarchical_hoi import check_prior_dims, data_source, load_frozen_prior, pick_object_dir, train_objects
     from ..tasks.envs import build_prior_env
-    from ..tasks.envs.hoi_builder import load_frozen_prior, train_objects
 
     res = Path(results_dir)
     hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"

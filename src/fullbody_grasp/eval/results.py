@@ -16,7 +16,10 @@ A metrics document (``SCHEMA``)::
      "phases": {"approaching": {metric: value|null, ..., "n_sequences": n, "n_touched": m},
                 "manipulation": {...}},
      "phases_unsmoothed": {...} (ours: the same without Gaussian smoothing, Tab. 4; else absent),
-     "per_object": {"apple": {"success": .., "ttr": .., "n_sequences": n}, ...} (optional, Tab. 5)}
+     "per_object": {"apple": {"success": .., "ttr": .., "n_sequences": n}, ...} (optional, Tab. 5),
+     "computed_by": {"stage": "evaluate", "scored_by": ..., "metrics": {metric: {"rule", "function", "config"}}}}
+
+``computed_by`` (``eval.computed_by``): what made each number, for ``fbg trace``.
 
 A baseline whose output files were not supplied gets ``"provided": false`` and a ``"reason"``;
 its phases are absent, and the tables print "not provided".
@@ -27,6 +30,7 @@ import json
 from pathlib import Path
 from typing import Optional
 
+from .computed_by import computed_by, stage_of
 from .phases import PHASES
 from .score import METRIC_KEYS, UNITS
 
@@ -57,6 +61,7 @@ def metrics_doc(method: str, split: str, profile: str, data_source: str, phases:
     if per_object is not None:
         doc["per_object"] = per_object
     doc.update(extra)
+    doc["computed_by"] = computed_by(method)
     validate(doc, f"<metrics of {method}/{split}>")
     return doc
 
@@ -64,7 +69,8 @@ def metrics_doc(method: str, split: str, profile: str, data_source: str, phases:
 def not_provided_doc(method: str, split: str, profile: str, reason: str) -> dict:
     """The metrics document of a baseline whose outputs were not supplied: no numbers at all."""
     return {"schema": SCHEMA, "method": method, "variant": None, "split": split, "profile": profile,
-            "data_source": None, "provided": False, "reason": reason}
+            "data_source": None, "provided": False, "reason": reason,
+            "computed_by": {"stage": stage_of(method), "metrics": {}}}
 
 
 def validate(doc: dict, source: str) -> dict:

@@ -9,37 +9,27 @@ To add a stage: write ``stages/<name>.py`` (a thin command: read config, call th
 outputs), append a ``Stage`` to ``STAGES`` below, run ``fbg dvc-gen`` and commit ``dvc.yaml``.
 ``tests/test_pipeline.py`` fails while ``dvc.yaml`` is stale.
 
-To add an ablation variant: write ``configs/ablations/<name>.yaml`` (its ``variant`` switches), run
+To add an ablation variant: write ``configs/ablations/<name>.yaml`` (its ``variant`` switches and any
+other key of ``config.ablations.ABLATION_KEYS``), run
 ``fbg dvc-gen``: the variants, their prior dependencies (``variant.decoupling``), the DAG, dvc.yaml,
 the tables and the report all derive from the variant files (``tests/test_pipeline_variants.py``).
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from dataclasses import dataclass, field, replace
 from typing import Optional
 
-from ..config.loader import available, load_config
+from ..config.ablations import ablation_table
+from ..config.loader import load_config
 from ..data.splits import SPLITS as DATA_SPLITS
 
 # the profile whose stages dvc.yaml records (the default job; see README "DVC")
 DVC_PROFILE = "smoke"
 
 
-def _variant_sections() -> dict:
-    """Every ablation variant (configs/ablations/*.yaml) -> its resolved ``variant`` section, in the order of
-    Tab. 3: fewer switches on first (the ablation adds the method's parts one by one), then by switches, name."""
-    secs = {v: load_config(DVC_PROFILE, v).variant for v in available("ablations")}
-
-    def key(item):
-        flags = tuple(getattr(item[1], f.name) for f in dataclasses.fields(item[1]) if f.type in (bool, "bool"))
-        return sum(flags), flags, item[0]
-
-    return dict(sorted(secs.items(), key=key))
-
-
-VARIANT_SWITCHES = _variant_sections()            # name -> VariantConfig (decoupling, two_stage, target_guidance)
+ABLATIONS = ablation_table(DVC_PROFILE)          # Tab. 3's rows and switch columns, from configs/ablations/*.yaml
+VARIANT_SWITCHES = {v: load_config(DVC_PROFILE, v).variant for v in ABLATIONS.variants}   # name -> VariantConfig
 VARIANTS = list(VARIANT_SWITCHES)
 # the method itself: base.yaml's variant (Tab. 1/4/5 rows "Ours", the report's videos)
 _BASE = load_config(DVC_PROFILE, None)

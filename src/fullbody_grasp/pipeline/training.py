@@ -30,6 +30,8 @@ import time
 from pathlib import Path
 from typing import Iterable, Optional
 
+from ..compose.hierarchical_hoi import build_hoi_env, data_source, pick_object_dir, prior_env_json
+
 # algorithm statistics of the ASE runner (rl.ase) shown beside the env's own curves
 PRIOR_ALGO_TAGS = ["Loss/style_reward", "Loss/encoder_reward", "Loss/disc_acc_demo", "Loss/disc_acc_policy",
                    "Loss/grad_penalty", "Loss/disc_loss", "Loss/enc_loss", "Loss/diversity",
@@ -56,20 +58,6 @@ def prior_curve_tags(env_cls) -> list[str]:
     if keys is None:
         raise TypeError(f"{env_cls.__name__} declares no LOG_KEYS (the exact keys of its extras['log'])")
     return PRIOR_ALGO_TAGS + [t for t in curve_tags(keys) if t not in PRIOR_ALGO_TAGS]
-
-
-def data_source(folder: Path) -> str:
-    p = Path(folder) / "provenance.json"
-    return json.loads(p.read_text()).get("data_source", "unknown") if p.is_file() else "unknown"
-
-
-def pick_object_dir(objects: Path) -> Path:
-    """Any prepared object (the priors park and pin it); the first in name order."""
-    cands = sorted(p.parent for p in Path(objects).glob("*/info.json"))
-    if not cands:
-        raise FileNotFoundError(f"{objects}: no prepared object (*/info.json); run the prepare_objects stage "
-                                "first (snakemake results/<profile>/objects)")
-    return cands[0]
 
 
 def _read(path: Path) -> dict:
@@ -131,37 +119,6 @@ def _setup(name: str, argv, variants: bool = False):
         torch.set_num_threads(1)
     torch.manual_seed(cfg.run.seed)
     return log, cfg, device
-
-
-def prior_env_json(kind: str, env, latent_dim: int) -> dict:
-    """``env.json`` of a prior: the dimensions and names the hand-object policy (``hoi_env.load_frozen_prior``)
-    checks against the live env, so a checkpoint trained on other features fails clearly."""
-    info = {"kind": kind, "num_obs": int(env.obs_buf.shape[-1]), "num_actions": env.num_actions,
-            "disc_obs_dim": env.disc_obs_dim, "enc_cond_dim": env.enc_cond_dim, "latent_dim": latent_dim,
-            "dof_names": [env.scene.dof_names[i] for i in getattr(env, "act_idx", range(env.num_actions))],
-            "body_names": env.scene.body_names, "hand_only": env.scene.hand_only,
-            "reference_segments": len(env.motion.names), "reference_frames": env.motion.num_frames}
-    hs = getattr(env, "spec", None) or getattr(env, "hspec", None)
-    if hs is not None:   # theta_h / x_h joints (the wrist first, paper: 16 x 6)
-        info["hand_joints"] = [env.scene.body_names[i] for i in hs.joints.tolist()]
-    if hasattr(env, "target_source"):
-        info["target_source"] = env.target_source
-    return info
-
-
-def check_prior_dims(kind: str, info: dict, env, where) -> None:
-    """Fail clearly when a trained prior's ``env.json`` (``info``) does not match the features the
-    live ``env`` computes (e.g. a hand prior trained before theta_h included the wrist)."""
-    for what, got, want in (("observation", int(env.obs_buf.shape[-1]), info.get("num_obs")),
-                            ("discriminator input", int(env.disc_obs_dim), info.get("disc_obs_dim"))):
-        if got != want:
-            extra = ""
-            if kind == "hand":
-                extra = (f" (hand joints now: {len(getattr(env, 'spec').joints)} incl. the wrist; "
-                         f"env.json: {len(info.get('hand_joints', [])) or 'not recorded, i.e. 15 fingers only'})")
-            raise ValueError(f"{kind} prior {what}: the env computes {got} features, {where}/env.json says {want}"
-                             f"{extra}; the checkpoint is stale: retrain the {kind} prior "
-                             f"(snakemake -R train_{kind}_prior)")
 
 
 def run_prior_training(name: str, kind: str, argv=None) -> None:
@@ -237,7 +194,6 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
     from ..report.figures import plot_training_curves, read_scalars
     from ..rl.hoi import policy_env_json, stage_iterations, train_hoi
     from ..rl.train import latest_checkpoint
-    from ..tasks.envs.hoi_env import build_hoi_env
     from .stage import provenance, reports_dir, results_dir, write_json
 
     log, cfg, device = _setup(name, argv, variants=True)

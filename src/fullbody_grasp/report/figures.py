@@ -161,7 +161,7 @@ def write_eval_figures(ms, paper: dict, out_dir: Path) -> list[Path]:
     from . import tables
 
     out_dir = Path(out_dir)
-    doc = ms.ours.get((tables.OURS, tables.PER_OBJECT_SPLIT))
+    doc = ms.ours.get((ms.main, tables.PER_OBJECT_SPLIT))
     po = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else {}
     rows = [(name, vals, pv) for _s, _g, name, _d, vals, pv in tables.evaluation_rows(ms, paper)]
     src = f"profile {ms.profile}"

@@ -82,29 +82,30 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     best = {k: _block_best(cols, b) for k, b in blocks.items()}
     rows = [[_label(f"{sec}: {name}", _provided(doc))] + _cells(values, pv, cols, _provided(doc), best[(sec, g)])
             for sec, g, name, doc, values, pv in spec]
-    note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
+    note = (f"Ours = variant {ms.main}. *GD in SMPL-X space / in the simulator. Success of kinematic rows (ground "
             "truth, baselines): the phase's last frame held with PD for 0.5 s in the simulator without a table.")
     return (_caption("Tab. 1, evaluation.", ms, [d for _s, _g, _n, d, _v, _p in spec], "Tab. 1", note)
             + _table(_header(["Method"], cols), rows))
 
 
 def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
-    docs = [ms.ours.get((v, T.ABLATION_SPLIT)) for v in T.VARIANTS]
+    ab = ms.ablations
+    docs = [ms.ours.get((v, T.ABLATION_SPLIT)) for v in ms.variants]
     vals = [T._values(d, "manipulation") for d in docs]
     best = _block_best(T.SUCCESS_TTR, vals)
     rows = []
-    for v, doc, val in zip(T.VARIANTS, docs, vals):
-        p = T.paper_ablation_row(paper, v)
-        flags = ["✓" if f else "✗" for f in T.variant_flags(v)]
+    for v, doc, val in zip(ms.variants, docs, vals):
+        p = T.paper_ablation_row(ab, paper, v)
+        flags = ["✓" if f else "✗" for f in T.variant_flags(ab, v)]
         rows.append([_label(f"`{v}`", _provided(doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
     return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.")
-            + _table(_header(["Variant", "decoupling", "two-stage", "t-guid."], T.SUCCESS_TTR), rows))
+            + _table(_header(["Variant"] + ab.labels(), T.SUCCESS_TTR), rows))
 
 
 def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_no_smoothing"]
     cols = T.NOSMOOTH_COLUMNS
-    our_g, our_s = ms.ours.get((T.OURS, "goal_test")), ms.ours.get((T.OURS, "s10_test"))
+    our_g, our_s = ms.ours.get((ms.main, "goal_test")), ms.ours.get((ms.main, "s10_test"))
     rows = []
     for label, doc, phase, key in (("Approaching", our_g, "approaching", "approaching"),
                                    ("Manipulation (S10 test set)", our_s, "manipulation", "manipulation_s10"),
@@ -122,13 +123,13 @@ def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
 
 def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_trajectory_per_object"]
-    doc = ms.ours.get((T.OURS, T.PER_OBJECT_SPLIT))
+    doc = ms.ours.get((ms.main, T.PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if _provided(doc) else {}
     rows = [[_label(o, _provided(doc) and o in ours)]
             + _cells(ours.get(o), P.get(o), T.SUCCESS_TTR, _provided(doc) and o in ours, {})   # the paper bolds none
             for o in sorted(set(P) | set(ours))]
     return (_caption("Tab. 5 (supp.), per object.", ms, [doc], "supp. Tab. 5",
-                     f"Ours: variant {T.OURS}, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
+                     f"Ours: variant {ms.main}, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
             + _table(_header(["Object"], T.SUCCESS_TTR), rows))
 
 

@@ -21,26 +21,33 @@ from typing import Optional
 
 import yaml
 
+from ..config.ablations import Ablations
 from ..eval import results
-from ..pipeline.registry import MAIN_VARIANT, TEST_SPLITS, VARIANT_SWITCHES
 from .latex import Column, Row, Section, document, escape, fmt, render
 
-VARIANTS = list(VARIANT_SWITCHES)    # Tab. 3 rows, in order: every configs/ablations/*.yaml (pipeline.registry)
-SPLITS = list(TEST_SPLITS)
-OURS = MAIN_VARIANT                   # "Ours" in Tabs. 1, 4, 5: base.yaml's variant (the full method)
-SWITCHES = ("decoupling", "two_stage", "target_guidance")   # Tab. 3's columns
+# Tab. 3's rows and switch columns come from configs/ablations/*.yaml (``config.ablations.ablation_table``) and the
+# test splits from the stage registry: the stages pass both in (``load_metrics_set``); "Ours" in Tabs. 1, 4, 5 is
+# ``ablations.main`` (base.yaml's variant, the full method).
+PAPER_SWITCHES = ("decoupling", "two_stage", "target_guidance")   # the paper's Tab. 3 columns (paper_reported.yaml)
 
 
-def variant_flags(v: str) -> list:
-    """Tab. 3's check marks of variant ``v``: its own switches (configs/ablations/<v>.yaml)."""
-    return [bool(getattr(VARIANT_SWITCHES[v], k)) for k in SWITCHES]
+def variant_flags(ab: Ablations, v: str) -> list:
+    """Tab. 3's check marks of variant ``v``: its switches (configs/ablations/<v>.yaml), one per column."""
+    return list(ab.flags[v])
 
 
-def paper_ablation_row(paper: dict, v: str) -> Optional[dict]:
-    """The paper's Tab. 3 row with the same switches as variant ``v`` (None: the paper has no such row)."""
-    flags = variant_flags(v)
-    rows = [r for r in paper["tab_ablation"] if [bool(r[k]) for k in SWITCHES] == flags]
+def paper_ablation_row(ab: Ablations, paper: dict, v: str) -> Optional[dict]:
+    """The paper's Tab. 3 row with the same switches as variant ``v``: the paper's columns equal, every other
+    column as in the main variant (None: the paper has no such row)."""
+    short = {c: c.split(".", 1)[1] for c in ab.columns if c.startswith("variant.")}
+    for c in ab.columns:
+        if short.get(c) not in PAPER_SWITCHES and ab.flag(v, c) != ab.flag(ab.main, c):
+            return None
+    want = [(short[c], ab.flag(v, c)) for c in ab.columns if short.get(c) in PAPER_SWITCHES]
+    rows = [r for r in paper["tab_ablation"] if all(bool(r[k]) == f for k, f in want)]
     return rows[0] if rows else None
+
+
 ABLATION_SPLIT = "goal_test"     # Tab. 3's full row (0.79 / 0.85) is Tab. 1's GOAL-test manipulation row
 PER_OBJECT_SPLIT = "goal_test"   # Tab. 5: "our method on the GOAL test set"
 TABLES = ["tab_evaluation", "tab_ablation", "tab_no_smoothing", "tab_trajectory_per_object"]
@@ -48,24 +55,36 @@ TABLES = ["tab_evaluation", "tab_ablation", "tab_no_smoothing", "tab_trajectory_
 
 @dataclass
 class MetricsSet:
-    """Every metrics document a table may use (None where the file is absent)."""
+    """Every metrics document a table may use (None where the file is absent), with the variants (``ablations``)
+    and test splits they were read for."""
     profile: str
     eval_root: Path
+    ablations: Ablations
+    splits: list
     ours: dict = field(default_factory=dict)           # (variant, split) -> doc
     ground_truth: dict = field(default_factory=dict)   # split -> doc
     baselines: dict = field(default_factory=dict)      # (name, split) -> doc
+
+    @property
+    def variants(self) -> list:
+        return list(self.ablations.variants)
+
+    @property
+    def main(self) -> str:
+        return self.ablations.main
 
     def found(self) -> list[dict]:
         return [d for d in [*self.ours.values(), *self.ground_truth.values(), *self.baselines.values()] if d]
 
 
-def load_metrics_set(eval_root: Path, profile: str, baselines: list) -> MetricsSet:
-    """Read results/<profile>/eval/** (``baselines``: [[name, phase, split], ...] = cfg.eval.baselines)."""
-    ms = MetricsSet(profile=profile, eval_root=Path(eval_root))
-    for v in VARIANTS:
-        for s in SPLITS:
+def load_metrics_set(eval_root: Path, profile: str, baselines: list, ablations: Ablations, splits: list) -> MetricsSet:
+    """Read results/<profile>/eval/** (``baselines``: [[name, phase, split], ...] = cfg.eval.baselines;
+    ``ablations``: ``config.ablations.ablation_table()``; ``splits``: the test splits, ``pipeline.registry.TEST_SPLITS``)."""
+    ms = MetricsSet(profile=profile, eval_root=Path(eval_root), ablations=ablations, splits=list(splits))
+    for v in ms.variants:
+        for s in ms.splits:
             ms.ours[(v, s)] = results.load(results.ours_path(eval_root, v, s))
-    for s in SPLITS:
+    for s in ms.splits:
         ms.ground_truth[s] = results.load(results.ground_truth_path(eval_root, s))
     for name, _phase, split in baselines:
         ms.baselines[(name, split)] = results.load(results.baseline_path(eval_root, name, split))
@@ -127,20 +146,36 @@ NOSMOOTH_COLUMNS = [Column("gd", c.header, c.decimals, c.better) if c.key == "gd
 SUCCESS_TTR = [Column("success", r"Success $\uparrow$", 2, "higher"), Column("ttr", r"TTR $\uparrow$", 2, "higher")]
 
 
+# Tab. 1's rows: (row id = its key in paper_reported.yaml's tab_evaluation, section, group, label, method, split,
+# phase); method "ours" = ms.main's rollouts, "ground_truth" = the test clips, else a baseline's name
+EVAL_ROWS = [("approaching/ground_truth", "Approaching", 0, "Ground-truth", "ground_truth", "goal_test", "approaching"),
+             ("approaching/goal", "Approaching", 0, "GOAL", "goal", "goal_test", "approaching"),
+             ("approaching/ours", "Approaching", 0, "Ours", "ours", "goal_test", "approaching"),
+             ("manipulation_s10/ground_truth", "Manipulation", 0, "Ground-truth (S10 test set)", "ground_truth",
+              "s10_test", "manipulation"),
+             ("manipulation_s10/imos", "Manipulation", 0, "IMoS (S10 test set)", "imos", "s10_test", "manipulation"),
+             ("manipulation_s10/ours", "Manipulation", 0, "Ours (S10 test set)", "ours", "s10_test", "manipulation"),
+             ("manipulation_goal/ours", "Manipulation", 1, "Ours (GOAL test set)", "ours", "goal_test", "manipulation")]
+
+
+def row_doc(ms: MetricsSet, method: str, split: str) -> Optional[dict]:
+    """The metrics document of ``method`` ("ours": ``ms.main``, "ground_truth", a baseline) on ``split``."""
+    if method == "ours":
+        return ms.ours.get((ms.main, split))
+    if method == "ground_truth":
+        return ms.ground_truth.get(split)
+    return ms.baselines.get((method, split))
+
+
 def evaluation_rows(ms: MetricsSet, paper: dict) -> list:
     """Tab. 1's rows: [(section, group, label, our doc, our values | None, paper values)]."""
     P = paper["tab_evaluation"]
-    gt_g, gt_s = ms.ground_truth.get("goal_test"), ms.ground_truth.get("s10_test")
-    goal, imos = ms.baselines.get(("goal", "goal_test")), ms.baselines.get(("imos", "s10_test"))
-    our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
-    spec = [("Approaching", 0, "Ground-truth", gt_g, "approaching", P["approaching"]["ground_truth"]),
-            ("Approaching", 0, "GOAL", goal, "approaching", P["approaching"]["goal"]),
-            ("Approaching", 0, "Ours", our_g, "approaching", P["approaching"]["ours"]),
-            ("Manipulation", 0, "Ground-truth (S10 test set)", gt_s, "manipulation", P["manipulation_s10"]["ground_truth"]),
-            ("Manipulation", 0, "IMoS (S10 test set)", imos, "manipulation", P["manipulation_s10"]["imos"]),
-            ("Manipulation", 0, "Ours (S10 test set)", our_s, "manipulation", P["manipulation_s10"]["ours"]),
-            ("Manipulation", 1, "Ours (GOAL test set)", our_g, "manipulation", P["manipulation_goal"]["ours"])]
-    return [(sec, g, name, doc, _values(doc, phase), pv) for sec, g, name, doc, phase, pv in spec]
+    out = []
+    for rid, sec, g, name, method, split, phase in EVAL_ROWS:
+        block, who = rid.split("/")
+        doc = row_doc(ms, method, split)
+        out.append((sec, g, name, doc, _values(doc, phase), P[block][who]))
+    return out
 
 
 def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
@@ -156,7 +191,7 @@ def tab_evaluation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str
         while len(groups) <= g:
             groups.append([])
         groups[g].append(Row([label], values, pv))
-    note = (f"Ours: variant {escape(OURS)}. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
+    note = (f"Ours: variant {escape(ms.main)}. * GD in SMPL-X space / measured in the simulator. Approaching rows: GOAL test "
             "set; success of kinematic rows: last frame held with PD for 0.5 s in the simulator.")
     cap = _caption("Evaluation (Tab. 1).", ms, docs, "Tab. 1", with_paper, note)
     return render(EVAL_COLUMNS, ["Method"], [Section(t, gs) for t, gs in sections.items()], cap,
@@ -169,15 +204,16 @@ _CHECK, _CROSS = r"$\checkmark$", r"$\times$"
 def tab_ablation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
     """Tab. 3: the four variants' success and TTR (GOAL test set, manipulation)."""
     rows, docs = [], []
-    for v in VARIANTS:
+    ab = ms.ablations
+    for v in ms.variants:
         doc = ms.ours.get((v, ABLATION_SPLIT))
         docs.append(doc)
-        rows.append(Row([_CHECK if f else _CROSS for f in variant_flags(v)], _values(doc, "manipulation"),
-                        paper_ablation_row(paper, v)))
-    note = (f"Rows: variants {escape(', '.join(VARIANTS))} (configs/ablations/), {escape(ABLATION_SPLIT)} split, "
+        rows.append(Row([_CHECK if f else _CROSS for f in variant_flags(ab, v)], _values(doc, "manipulation"),
+                        paper_ablation_row(ab, paper, v)))
+    note = (f"Rows: variants {escape(', '.join(ms.variants))} (configs/ablations/), {escape(ABLATION_SPLIT)} split, "
             "manipulation phase.")
     cap = _caption("Ablations (Tab. 3).", ms, docs, "Tab. 3", with_paper, note)
-    return render(SUCCESS_TTR, [r"\textit{decoupling}", r"\textit{two-stage}", r"\textit{t-guid.}"],
+    return render(SUCCESS_TTR, [f"\\textit{{{escape(lab)}}}" for lab in ab.labels()],
                   [Section(None, [rows])], cap, "tab:ablation" + ("_vs_paper" if with_paper else ""), with_paper,
                   lead_align="c")
 
@@ -185,7 +221,7 @@ def tab_ablation(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
 def tab_no_smoothing(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
     """Tab. 4 (supp.): our method with and without Gaussian smoothing."""
     P = paper["tab_no_smoothing"]
-    our_g, our_s = ms.ours.get((OURS, "goal_test")), ms.ours.get((OURS, "s10_test"))
+    our_g, our_s = ms.ours.get((ms.main, "goal_test")), ms.ours.get((ms.main, "s10_test"))
 
     def pair(name, doc, phase, key):
         return [Row([f"Ours w/o smoothing{name}"], _values(doc, phase, "phases_unsmoothed"), P[key]["ours_without_smoothing"]),
@@ -202,13 +238,13 @@ def tab_no_smoothing(ms: MetricsSet, paper: dict, with_paper: bool = False) -> s
 def tab_trajectory_per_object(ms: MetricsSet, paper: dict, with_paper: bool = False) -> str:
     """Tab. 5 (supp.): success and TTR per GOAL test object."""
     P = paper["tab_trajectory_per_object"]
-    doc = ms.ours.get((OURS, PER_OBJECT_SPLIT))
+    doc = ms.ours.get((ms.main, PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else None
     objects = sorted(set(P) | set(ours or {}))
     rows = [[Row([escape(o)], None if ours is None else dict(ours.get(o) or {}), P.get(o))] for o in objects]
     cols = [Column(c.key, c.header, c.decimals, None) for c in SUCCESS_TTR]   # the paper bolds nothing here
     cap = _caption("Success and trajectory targets reached per object (Tab. 5, supp.).", ms, [doc],
-                   "supp. Tab. 5", with_paper, f"Ours: variant {escape(OURS)}, {escape(PER_OBJECT_SPLIT)} split.")
+                   "supp. Tab. 5", with_paper, f"Ours: variant {escape(ms.main)}, {escape(PER_OBJECT_SPLIT)} split.")
     return render(cols, ["Object"], [Section(None, rows)], cap,
                   "tab:trajectory_per_object" + ("_vs_paper" if with_paper else ""), with_paper)
 

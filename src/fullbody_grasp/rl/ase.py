@@ -25,10 +25,10 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.utils import reduce_gradients_in_buckets
 from tensordict import TensorDict
 
-from ..tasks.hoi import style_reward
 from . import ase_losses as L
 from .buffers import RingBuffer
 from .networks import DiscEncoder
+from .style import style_reward
 
 LATENT_GROUP = "latent"
 

@@ -1,6 +1,6 @@
 """ASE's losses and rewards as pure functions (Peng et al. 2022, "ASE", Sec. 5 and its code defaults).
 
-- style reward -log(max(1 - sigmoid(D), eps)) (in ``tasks.hoi.style_reward``),
+- style reward -log(max(1 - sigmoid(D), eps)) (in ``rl.style.style_reward``),
 - encoder reward max(<q(s, s'), z>, 0): the vMF log-likelihood up to scale, clipped at 0,
 - discriminator: binary cross-entropy (demo = 1, policy = 0), logit regularisation on the
   head's weights, gradient penalty on demo inputs, weight decay on all its weights,

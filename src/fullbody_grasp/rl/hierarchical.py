@@ -30,7 +30,7 @@ from tensordict import TensorDict
 
 from .ase import LATENT_GROUP, AuxLossAdam
 from .networks import DiscEncoder
-from ..tasks.hoi import style_reward
+from .style import style_reward
 
 TARGET_DIM = 6  # root (3) + wrist (3)
 

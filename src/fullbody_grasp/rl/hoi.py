@@ -90,7 +90,7 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
 
     Returns ``(env_builder_args, policy)``:
 
-    * ``env_builder_args``: keyword arguments of ``tasks.envs.hoi_env.build_hoi_env`` except
+    * ``env_builder_args``: keyword arguments of ``compose.hierarchical_hoi.build_hoi_env`` except
       ``cfg``, ``device`` and ``num_envs``: ``variant`` (a ``VariantConfig``), ``stage``,
       ``object_name`` (the object the policy was trained on, None for several), ``objects`` (the
       train objects) and ``results_dir`` (absolute; stored

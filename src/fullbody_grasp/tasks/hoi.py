@@ -183,17 +183,7 @@ def eta(wrist_obj_dist: torch.Tensor, hand_contact: torch.Tensor, obj_table_cont
     return s.to(wrist_obj_dist.dtype) / (n_states - 1)
 
 
-# --- style and total -------------------------------------------------------------------------
-def style_reward(logits: torch.Tensor, eps: float) -> torch.Tensor:
-    """-log(max(1 - sigmoid(D), eps)) of discriminator logits (ASE's clamp eps = 1e-4)."""
-    return -torch.log(torch.clamp(1.0 - torch.sigmoid(logits), min=eps))
-
-
-def r_S(logits_b: torch.Tensor, logits_h: torch.Tensor, eps: float) -> torch.Tensor:
-    """r_S = -log(1 - D_b) - log(1 - D_h) (SPEC decision 4)."""
-    return style_reward(logits_b, eps) + style_reward(logits_h, eps)
-
-
+# --- total (the style reward r_S: rl.style) ----------------------------------------------------
 def r_T(r_x_: torch.Tensor, r_theta_: torch.Tensor, r_c_: torch.Tensor, r_xi_: torch.Tensor,
         r_reg_: torch.Tensor) -> torch.Tensor:
     """r_T = r_x + r_theta + r_c + r_xi + r_reg."""

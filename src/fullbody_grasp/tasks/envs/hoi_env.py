@@ -4,10 +4,10 @@ Features", "Task Reward Function", "Randomization").
 ``HOIEnv`` is the *base* VecEnv on the ``sim.Scene`` (humanoid + table + an object, N worlds; with
 several train objects each block of worlds holds its own, ``sim.builder.build_model``): it
 takes low-level actions (the priors' decoded actions, [a_b, a_h] or the full-body prior's a) and
-returns the task reward r_T; ``HOIHierarchicalEnv`` (``rl.hierarchical.HierarchicalVecEnv`` plus
-the frozen discriminators) turns the high-level action (z_b, z_h, t~_b, t~_h) into those low-level
+returns the task reward r_T; ``compose.hierarchical_hoi.HOIHierarchicalEnv`` (``rl.hierarchical.HierarchicalVecEnv``
+plus the frozen discriminators, composed above ``tasks`` and ``rl``) turns the high-level action (z_b, z_h, t~_b, t~_h) into those low-level
 actions and adds the style reward: r_HO = w_T r_T + w_S r_S, r_S = -log(1 - D_b) - log(1 - D_h)
-(one discriminator over (phi_b^D, phi_h^D) without decoupling). ``build_hoi_env`` wires both from
+(one discriminator over (phi_b^D, phi_h^D) without decoupling). ``compose.hierarchical_hoi.build_hoi_env`` wires both from
 the pipeline's outputs and the frozen priors.
 
 Observation groups (``HierarchicalVecEnv``'s contract):
@@ -34,7 +34,7 @@ Layout (the seams of mjlab / Isaac Lab manager-based envs, without a manager fra
 hand pose reference, targets, start poses; public ``resample(mask, clip=None, noise=True)``),
 ``hoi_observations`` (groups, phase), ``hoi_rewards`` + ``tasks.hoi_reward`` (the weighted term
 table, ``hoi.reward.weights``), ``hoi_terminations``, this thin env on ``base.TaskEnv``'s step
-skeleton (shared with the priors), and ``hoi_builder.build_hoi_env``.
+skeleton (shared with the priors), and ``compose.hierarchical_hoi.build_hoi_env``.
 
 Task reward: ``hoi_reward.task_reward_terms`` on the state after the step against the targets the
 policy observed; x and x_bar in the object frame (supp.); contacts c_h from the per-hand-body
@@ -63,7 +63,6 @@ from typing import Optional
 import torch
 from tensordict import TensorDict
 
-from ...rl.hierarchical import HierarchicalVecEnv
 from .. import hoi as H
 from ..hoi_reward import TERMS
 from .base import TaskEnv
@@ -294,39 +293,3 @@ class HOIEnv(TaskEnv):
                     "HOI/targets_reached": self.cmd.tgt_idx.float().mean(),
                     "HOI/fell": t["fell"].float().mean(), "HOI/dropped": t["dropped"].float().mean()})
         return terms["r_T"], terminated, extras, log
-
-
-# ---------------------------------------------------------------------------------------------
-class HOIHierarchicalEnv(HierarchicalVecEnv):
-    """``HierarchicalVecEnv`` over a ``HOIEnv`` whose reward is r_HO = w_T r_T + w_S r_S, with r_S
-    from the frozen priors' discriminators on the (s, s') pairs the base env passes in
-    ``extras["hoi"]`` (``hand``/``disc_hand`` None for the full-body prior: r_S = its one term).
-    Logs ``HOI/r_S``, ``HOI/r_S_body``, ``HOI/r_S_hand`` and ``HOI/r_HO`` besides the r_T terms."""
-
-    LOG_KEYS = HOIEnv.LOG_KEYS + ("HOI/r_S", "HOI/r_S_body", "HOI/r_S_hand", "HOI/r_HO")
-
-    def __init__(self, base: "HOIEnv", body, hand, disc_body, disc_hand, w_task: float, w_style: float,
-                 eps: float):
-        super().__init__(base, body, hand, body_takes_targets=True)
-        self.disc_body, self.disc_hand = disc_body, disc_hand
-        self.w_task, self.w_style, self.eps = float(w_task), float(w_style), float(eps)
-
-    def step(self, actions):
-        obs, r_T, dones, extras = super().step(actions)
-        pairs = extras.pop("hoi")
-        s_b = self.disc_body.style(pairs["disc_body"], self.eps)
-        s_h = self.disc_hand.style(pairs["disc_hand"], self.eps) if self.disc_hand is not None else torch.zeros_like(s_b)
-        r_S = s_b + s_h
-        reward = H.r_HO(r_T, r_S, self.w_task, self.w_style)
-        extras["log"].update({"HOI/r_S": r_S.mean(), "HOI/r_S_body": s_b.mean(), "HOI/r_S_hand": s_h.mean(),
-                              "HOI/r_HO": reward.mean()})
-        return obs, reward, dones, extras
-
-    def reset(self, mask=None, **kw):
-        """``HOIEnv.reset`` on the base env (same arguments); returns (and keeps) the observations."""
-        self._obs = self.base.reset(mask, **kw)
-        return self._obs
-
-
-# the builder (re-exported: ``from fullbody_grasp.tasks.envs.hoi_env import build_hoi_env``)
-from .hoi_builder import build_hoi_env, load_frozen_prior, object_pinned, train_objects  # noqa: E402,F401

@@ -1,13 +1,29 @@
-"""The builder of the HOI env (the pipeline's wiring): frozen priors, the humanoid, the train
-objects' folders and clips, the scene (a different object per block of worlds), the references,
-``HOIEnv`` and its ``HOIHierarchicalEnv``."""
+"""The hierarchical HOI env, composed above ``tasks`` and ``rl``: ``HOIHierarchicalEnv`` (the
+``tasks`` ``HOIEnv`` driven by the frozen priors of ``rl.hierarchical``, reward r_HO) and its
+builder (the pipeline's wiring): frozen priors, the humanoid, the train objects' folders and clips,
+the scene (a different object per block of worlds), the references, ``HOIEnv`` and its
+``HOIHierarchicalEnv``; the prior ``env.json`` contract (``prior_env_json`` / ``check_prior_dims``)."""
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 from typing import Optional
 
 import torch
+import yaml
+
+from ..config import load_config
+from ..data.preprocess_io import load_clips
+from ..humanoid.mapping import PoseMapping
+from ..rl.hierarchical import FrozenDiscriminator, FrozenPrior, HierarchicalVecEnv
+from ..rl.train import latest_checkpoint
+from ..sim import Scene
+from ..sim.builder import find_mjcf
+from ..tasks import hoi as H
+from ..tasks.envs.hoi_env import HOIEnv
+from ..tasks.envs.hoi_refs import references_from_clips
+from ..tasks.envs.kinematics import ChainFK
 
 
 def _prior_dir(results: Path, kind: str) -> Path:
@@ -21,11 +37,6 @@ def _prior_dir(results: Path, kind: str) -> Path:
 def load_frozen_prior(prior_dir: Path, cfg_section, device):
     """(env.json dict, FrozenPrior, FrozenDiscriminator) of a trained prior folder; network sizes
     from its own ``config.yaml`` (the config it was trained with), else ``cfg_section``."""
-    import yaml
-
-    from ...rl.hierarchical import FrozenDiscriminator, FrozenPrior
-    from ...rl.train import latest_checkpoint
-
     prior_dir = Path(prior_dir)
     info = json.loads((prior_dir / "env.json").read_text())
     ck = latest_checkpoint(prior_dir)
@@ -80,16 +91,7 @@ def build_hoi_env(cfg, variant, results_dir, device, num_envs: int, stage: int, 
     ``variant.two_stage`` (else it is free in both stages).
     Returns the ``HierarchicalVecEnv`` (reward r_HO; ``.base`` is the ``HOIEnv``); ``env.meta["objects"]``
     = {object: clips used}."""
-    from ...data.preprocess_io import load_clips
-    from ...humanoid.mapping import PoseMapping
-    from ...sim import Scene
-    from ...sim.builder import find_mjcf
-    from .hoi_env import HOIEnv, HOIHierarchicalEnv
-    from .hoi_refs import references_from_clips
-    from .kinematics import ChainFK
-
     if isinstance(variant, str):
-        from ...config import load_config
         variant = load_config(cfg.profile, variant).variant
     res = Path(results_dir)
     hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"
@@ -170,8 +172,84 @@ def object_pinned(variant, stage: int) -> bool:
 
 
 def _with_variant(cfg, variant):
-    import copy
-
     c = copy.copy(cfg)
     c.variant = variant
     return c
+
+
+# ---------------------------------------------------------------------------------------------
+class HOIHierarchicalEnv(HierarchicalVecEnv):
+    """``HierarchicalVecEnv`` over a ``HOIEnv`` whose reward is r_HO = w_T r_T + w_S r_S, with r_S
+    from the frozen priors' discriminators on the (s, s') pairs the base env passes in
+    ``extras["hoi"]`` (``hand``/``disc_hand`` None for the full-body prior: r_S = its one term).
+    Logs ``HOI/r_S``, ``HOI/r_S_body``, ``HOI/r_S_hand`` and ``HOI/r_HO`` besides the r_T terms."""
+
+    LOG_KEYS = HOIEnv.LOG_KEYS + ("HOI/r_S", "HOI/r_S_body", "HOI/r_S_hand", "HOI/r_HO")
+
+    def __init__(self, base: "HOIEnv", body, hand, disc_body, disc_hand, w_task: float, w_style: float,
+                 eps: float):
+        super().__init__(base, body, hand, body_takes_targets=True)
+        self.disc_body, self.disc_hand = disc_body, disc_hand
+        self.w_task, self.w_style, self.eps = float(w_task), float(w_style), float(eps)
+
+    def step(self, actions):
+        obs, r_T, dones, extras = super().step(actions)
+        pairs = extras.pop("hoi")
+        s_b = self.disc_body.style(pairs["disc_body"], self.eps)
+        s_h = self.disc_hand.style(pairs["disc_hand"], self.eps) if self.disc_hand is not None else torch.zeros_like(s_b)
+        r_S = s_b + s_h
+        reward = H.r_HO(r_T, r_S, self.w_task, self.w_style)
+        extras["log"].update({"HOI/r_S": r_S.mean(), "HOI/r_S_body": s_b.mean(), "HOI/r_S_hand": s_h.mean(),
+                              "HOI/r_HO": reward.mean()})
+        return obs, reward, dones, extras
+
+    def reset(self, mask=None, **kw):
+        """``HOIEnv.reset`` on the base env (same arguments); returns (and keeps) the observations."""
+        self._obs = self.base.reset(mask, **kw)
+        return self._obs
+
+
+# --- results folders and the prior env.json contract (moved from pipeline.training) ---------------
+def data_source(folder: Path) -> str:
+    p = Path(folder) / "provenance.json"
+    return json.loads(p.read_text()).get("data_source", "unknown") if p.is_file() else "unknown"
+
+
+def pick_object_dir(objects: Path) -> Path:
+    """Any prepared object (the priors park and pin it); the first in name order."""
+    cands = sorted(p.parent for p in Path(objects).glob("*/info.json"))
+    if not cands:
+        raise FileNotFoundError(f"{objects}: no prepared object (*/info.json); run the prepare_objects stage "
+                                "first (snakemake results/<profile>/objects)")
+    return cands[0]
+
+
+def prior_env_json(kind: str, env, latent_dim: int) -> dict:
+    """``env.json`` of a prior: the dimensions and names the hand-object policy (``hoi_env.load_frozen_prior``)
+    checks against the live env, so a checkpoint trained on other features fails clearly."""
+    info = {"kind": kind, "num_obs": int(env.obs_buf.shape[-1]), "num_actions": env.num_actions,
+            "disc_obs_dim": env.disc_obs_dim, "enc_cond_dim": env.enc_cond_dim, "latent_dim": latent_dim,
+            "dof_names": [env.scene.dof_names[i] for i in getattr(env, "act_idx", range(env.num_actions))],
+            "body_names": env.scene.body_names, "hand_only": env.scene.hand_only,
+            "reference_segments": len(env.motion.names), "reference_frames": env.motion.num_frames}
+    hs = getattr(env, "spec", None) or getattr(env, "hspec", None)
+    if hs is not None:   # theta_h / x_h joints (the wrist first, paper: 16 x 6)
+        info["hand_joints"] = [env.scene.body_names[i] for i in hs.joints.tolist()]
+    if hasattr(env, "target_source"):
+        info["target_source"] = env.target_source
+    return info
+
+
+def check_prior_dims(kind: str, info: dict, env, where) -> None:
+    """Fail clearly when a trained prior's ``env.json`` (``info``) does not match the features the
+    live ``env`` computes (e.g. a hand prior trained before theta_h included the wrist)."""
+    for what, got, want in (("observation", int(env.obs_buf.shape[-1]), info.get("num_obs")),
+                            ("discriminator input", int(env.disc_obs_dim), info.get("disc_obs_dim"))):
+        if got != want:
+            extra = ""
+            if kind == "hand":
+                extra = (f" (hand joints now: {len(getattr(env, 'spec').joints)} incl. the wrist; "
+                         f"env.json: {len(info.get('hand_joints', [])) or 'not recorded, i.e. 15 fingers only'})")
+            raise ValueError(f"{kind} prior {what}: the env computes {got} features, {where}/env.json says {want}"
+                             f"{extra}; the checkpoint is stale: retrain the {kind} prior "
+                             f"(snakemake -R train_{kind}_prior)")

@@ -15,6 +15,9 @@ cache, so that stage reuses the hulls). A candidate is kept when both frames hol
 
     checker = GraspChecker(cfg, model_file, work_dir)
     ok = checker.check(rows)      # rows: ``synthetic._generate_one`` summaries
+
+It lives in ``eval`` (it holds grasps with ``eval.hold``, on ``humanoid`` and ``objects`` outputs) and is
+injected into data generation: ``data.synthetic.generate_dataset(..., checker=GraspChecker(...))``.
 """
 from __future__ import annotations
 
@@ -25,7 +28,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..data import kinematics as K
+from ..data.preprocess_align import ground_offsets, neutral_transl, thumb_offset
+from ..data.preprocess_refs import eval_clip_start, first_contact_frame, frames_per, reference_frame
+from ..humanoid.build import build_humanoid
 from ..log import get_logger
+from ..objects import prepare_object
+from .hold import kinematic_success
 
 log = get_logger("data.grasp_check")
 THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
@@ -33,8 +42,6 @@ THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
 
 class GraspChecker:
     def __init__(self, cfg, model_file, work_dir, cache_dir=None):
-        from . import kinematics as K
-
         self.cfg, self.model_file, self.work = cfg, Path(model_file), Path(work_dir)
         self.cache = Path(cache_dir) if cache_dir else None
         self._humanoid = None
@@ -46,8 +53,6 @@ class GraspChecker:
         """The neutral humanoid (built once), joint limits wide open."""
         if self._humanoid is not None:
             return self._humanoid
-        from ..humanoid.build import build_humanoid
-
         d = self.work / "humanoid"
         d.mkdir(parents=True, exist_ok=True)
         # limits wide open: the final humanoid's limits contain every pose of the dataset (its range
@@ -63,8 +68,6 @@ class GraspChecker:
         """The simulation-ready object (prepare_objects' recipe) under ``work/objects/<name>``."""
         import trimesh
 
-        from ..objects import prepare_object
-
         root = self.work / "objects"
         if name not in self._objects:
             src = self.work / "meshes" / f"{name}.ply"
@@ -78,10 +81,6 @@ class GraspChecker:
         """The candidate's hold items as preprocessing will present them on the neutral body:
         [(object, params, object_transl, object_rotvec)] at the best reference frame and at the last
         frame of the test clip preprocessing will cut from it (the frames the ground-truth check holds)."""
-        from . import kinematics as K
-        from .preprocess_align import ground_offsets, neutral_transl, thumb_offset
-        from .preprocess_refs import eval_clip_start, first_contact_frame, frames_per, reference_frame
-
         pc, m = self.cfg.preprocess, row["motion"]
         fp = np.asarray(m["fullpose"], np.float64)
         T = len(fp)
@@ -118,10 +117,16 @@ class GraspChecker:
                         np.asarray(m["object_global_orient"][f], np.float64)))
         return out
 
+    @property
+    def protocol(self) -> str:
+        """How a grasp is checked (the dataset manifest records it)."""
+        return ("on the neutral body as preprocess presents it: best reference frame and the test "
+                f"clip's last frame held with the PD for {self.cfg.eval.success_hold_seconds} s, "
+                "table removed, root free, finger targets closed "
+                f"{self.cfg.eval.hold_close_offset_rad} rad (eval.hold, data/grasp_check.py)")
+
     def check(self, rows: list) -> list:
         """Hold success per row (both of its frames held)."""
-        from ..eval.hold import kinematic_success
-
         hdir = self.humanoid()
         items, owner = [], []
         odir = None
