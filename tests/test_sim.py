@@ -127,6 +127,33 @@ def test_nan_world_reset_and_counted_others_bitwise_untouched(scene):
         assert torch.equal(got[k][keep], v[keep]), k
 
 
+def test_nan_guard_saves_an_incident_that_replays(scene, tmp_path):
+    """A planted NaN: the guard resets world 2, writes one small npz of that world's pre-step state and actions
+    (sim/nan_guard.py), and stepping a scene put back into that state with those actions resets it again."""
+    import numpy as np
+
+    from fullbody_grasp.sim.nan_guard import replay_incident
+
+    scene.incident_dir = tmp_path / "nan"
+    try:
+        _run(scene, 4, nan_world=2)
+    finally:
+        scene.incident_dir = None
+    files = sorted((tmp_path / "nan").glob("nan_step*.npz"))
+    assert len(files) == 1 and files[0].stat().st_size < 20_000
+    d = np.load(files[0])
+    assert d["world"].tolist() == [2] and d["reason"].tolist() == ["nonfinite"]
+    assert np.isnan(d["pre_joint_q"][0]).sum() == 3 and np.isfinite(d["snap_q"]).all()
+    assert d["actions"].shape == (1, scene.num_actions) and not np.isfinite(d["post_joint_q"]).all()
+    _box_on_table(scene)
+    out = replay_incident(scene, files[0])
+    assert out["worlds"] == [2] and out["reproduced"] and not np.isfinite(out["joint_q"]).all()
+    assert torch.isfinite(scene.state()["joint_q"]).all()      # the guard restored it again
+    with pytest.raises(ValueError, match="objects"):
+        np.savez(tmp_path / "other.npz", **{**dict(d), "object_names": np.array(["mug"])})
+        replay_incident(scene, tmp_path / "other.npz")
+
+
 def test_pinned_object_does_not_move_under_push(scene):
     import warp as wp
 

@@ -28,7 +28,9 @@ Physics choices:
 * NaN guard: after each policy step a world whose joint state is non-finite or faster than
   ``cfg.sim.max_joint_speed`` is put back to its last reset state (MuJoCo warm-start cleared for
   that world only) and counted; other worlds are untouched, so NaN never reaches the caller.
-  ``last_reset_by_guard`` (W,) tells the env which episodes to terminate.
+  ``last_reset_by_guard`` (W,) tells the env which episodes to terminate. With ``incident_dir`` (or
+  ``FBG_NAN_INCIDENTS``) each incident's worlds are saved to a small ``.npz`` for
+  ``nan_guard.replay_incident``.
 * On CUDA the substep loop (+ sensor update) is captured once as a CUDA graph and replayed.
 * Friction: elliptic cone with ``cfg.sim.impratio`` > 1 (friction constraints stiffer than the
   normal ones), so a grasped object does not creep out of a PD-closed hand (tests/test_sim_grasp.py).
@@ -36,44 +38,38 @@ Physics choices:
   (a pyramidal cone with condim 3 needs 4, the elliptic one 3) plus one limit row per DoF;
   MuJoCo's per-world overflow bitmask is accumulated on the device, and ``check_overflow()``
   warns and counts worlds that overflowed.
+
+Parts (mixins, each a module): ``scene_contacts`` (contact buffer, sensors, overflow counters),
+``scene_stepping`` (``step``, the CUDA graph), ``nan_guard`` (the guard, its incident files and their
+replay), ``scene_reset`` (masked ``reset``, ``set_object_pinned``); this module builds the scene.
 """
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 import torch
 
 from ..log import get_logger
-from . import pd
 from .builder import build_model
+from .nan_guard import NaNGuard
+from .scene_contacts import SceneContacts
+from .scene_reset import SceneResets, _quat_rotate
+from .scene_stepping import SceneStepping
 
 log = get_logger("sim.scene")
 
 
-def _accumulate_kernel():
-    import warp as wp
+class Scene(SceneContacts, SceneStepping, NaNGuard, SceneResets):
+    """The scene: built here (model, solver, torch views, defaults); its parts are mixins of their own modules:
+    ``scene_contacts`` (sensors, overflow), ``scene_stepping`` (step, CUDA graph), ``nan_guard`` (guard, incidents),
+    ``scene_reset`` (masked resets, pinning)."""
 
-    @wp.kernel
-    def acc(src: wp.array(dtype=wp.int32), dst: wp.array(dtype=wp.int32)):
-        i = wp.tid()
-        dst[i] = dst[i] | src[i]
-
-    return acc
-
-
-_ACC = None
-
-
-class Scene:
     def __init__(self, cfg, humanoid_dir, object_dir, num_worlds: int, device: str = "cpu",
-                 hand_only: bool = False, use_graph: Optional[bool] = None):
+                 hand_only: bool = False, use_graph: Optional[bool] = None, incident_dir=None):
         import newton
         import warp as wp
-        from newton.sensors import SensorContact
 
-        global _ACC
         wp.config.quiet = True
         self.cfg, self.W, self.hand_only = cfg, int(num_worlds), hand_only
         if cfg.sim.sim_hz % cfg.sim.policy_hz:
@@ -99,33 +95,8 @@ class Scene:
                 enable_multiccd=cfg.sim.enable_multiccd)
             self.state_0, self.state_1 = m.state(), m.state()
             self.control = m.control()
-            # the pipeline only provides the Contacts buffer SensorContact reads (MuJoCo computes the
-            # contacts): its triangle-pair buffers are never used, and sized automatically they took
-            # 4.1 GB at 4096 worlds on an H200 (61M pairs); 1e6 is newton's minimum (67 MB)
-            self.pipeline = newton.CollisionPipeline(m, rigid_contact_max=self.solver.get_max_contact_count(),
-                                                     soft_contact_max=0, max_triangle_pairs=1_000_000)
-            self.contacts = self.pipeline.contacts()
-            glob = lambda local: [w * self.B_local + b for w in range(W) for b in local]  # noqa: E731
-            self.sensor_h = SensorContact(m, sensing_bodies=glob(info.humanoid_bodies),
-                                          counterpart_bodies=glob([info.table_body, info.object_body]),
-                                          request_contact_attributes=False)
-            self.sensor_o = SensorContact(m, sensing_bodies=glob([info.object_body, info.table_body]),
-                                          counterpart_bodies=glob([info.table_body]),
-                                          request_contact_attributes=False)
-            kinds = set(self.sensor_h.solver_observable_kinds) | {self.solver.ObservableKind.OVERFLOW}
-            self.obs_last = self.solver.observables(kinds, contacts=self.contacts)
-            self.obs_mid = self.solver.observables({self.solver.ObservableKind.OVERFLOW})
-            self.overflow_acc = wp.zeros(W, dtype=wp.int32)
-        # MuJoCo Warp's overflow bits: buffer overflows (contacts/constraints dropped) vs solver
-        # accuracy limits (iteration caps reached); only the former are errors. The latter are
-        # counted, not printed (printing is a compile-time flag of the kernels).
-        import mujoco_warp as mjw
-
-        OT = mjw.OverflowType
-        self._accuracy_bits = int(OT.ITERATIONS | OT.LS_ITERATIONS | OT.CCD | OT.EPA_HORIZON)
-        self.solver.mjw_model.opt.warn_overflow = int(self.solver.mjw_model.opt.warn_overflow) & ~self._accuracy_bits
-        if _ACC is None:
-            _ACC = _accumulate_kernel()
+            self._build_contacts(m, info, W)
+        self._overflow_setup()
 
         # --- per-world torch views (zero-copy) -------------------------------------------------
         t = wp.to_torch
@@ -161,15 +132,7 @@ class Scene:
         self.k_s = torch.where(self.is_hand, torch.tensor(ks_h, device=dev), torch.tensor(ks_b, device=dev))
         self.kp = t(m.joint_target_ke).view(W, self.D)[0, self.act_d].clone()
         self.kd = t(m.joint_target_kd).view(W, self.D)[0, self.act_d].clone()
-        # sensor columns
-        cols = self.sensor_h.counterpart_indices[0]
-        self.col_table = cols.index(info.table_body)
-        self.col_object = cols.index(info.object_body)
-        self.f_h_total = t(self.sensor_h.total_force).view(W, len(info.humanoid_bodies), 3)
-        self.f_h_pair = t(self.sensor_h.force_matrix).view(W, len(info.humanoid_bodies), -1, 3)
-        self.f_o_total = t(self.sensor_o.total_force).view(W, 2, 3)
-        self.f_o_pair = t(self.sensor_o.force_matrix).view(W, 2, -1, 3)
-        self.overflow_t = t(self.overflow_acc)
+        self._contact_views(W, info, t)
 
         # defaults and the per-world snapshot the NaN guard restores
         self.default_q = t(m.joint_q).view(W, self.C).clone()
@@ -178,6 +141,7 @@ class Scene:
         self.snap_q = self.default_q.clone()
         self.snap_qd = self.default_qd.clone()
         self._nan_count = torch.zeros((), dtype=torch.int64, device=dev)
+        self._guard_setup(incident_dir)
         self.last_reset_by_guard = torch.zeros(W, dtype=torch.bool, device=dev)
         self._world_mask_wp = wp.zeros(W + 1, dtype=wp.bool, device=self.wp_device)
         self._world_mask_t = t(self._world_mask_wp)
@@ -232,257 +196,6 @@ class Scene:
         """The first object's mass (kg); ``object_mass_w`` (W,) holds each world's."""
         return self.info.object_mass
 
-    @property
-    def nan_count(self) -> int:
-        """Worlds reset by the NaN guard since construction (syncs the device)."""
-        return int(self._nan_count.item())
-
-    @property
-    def overflow_count(self) -> int:
-        """Worlds whose contact/constraint buffers overflowed since the last clear (syncs)."""
-        return int(((self.overflow_t & ~self._accuracy_bits) != 0).sum().item())
-
-    @property
-    def iteration_limit_count(self) -> int:
-        """Worlds where a solver/line-search/CCD iteration cap was reached (accuracy, not an error)."""
-        return int(((self.overflow_t & self._accuracy_bits) != 0).sum().item())
-
-    def check_overflow(self, clear: bool = False) -> int:
-        """Warn (and return the count) when any world dropped contacts or constraint rows."""
-        n = self.overflow_count
-        if n:
-            bits = sorted(set((self.overflow_t[self.overflow_t != 0] & ~self._accuracy_bits).tolist()) - {0})
-            log.warning("contact/constraint buffers overflowed in %d of %d worlds (MuJoCo Warp OverflowType "
-                        "bits %s): raise sim.nconmax / sim.njmax", n, self.W, bits)
-        if clear:
-            self.overflow_t.zero_()
-        return n
-
-    # ------------------------------------------------------------------------------------------
-    def _substeps(self):
-        import warp as wp
-
-        s0, s1 = self.state_0, self.state_1
-        for k in range(self.substeps):
-            last = k == self.substeps - 1
-            obs = self.obs_last if last else self.obs_mid
-            self.solver.step(s0, s1, self.control, self.contacts, self.dt, observables=obs)
-            wp.launch(_ACC, dim=self.W, inputs=[obs.overflow, self.overflow_acc], device=self.wp_device)
-            s0, s1 = s1, s0
-        if s0 is not self.state_0:        # odd substep count: bring the result home
-            self.state_0.assign(s0)
-        self.sensor_h.update(self.state_0, self.contacts, observables=self.obs_last)
-        self.sensor_o.update(self.state_0, self.contacts, observables=self.obs_last)
-
-    def _capture(self):
-        import warp as wp
-
-        saved = [t.clone() for t in (self.jq, self.jqd, self.body_q, self.body_qd)]
-        with wp.ScopedDevice(self.wp_device):
-            self._substeps()            # compile + allocate outside the capture
-            wp.synchronize_device(self.wp_device)
-            try:
-                with wp.ScopedCapture() as cap:
-                    self._substeps()
-                self.graph = cap.graph
-            except Exception as e:  # capture is an optimisation: fall back to plain launches
-                log.warning("CUDA graph capture failed (%s); stepping without a graph", e)
-                self.graph = None
-        for dst, src in zip((self.jq, self.jqd, self.body_q, self.body_qd), saved):
-            dst.copy_(src)
-        self.overflow_t.zero_()
-        self.solver.reset(self.state_0, flags=0)
-
-    def _torch_stream(self):
-        """Run warp launches on torch's current stream (CUDA), so torch writes and warp reads of
-        the shared zero-copy arrays stay ordered without a host sync."""
-        import contextlib
-
-        import warp as wp
-
-        if not self.wp_device.is_cuda:
-            return contextlib.nullcontext()
-        return wp.ScopedStream(wp.stream_from_torch(torch.cuda.current_stream(self.device)))
-
-    def _fk(self, world_mask: Optional[torch.Tensor]):
-        import newton
-
-        with self._torch_stream():
-            if world_mask is None:
-                newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0)
-                return
-            self._art_mask_t.copy_(world_mask[self._art_world.clamp(min=0)] & (self._art_world >= 0))
-            newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0,
-                           mask=self._art_mask_wp)
-
-    def _solver_reset(self, world_mask: torch.Tensor):
-        self._world_mask_t[: self.W].copy_(world_mask)
-        self._world_mask_t[self.W] = False
-        with self._torch_stream():
-            self.solver.reset(self.state_0, world_mask=self._world_mask_wp, flags=0)
-
-    # ------------------------------------------------------------------------------------------
-    def step(self, actions: torch.Tensor) -> None:
-        """One policy step: PD targets from residual ``actions`` (W, A), then the physics substeps."""
-        import warp as wp
-
-        if actions.shape != (self.W, self.num_actions):
-            raise ValueError(f"actions must be ({self.W}, {self.num_actions}), got {tuple(actions.shape)}")
-        a = actions.to(self.device, torch.float32)
-        theta = self.jq[:, self.act_q]
-        self.target_q[:, self.act_q] = pd.theta_hat(theta, self.limit_centre, self.is_hand, self.k_s, a)
-        if self.pinned:   # the kinematic object holds the pose it was reset to
-            self.jq[:, self.obj_q:self.obj_q + 7] = self.snap_q[:, self.obj_q:self.obj_q + 7]
-            self.jqd[:, self.obj_d:self.obj_d + 6] = 0.0
-        if self.graph is not None:
-            ws = wp.get_stream(self.wp_device)
-            ts = wp.stream_from_torch(torch.cuda.current_stream(self.device))
-            ws.wait_stream(ts)
-            wp.capture_launch(self.graph, stream=ws)
-            ts.wait_stream(ws)
-        else:
-            with wp.ScopedDevice(self.wp_device), self._torch_stream():
-                self._substeps()
-        self.steps += 1
-        self._nan_guard()
-
-    def _nan_guard(self):
-        q, qd = self.jq, self.jqd
-        bad = ~(torch.isfinite(q).all(1) & torch.isfinite(qd).all(1))
-        bad |= ~(qd.abs().amax(1) <= self.cfg.sim.max_joint_speed)
-        self.last_reset_by_guard.copy_(bad)   # in place: a tensor made under inference_mode would break a later reset
-        if not self.device.type == "cuda" and not bool(bad.any()):
-            return
-        self._nan_count += bad.sum()
-        q.copy_(torch.where(bad[:, None], self.snap_q, q))
-        qd.copy_(torch.where(bad[:, None], self.snap_qd, qd))
-        self.target_q.copy_(torch.where(bad[:, None], self.snap_q, self.target_q))
-        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):   # where, not mul: NaN * 0
-            f.copy_(torch.where(bad.view(-1, *([1] * (f.dim() - 1))), torch.zeros((), device=f.device), f))
-        self._solver_reset(bad)
-        self._fk(bad)
-
-    # ------------------------------------------------------------------------------------------
-    def _select(self, x, mask, idx, width):
-        x = torch.as_tensor(x, dtype=torch.float32, device=self.device)
-        if x.shape[-1] != width:
-            raise ValueError(f"expected last dimension {width}, got shape {tuple(x.shape)}")
-        if x.dim() == 1:
-            x = x.expand(idx.numel(), width)
-        elif x.shape[0] == self.W and idx.numel() != self.W:
-            x = x[mask]
-        if x.shape[0] != idx.numel():
-            raise ValueError(f"got {x.shape[0]} rows for {idx.numel()} masked worlds")
-        return x
-
-    def reset(self, mask: Optional[torch.Tensor] = None, root_pose=None, joint_q=None, joint_qd=None,
-              object_pose=None, table_pose=None, root_vel=None, object_vel=None) -> None:
-        """Reset the masked worlds (None = all); unspecified quantities go to the model defaults.
-
-        Inputs given per world (W rows) or once (1-D) take a path without host synchronisation
-        (whole-batch ``torch.where``); inputs of M = masked-count rows select the masked rows first.
-        """
-        if mask is None:
-            mask = torch.ones(self.W, dtype=torch.bool, device=self.device)
-        mask = torch.as_tensor(mask, device=self.device).bool()
-        given = dict(root_pose=root_pose, joint_q=joint_q, joint_qd=joint_qd, object_pose=object_pose,
-                     table_pose=table_pose, root_vel=root_vel, object_vel=object_vel)
-        if all(v is None or torch.as_tensor(v).dim() == 1 or torch.as_tensor(v).shape[0] == self.W
-               for v in given.values()):
-            self._reset_where(mask, **given)
-            return
-        idx = mask.nonzero().squeeze(1)
-        q = self.default_q[idx].clone()
-        qd = self.default_qd[idx].clone()
-        self._fill(q, qd, lambda x, w: self._select(x, mask, idx, w), **given)
-        if table_pose is not None:
-            self.joint_X_p[idx, self.info.table_joint] = self._table_X(self._select(table_pose, mask, idx, 7))
-        self.jq[idx] = q
-        self.jqd[idx] = qd
-        self.target_q[idx] = q
-        self.snap_q[idx] = q
-        self.snap_qd[idx] = qd
-        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):
-            f[idx] = 0.0
-        self.last_reset_by_guard[idx] = False
-        self._solver_reset(mask)
-        self._fk(mask)
-
-    def _fill(self, q, qd, sel, root_pose=None, joint_q=None, joint_qd=None, object_pose=None, table_pose=None,
-              root_vel=None, object_vel=None) -> None:
-        """Write the given quantities into joint-coordinate rows q / qd (``sel(x, width)`` shapes them)."""
-        A = self.num_actions
-        if root_pose is not None:
-            if self.root_q is None:
-                raise ValueError("hand_only scene has a fixed hand: root_pose is not settable")
-            q[:, self.root_q:self.root_q + 7] = sel(root_pose, 7)
-        if joint_q is not None:
-            q[:, self.act_q] = sel(joint_q, A)
-        if joint_qd is not None:
-            qd[:, self.act_d] = sel(joint_qd, A)
-        if root_vel is not None and self.root_q is not None:
-            qd[:, 0:6] = sel(root_vel, 6)
-        if object_pose is not None:
-            q[:, self.obj_q:self.obj_q + 7] = sel(object_pose, 7)
-        if object_vel is not None:
-            qd[:, self.obj_d:self.obj_d + 6] = sel(object_vel, 6)
-        for s in ([self.root_q] if self.root_q is not None else []) + [self.obj_q]:   # normalise quaternions
-            qq = q[:, s + 3:s + 7]
-            q[:, s + 3:s + 7] = qq / qq.norm(dim=1, keepdim=True).clamp_min(1e-12)
-
-    def _table_X(self, tp: torch.Tensor) -> torch.Tensor:
-        """Table-top-centre poses (n, 7) -> the weld joint's parent transforms (box centre below the top)."""
-        hz = self.info.table_half_extents[2]
-        quat = tp[:, 3:7] / tp[:, 3:7].norm(dim=1, keepdim=True)
-        down = _quat_rotate(quat, torch.tensor([0.0, 0.0, -hz], device=self.device).expand(tp.shape[0], 3))
-        return torch.cat([tp[:, :3] + down, quat], 1)
-
-    def _full_rows(self, x, width):
-        x = torch.as_tensor(x, dtype=torch.float32, device=self.device)
-        if x.shape[-1] != width:
-            raise ValueError(f"expected last dimension {width}, got shape {tuple(x.shape)}")
-        return x.expand(self.W, width) if x.dim() == 1 else x
-
-    def _reset_where(self, mask: torch.Tensor, table_pose=None, **given) -> None:
-        """``reset`` without host synchronisation: whole-batch writes selected by ``mask``."""
-        q = self.default_q.clone()
-        qd = self.default_qd.clone()
-        self._fill(q, qd, self._full_rows, **given)
-        m = mask[:, None]
-        if table_pose is not None:
-            tj = self.info.table_joint
-            self.joint_X_p[:, tj] = torch.where(m, self._table_X(self._full_rows(table_pose, 7)), self.joint_X_p[:, tj])
-        self.jq.copy_(torch.where(m, q, self.jq))
-        self.jqd.copy_(torch.where(m, qd, self.jqd))
-        self.target_q.copy_(torch.where(m, q, self.target_q))
-        self.snap_q.copy_(torch.where(m, q, self.snap_q))
-        self.snap_qd.copy_(torch.where(m, qd, self.snap_qd))
-        keep = ~mask
-        for f in (self.f_h_total, self.f_h_pair, self.f_o_total, self.f_o_pair):   # where, not mul: NaN * 0
-            f.copy_(torch.where(keep.view(-1, *([1] * (f.dim() - 1))), f, torch.zeros((), device=f.device)))
-        self.last_reset_by_guard &= keep
-        self._solver_reset(mask)
-        self._fk(mask)
-
-    def set_object_pinned(self, pinned: bool) -> None:
-        """Pin (kinematic, HOI stage 1) or free (stage 2) the object in every world."""
-        import newton
-
-        flags = self.model.body_flags.numpy()
-        obj = np.arange(self.W) * self.B_local + self.info.object_body
-        flags[obj] = int(newton.BodyFlags.KINEMATIC if pinned else newton.BodyFlags.DYNAMIC)
-        import warp as wp
-
-        wp.synchronize_device(self.wp_device)
-        self.model.body_flags.assign(flags)
-        self.solver.notify_model_changed(newton.ModelFlags.BODY_PROPERTIES)
-        wp.synchronize_device(self.wp_device)
-        self.pinned = bool(pinned)
-        if pinned:   # hold the current pose from now on
-            self.snap_q[:, self.obj_q:self.obj_q + 7] = self.jq[:, self.obj_q:self.obj_q + 7]
-        if self.graph is not None:
-            self._capture()
-
     # ------------------------------------------------------------------------------------------
     def state(self) -> dict:
         """Torch tensors (views or fresh copies; treat as read-only), leading dim W.
@@ -516,9 +229,3 @@ class Scene:
             "contact_object": self.f_o_total[:, 0], "contact_table": self.f_o_total[:, 1],
             "reset_by_guard": self.last_reset_by_guard.clone(),
         }
-
-
-def _quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate v (N,3) by unit quaternions q (N,4) in (x, y, z, w) order."""
-    u, w = q[:, :3], q[:, 3:4]
-    return v + 2.0 * torch.cross(u, torch.cross(u, v, dim=1) + w * v, dim=1)
