@@ -6,7 +6,7 @@ setting costs, in one run on one device.
     PYTHONPATH=src python stages/bench_contacts.py --device cpu --worlds 16 --steps 10 --sets baseline pyr_imp1
 
 Each named setting is a set of ``sim.*`` overrides applied to the profile's config; for each
-setting and world count it runs ``stages/bench.py``'s ``measure`` (``Scene.step`` vs the raw
+setting and world count it runs ``fullbody_grasp.sim.bench.measure`` (``Scene.step`` vs the raw
 solver of the same model, same states) and records env/raw policy-steps/s, worlds whose contact
 buffers overflowed, NaN resets, and worlds that reached a solver / line-search iteration cap in
 the timed steps. Results go to ``<out-dir>/contacts.json`` after every measurement (a run cut by
@@ -25,7 +25,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "stages"))
 
 # name -> sim overrides (the profile's values for everything not named)
 SETTINGS = {
@@ -95,7 +94,7 @@ def table(rows: list) -> str:
 def grasp_rows(cfg, sets: list, out: Path, log) -> list:
     """The hold rig under each setting (CPU): max displacement of the held cylinder over 2 s, the
     drop of the open-hand control, NaN resets; written to ``out/grasp.json`` after each setting."""
-    from bench import device_name
+    from fullbody_grasp.sim.bench import device_name
     from fullbody_grasp.sim.grasp_rig import cylinder_hold
 
     rows = []
@@ -124,7 +123,7 @@ def main(argv=None) -> None:
 
     import torch
 
-    from bench import _assets, device_name, measure
+    from fullbody_grasp.sim.bench import bench_assets, device_name, measure
     from fullbody_grasp.config import load_config
     from fullbody_grasp.log import get_logger
 
@@ -149,7 +148,7 @@ def main(argv=None) -> None:
            "device_name": device_name(args.device), "profile": cfg.profile, "timed_policy_steps": steps,
            "settings": {k: SETTINGS[k] for k in args.sets}, "results": []}
     with tempfile.TemporaryDirectory() as td:
-        hum, obj, label = _assets(cfg, args, Path(td))
+        hum, obj, label = bench_assets(cfg, ROOT / "results" / cfg.profile, args.humanoid, args.object, Path(td))
         doc.update(label)
         for w in args.worlds:
             for name in args.sets:

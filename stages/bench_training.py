@@ -19,7 +19,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "stages"))
 
 
 def _parser():
@@ -34,9 +33,9 @@ def _parser():
 
 
 def main(argv=None) -> None:
-    from bench import _assets, device_name, measure
     from fullbody_grasp.config import load_config
     from fullbody_grasp.log import get_logger
+    from fullbody_grasp.sim.bench import bench_assets, device_name, measure
 
     log = get_logger("bench_training")
     args = _parser().parse_args(argv)
@@ -53,8 +52,7 @@ def main(argv=None) -> None:
     import tempfile
 
     with tempfile.TemporaryDirectory() as td:
-        a = argparse.Namespace(humanoid=None, object=None)
-        hum, obj, label = _assets(cfg, a, Path(td))
+        hum, obj, label = bench_assets(cfg, res, None, None, Path(td))
         raw_cache = {}
         for name, d in stages.items():
             f = d / "summary.json"
