@@ -31,6 +31,7 @@ stages:
     - src/fullbody_grasp/objects
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/eval/hold.py
+    - src/fullbody_grasp/eval/grasp_check.py
     - results/smoke/body_model
     params:
     - configs/base.yaml:
@@ -108,6 +109,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -135,6 +137,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -163,6 +166,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -191,6 +195,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -221,6 +226,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -252,6 +258,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -283,6 +290,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -314,6 +322,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -345,6 +354,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -377,6 +387,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -409,6 +420,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -499,6 +511,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -537,6 +550,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -575,6 +589,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -613,6 +628,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -651,6 +667,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -689,6 +706,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -727,6 +745,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -765,6 +784,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -858,6 +878,7 @@ stages:
     - src/fullbody_grasp/config
     - src/fullbody_grasp/eval/priors.py
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim

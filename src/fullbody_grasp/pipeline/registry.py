@@ -124,7 +124,8 @@ STAGES: list[Stage] = [
         # the synthetic generator checks each grasp in the simulator (data/grasp_check.py: humanoid,
         # objects, sim, eval.hold and their config)
         deps=["src/fullbody_grasp/data", "src/fullbody_grasp/humanoid", "src/fullbody_grasp/objects",
-              "src/fullbody_grasp/sim", "src/fullbody_grasp/eval/hold.py", "results/{p}/body_model/"],
+              "src/fullbody_grasp/sim", "src/fullbody_grasp/eval/hold.py", "src/fullbody_grasp/eval/grasp_check.py",
+              "results/{p}/body_model/"],
         outs=["results/{p}/dataset/"],
         config_keys=["data", "run", "humanoid", "objects", "sim", "eval", "preprocess"],
     ),
@@ -154,7 +155,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hand_prior",
         doc="hand skill prior (Sec. 4.1): ASE on the detached, fixed right hand; checkpoints, resume, curves",
-        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/hand/"],
         plots=["reports/{p}/figures/train_hand_prior.png"],
@@ -165,7 +166,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_body_prior",
         doc="goal-conditioned body skill prior (Sec. 4.1, supp.): ASE + r_xi^b + r_reg^b on the full humanoid",
-        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/body/"],
         plots=["reports/{p}/figures/train_body_prior.png"],
@@ -176,7 +177,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_fullbody_prior",
         doc="one full-body prior over body and hand DoF (no-decoupling ablation, Tab. 3 row 1)",
-        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/priors/fullbody/"],
         plots=["reports/{p}/figures/train_fullbody_prior.png"],
@@ -187,7 +188,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hoi_stage1",
         doc="hand-object policy (Sec. 4.2), stage 1: object fixed to the table (free for one-stage variants), over the frozen priors",
-        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/"],
         outs=["results/{p}/hoi/{v}/stage1/"],
         plots=["reports/{p}/figures/train_hoi_stage1_{v}.png"],
@@ -200,7 +201,7 @@ STAGES: list[Stage] = [
     Stage(
         name="train_hoi_stage2",
         doc="hand-object policy (Sec. 4.2), stage 2: object free, initialised from stage 1's weights",
-        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
+        deps=["src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl", "src/fullbody_grasp/sim",
               "results/{p}/humanoid/", "results/{p}/objects/", "results/{p}/preprocessed/",
               "results/{p}/hoi/{v}/stage1/"],
         outs=["results/{p}/hoi/{v}/stage2/"],
@@ -244,7 +245,7 @@ STAGES += [
     Stage(
         name="evaluate",
         doc="our policy per variant x test split: T-pose start, rollout in the sim, SMPL-X + smoothing, Tab. 1/3/4/5 metrics",
-        deps=_EVAL_CODE + ["src/fullbody_grasp/tasks", "src/fullbody_grasp/rl"] + _EVAL_DATA
+        deps=_EVAL_CODE + ["src/fullbody_grasp/compose", "src/fullbody_grasp/tasks", "src/fullbody_grasp/rl"] + _EVAL_DATA
         + ["results/{p}/hoi/{v}/stage2/"],
         outs=["results/{p}/eval/{v}/{s}/per_clip.json", "results/{p}/eval/{v}/{s}/rollouts.npz",
               "results/{p}/eval/{v}/{s}/provenance.json"],
@@ -273,7 +274,8 @@ STAGES += [
     Stage(
         name="evaluate_priors",
         doc="skill of the frozen priors: body target errors on held-out random targets, fall rate; hand style (D) and grasp-closure probe",
-        deps=["src/fullbody_grasp/eval/priors.py", "src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/tasks",
+        deps=["src/fullbody_grasp/eval/priors.py", "src/fullbody_grasp/pipeline/training.py", "src/fullbody_grasp/compose",
+              "src/fullbody_grasp/tasks",
               "src/fullbody_grasp/rl", "src/fullbody_grasp/sim", "results/{p}/humanoid/", "results/{p}/objects/",
               "results/{p}/preprocessed/", "results/{p}/priors/body/", "results/{p}/priors/hand/"],
         outs=["reports/{p}/priors/provenance.json"],
