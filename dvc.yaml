@@ -31,6 +31,7 @@ stages:
     - src/fullbody_grasp/objects
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/eval/hold.py
+    - src/fullbody_grasp/eval/grasp_check.py
     - results/smoke/body_model
     params:
     - configs/base.yaml:
@@ -108,6 +109,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -135,6 +137,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -163,6 +166,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -191,6 +195,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -223,6 +228,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -256,6 +262,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -289,6 +296,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -322,6 +330,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -355,6 +364,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -389,6 +399,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -423,6 +434,7 @@ stages:
     - configs/profiles/smoke.yaml
     - src/fullbody_grasp/config
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim
@@ -515,6 +527,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -553,6 +566,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -591,6 +605,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -629,6 +644,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -667,6 +683,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -705,6 +722,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -743,6 +761,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -781,6 +800,7 @@ stages:
     - src/fullbody_grasp/eval
     - src/fullbody_grasp/sim
     - src/fullbody_grasp/humanoid
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - results/smoke/body_model
@@ -874,6 +894,7 @@ stages:
     - src/fullbody_grasp/config
     - src/fullbody_grasp/eval/priors.py
     - src/fullbody_grasp/pipeline/training.py
+    - src/fullbody_grasp/compose
     - src/fullbody_grasp/tasks
     - src/fullbody_grasp/rl
     - src/fullbody_grasp/sim

@@ -6,7 +6,7 @@ setting costs, in one run on one device.
     PYTHONPATH=src python stages/bench_contacts.py --device cpu --worlds 16 --steps 10 --sets baseline pyr_imp1
 
 Each named setting is a set of ``sim.*`` overrides applied to the profile's config; for each
-setting and world count it runs ``stages/bench.py``'s ``measure`` (``Scene.step`` vs the raw
+setting and world count it runs ``fullbody_grasp.sim.bench.measure`` (``Scene.step`` vs the raw
 solver of the same model, same states) and records env/raw policy-steps/s, worlds whose contact
 buffers overflowed, NaN resets, and worlds that reached a solver / line-search iteration cap in
 the timed steps. Results go to ``<out-dir>/contacts.json`` after every measurement (a run cut by
@@ -27,7 +27,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "stages"))
 
 # name -> sim overrides (the profile's values for everything not named). The "issue 25" rows below
 # are the GPU table's: one lever at a time against the baseline, then the combinations. A value
@@ -324,7 +323,7 @@ def main(argv=None) -> None:
 
     import torch
 
-    from bench import _assets, device_name, measure
+    from fullbody_grasp.sim.bench import bench_assets, device_name, measure
     from fullbody_grasp.config import load_config
     from fullbody_grasp.log import get_logger
 
@@ -386,7 +385,7 @@ def main(argv=None) -> None:
 
     need_peak = args.peak or args.peak_only or any("@peak" in SETTINGS[n].values() for n in sets)
     with tempfile.TemporaryDirectory() as td:
-        hum, obj, label = _assets_full(cfg, args, Path(td), _assets)
+        hum, obj, label = _assets_full(cfg, args, Path(td))
         if prev and any(prev.get(k) != v for k, v in label.items()):
             log.warning("--resume: the earlier rows ran on %s; this call has %s (its new rows say so)",
                         {k: prev.get(k) for k in label}, label)
@@ -443,21 +442,22 @@ def main(argv=None) -> None:
     log.info("table complete: %s", out / "contacts.json")
 
 
-def _assets_full(cfg, args, tmp: Path, bench_assets):
+def _assets_full(cfg, args, tmp: Path):
     """bench's humanoid/object, except that a missing humanoid is built from the synthetic SMPL-X
     model (the contact peak needs a body that can fall, not the stand-in hand)."""
+    from fullbody_grasp.sim.bench import bench_assets
+
     res = ROOT / "results" / cfg.profile
     hum = Path(args.humanoid) if args.humanoid else res / "humanoid"
     if hum.exists() and any(hum.glob("*.xml")):
-        return bench_assets(cfg, args, tmp)
+        return bench_assets(cfg, res, args.humanoid, args.object, tmp)
     from fullbody_grasp.bodymodel.synthetic import write_synthetic_smplx
     from fullbody_grasp.humanoid.build import build_humanoid
 
     hd = tmp / "humanoid"
     summary = build_humanoid(write_synthetic_smplx(tmp / "SMPLX_NEUTRAL.npz", seed=0), cfg.humanoid, hd)
     (hd / "summary.json").write_text(json.dumps(summary))
-    a = argparse.Namespace(humanoid=str(hd), object=args.object)
-    _, obj, label = bench_assets(cfg, a, tmp)
+    _, obj, label = bench_assets(cfg, res, str(hd), args.object, tmp)
     label["humanoid"] = f"built from the synthetic SMPL-X model (seed 0): {hum} not built"
     return hd, obj, label
 

@@ -26,7 +26,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "stages"))
 
 # lever set -> (ppo overrides for every section, hoi overrides)
 _ALL_PPO = {"fused_adam": True, "defer_loss_reads": True, "use_mixed_precision": True}
@@ -88,7 +87,7 @@ def time_stage(cfg, stage: str, variant: str, device: str, num_envs: int | None,
     then ``iterations`` timed: env-steps/s of the whole loop and the scene it ran on."""
     import torch
 
-    from fullbody_grasp.pipeline.training import pick_object_dir
+    from fullbody_grasp.compose.hierarchical_hoi import pick_object_dir
     from fullbody_grasp.rl.runner import ASERunner
 
     torch.manual_seed(cfg.run.seed)
@@ -104,7 +103,7 @@ def time_stage(cfg, stage: str, variant: str, device: str, num_envs: int | None,
         train_cfg, T = rsl_train_cfg(p), p.ppo.num_steps_per_env
     else:
         from fullbody_grasp.rl.train import hoi_train_cfg
-        from fullbody_grasp.tasks.envs.hoi_env import build_hoi_env
+        from fullbody_grasp.compose.hierarchical_hoi import build_hoi_env
 
         h = cfg.hoi
         n = num_envs or h.num_envs
@@ -127,9 +126,9 @@ def time_stage(cfg, stage: str, variant: str, device: str, num_envs: int | None,
 
 
 def main(argv=None) -> None:
-    from bench import device_name, measure
     from fullbody_grasp.config import load_config
     from fullbody_grasp.log import get_logger
+    from fullbody_grasp.sim.bench import bench_assets, device_name, measure
 
     log = get_logger("bench_training")
     args = _parser().parse_args(argv)
@@ -159,7 +158,7 @@ def main(argv=None) -> None:
                                      args.steps, 20 if args.device.startswith("cuda") else 3)["raw_steps_per_s"]
         return raw_cache[key]
 
-    from fullbody_grasp.pipeline.training import pick_object_dir
+    from fullbody_grasp.compose.hierarchical_hoi import pick_object_dir
 
     default_scene = (str(res / "humanoid"), str(pick_object_dir(res / "objects"))) if (res / "objects").is_dir() else None
     for name in args.stages:

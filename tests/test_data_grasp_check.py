@@ -1,4 +1,4 @@
-"""The generator's simulator grasp check (data/grasp_check.py): a candidate whose object sits in
+"""The generator's simulator grasp check (eval/grasp_check.py): a candidate whose object sits in
 the closed hand is judged by the PD hold; the same candidate with its object moved 30 cm away
 from the hand (nothing holds it) is rejected, and the dataset loop redraws and reports."""
 import copy
@@ -21,7 +21,7 @@ def model_file(tmp_path_factory):
 
 @pytest.mark.slow
 def test_object_away_from_the_hand_is_rejected(tmp_path, model_file):
-    from fullbody_grasp.data.grasp_check import GraspChecker
+    from fullbody_grasp.eval.grasp_check import GraspChecker
     from fullbody_grasp.data.synthetic import _generate_one
 
     row = _generate_one(model_file, CFG.data.synthetic, 0, CFG.sim.table_height, float(CFG.data.framerate),
@@ -41,7 +41,7 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
     """The dataset loop (synthetic.generate_dataset) with stand-in generation and checker: test
     sequences are kept as generated, never checked; training candidates are checked, redrawn on
     failure, and the statistics count candidates, kept and the rejection reasons by kind."""
-    from fullbody_grasp.data import grasp_check, synthetic
+    from fullbody_grasp.data import synthetic
 
     sc = copy.deepcopy(CFG.data.synthetic)
     sc.workers = 1
@@ -57,8 +57,7 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
     checked = []
 
     class FakeChecker:
-        def __init__(self, *a, **k):
-            pass
+        protocol = "stand-in checker (test)"
 
         def check_reasons(self, rows):
             checked.extend(rows)
@@ -68,9 +67,8 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
 
     first_train = next(it[1] for it in plan if it[0] == "s1" and not synthetic.is_test_item(sc, it[0], it[1]))
     monkeypatch.setattr(synthetic, "_generate_one", fake_one)
-    monkeypatch.setattr(grasp_check, "GraspChecker", FakeChecker)
     rep: dict = {}
-    rows = synthetic.generate_dataset("m", sc, 0, 0.75, 120.0, tmp_path, check_cfg=CFG, report=rep)
+    rows = synthetic.generate_dataset("m", sc, 0, 0.75, 120.0, tmp_path, checker=FakeChecker(), report=rep)
     assert all(not synthetic.is_test_item(sc, r["subject"], r["object"]) for r in checked)
     assert len(rows) == 16 and rep["kept"] == 16 and rep["kept_test"] == 12 and rep["kept_train"] == 4
     assert rep["candidates_checked"] == 4 + 2 and rep["candidates"] == 12 + 6

@@ -162,8 +162,9 @@ def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, s
     from fullbody_grasp.rl.hoi import train_hoi
     from fullbody_grasp.sim import Scene
     from fullbody_grasp.sim.builder import find_mjcf
-    from fullbody_grasp.tasks.envs.hoi_builder import object_pinned
-    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv, HOIHierarchicalEnv
+    from fullbody_grasp.compose.hierarchical_hoi import object_pinned
+    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
+    from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
     from fullbody_grasp.tasks.envs.kinematics import ChainFK
 
     base_cfg = load_config("smoke", "full")          # base.yaml's PPO settings: lr 2e-5, gamma 0.99, [1024, 512, 256]

@@ -524,7 +524,7 @@ _SUBJECTS: dict = {}
 
 def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, out_root, item, attempt: int = 0) -> dict:
     """Generate and write one planned sequence (also the process-pool worker). The row carries
-    what the simulator check needs (``grasp_check.GraspChecker.check``): the subject template,
+    what the simulator check needs (``eval.grasp_check.GraspChecker.check``): the subject template,
     the object mesh, the motion and the per-frame hand contact counts."""
     from .grab import write_sequence
 
@@ -558,19 +558,19 @@ def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic se
 
 
 def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,
-                     check_cfg=None, work_dir=None, report: dict | None = None, cache_dir=None) -> list:
+                     checker=None, report: dict | None = None) -> list:
     """Generate every planned sequence and write it under ``out_root`` in GRAB's layout; returns
     one summary dict per kept sequence, in plan order. ``sc.workers`` > 1 spreads the sequences
     over processes (each sequence is seeded by its own keys, so the files do not depend on it).
     ``progress`` wraps the iterable (tqdm) if given.
 
     Test sequences (``is_test_item``) are kept as generated: no test clip is selected by any
-    simulator test (the ground-truth rows would otherwise measure the filter, issue 23). With
-    ``check_cfg`` (the full config) and ``sc.grasp_check_attempts`` > 0, every *training*
-    candidate's grasp is checked for physical plausibility in the simulator (``grasp_check``: its
-    own protocol, finger targets closed ``sc.grasp_check_close_offset_rad``; work files under
-    ``work_dir``, CoACD hulls cached in ``cache_dir``) before it is kept; a failed candidate is
-    deleted and redrawn (``attempt`` 1, 2, ...) up to that many times, then dropped. Each row's
+    simulator test (the ground-truth rows would otherwise measure the filter, issue 23). With a
+    ``checker`` (``eval.grasp_check.GraspChecker``, injected by the stage: ``check_reasons(rows)``
+    -> [None | reason], ``protocol``) and ``sc.grasp_check_attempts`` > 0, every *training*
+    candidate's grasp is checked for physical plausibility in the simulator (its own protocol,
+    finger targets closed ``sc.grasp_check_close_offset_rad``) before it is kept; a failed candidate
+    is deleted and redrawn (``attempt`` 1, 2, ...) up to that many times, then dropped. Each row's
     ``grasp_check`` says how many candidates it took; ``report`` (a dict, if given) receives the
     generator's statistics: planned, candidates, kept (per split kind), the rejection reasons by
     kind and the acceptance rate of the checked candidates."""
@@ -580,7 +580,7 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     plan = synthetic_plan(sc, seed)
     job = partial(_generate_one, model_file, sc, seed, table_height, fps, out_root)
     rows = _run(job, [(item, 0) for item in plan], sc.workers, progress)
-    attempts = max(0, int(sc.grasp_check_attempts)) if check_cfg is not None else 0
+    attempts = max(0, int(sc.grasp_check_attempts)) if checker is not None else 0
     report = report if report is not None else {}
     test = [is_test_item(sc, it[0], it[1]) for it in plan]
     stats = {"planned": len(plan), "planned_test": int(sum(test)), "planned_train": int(len(plan) - sum(test)),
@@ -593,10 +593,6 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
         return rows
     from pathlib import Path
 
-    from .grasp_check import GraspChecker
-
-    checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
-                           cache_dir=cache_dir)
     final: list = [rows[i] if test[i] else None for i in range(len(plan))]
     pending = [i for i in range(len(plan)) if not test[i]]
     tries = [0 if test[i] else 1 for i in range(len(plan))]
@@ -634,10 +630,5 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
                    "rejections": dict(sorted(reasons.items())),
                    "acceptance_rate": kept_train / max(1, checked), "max_attempts": attempts,
                    "dropped": [f"{plan[i][0]}/{plan[i][1]}" for i in pending],
-                   "protocol": "training candidates only (test sequences are kept as generated): on the neutral "
-                               "body as preprocess presents it, the best reference frame and the clip's last frame "
-                               f"held with the PD for {check_cfg.eval.success_hold_seconds} s, table removed, root "
-                               f"free, finger targets closed {sc.grasp_check_close_offset_rad} rad "
-                               "(a plausibility filter for training data, not the evaluation's protocol; "
-                               "data/grasp_check.py)"})
+                   "protocol": checker.protocol})
     return out

@@ -52,7 +52,7 @@ def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_sou
     p = ms.profile
     pb = ms.paper_budget or B.paper_budget()
     out = [f"# Full-body hand-object interaction synthesis: reproduction report (profile `{p}`)", "",
-           B.first_paragraph(ms.budgets, pb, tables.OURS, p) + " "
+           B.first_paragraph(ms.budgets, pb, ms.main, p) + " "
            f"Profile **{p}**, data: **{data_source}**. Numbers are ours, computed by this pipeline from "
            f"`results/{p}/eval/**/metrics.json`, in the columns labelled \"ours\"; the paper's (Braun et al., "
            "3DV 2024, on GRAB) only in the columns labelled \"paper\""

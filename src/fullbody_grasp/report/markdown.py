@@ -81,7 +81,7 @@ def _caption(title: str, ms: T.MetricsSet, docs: list, paper_table: str, note: s
              + ("; not comparable with ours, computed on synthetic data" if "synthetic" in src else "")
              + f'. Columns "… {OURS_LABEL}": this pipeline\'s' + ("; bold: the best of ours per block. " if bold else ". "))
     return (f"**{title}** Profile `{ms.profile}`; data: {src}; metrics: `results/{ms.profile}/eval`. "
-            + ms.budget_text(variants or [T.OURS]) + paper + note
+            + ms.budget_text(variants or [ms.main]) + paper + note
             + f" {MISSING}: not applicable or not computed (a zero prints as 0).").strip() + "\n\n"
 
 
@@ -101,7 +101,7 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
     rows = [[_label(f"{sec}: {name}", _provided(doc), _why(name, doc))] + _cells(values, pv, cols, _provided(doc),
                                                                 {} if ref(name) else best[(sec, g)])
             for sec, g, name, doc, values, pv in spec]
-    note = (f"Ours = variant {T.OURS}. *GD in SMPL-X space / in the simulator. Ground-truth rows (references, never "
+    note = (f"Ours = variant {ms.main}. *GD in SMPL-X space / in the simulator. Ground-truth rows (references, never "
             "bold): every test clip, none selected by a simulator test; GD/FS/IV/ID/CR on the clips as recorded "
             "(before the per-frame ground alignment). Success of kinematic rows (ground truth, baselines): the grasp "
             "frame the approaching phase ends with / the last frame, initialised in the simulator without a table, "
@@ -114,23 +114,24 @@ def md_evaluation(ms: T.MetricsSet, paper: dict) -> str:
 
 
 def md_ablation(ms: T.MetricsSet, paper: dict) -> str:
-    docs = [ms.ours.get((v, T.ABLATION_SPLIT)) for v in T.VARIANTS]
+    ab = ms.ablations
+    docs = [ms.ours.get((v, T.ABLATION_SPLIT)) for v in ms.variants]
     vals = [T._values(d, "manipulation") for d in docs]
     best = _block_best(T.SUCCESS_TTR, vals)
     rows = []
-    for v, doc, val in zip(T.VARIANTS, docs, vals):
-        p = T.paper_ablation_row(paper, v)
-        flags = ["✓" if f else "✗" for f in T.variant_flags(v)]
+    for v, doc, val in zip(ms.variants, docs, vals):
+        p = T.paper_ablation_row(ab, paper, v)
+        flags = ["✓" if f else "✗" for f in T.variant_flags(ab, v)]
         rows.append([_label(f"`{v}`", _provided(doc), _why(v, doc))] + flags + _cells(val, p, T.SUCCESS_TTR, _provided(doc), best))
     return (_caption("Tab. 3, ablations.", ms, docs, "Tab. 3", f"{T.ABLATION_SPLIT}, manipulation phase.",
-                     variants=T.VARIANTS)
-            + _table(_header(["Variant", "decoupling", "two-stage", "t-guid."], T.SUCCESS_TTR), rows))
+                     variants=ms.variants)
+            + _table(_header(["Variant"] + ab.labels(), T.SUCCESS_TTR), rows))
 
 
 def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_no_smoothing"]
     cols = T.NOSMOOTH_COLUMNS
-    our_g, our_s = ms.ours.get((T.OURS, "goal_test")), ms.ours.get((T.OURS, "s10_test"))
+    our_g, our_s = ms.ours.get((ms.main, "goal_test")), ms.ours.get((ms.main, "s10_test"))
     rows = []
     for label, doc, phase, key in (("Approaching", our_g, "approaching", "approaching"),
                                    ("Manipulation (S10 test set)", our_s, "manipulation", "manipulation_s10"),
@@ -149,7 +150,7 @@ def md_no_smoothing(ms: T.MetricsSet, paper: dict) -> str:
 
 def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
     P = paper["tab_trajectory_per_object"]
-    doc = ms.ours.get((T.OURS, T.PER_OBJECT_SPLIT))
+    doc = ms.ours.get((ms.main, T.PER_OBJECT_SPLIT))
     ours = (doc or {}).get("per_object", {}) if _provided(doc) else {}
     why_doc = _why("Ours", doc)
 
@@ -159,7 +160,7 @@ def md_per_object(ms: T.MetricsSet, paper: dict) -> str:
             + _cells(ours.get(o), P.get(o), T.SUCCESS_TTR, _provided(doc) and o in ours, {})   # the paper bolds none
             for o in sorted(set(P) | set(ours))]
     return (_caption("Tab. 5 (supp.), per object.", ms, [doc], "supp. Tab. 5",
-                     f"Ours: variant {T.OURS}, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
+                     f"Ours: variant {ms.main}, {T.PER_OBJECT_SPLIT}. No bold (the paper has none).", bold=False)
             + _table(_header(["Object"], T.SUCCESS_TTR), rows))
 
 

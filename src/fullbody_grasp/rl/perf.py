@@ -234,7 +234,7 @@ class BatchedDiscriminators(nn.Module):
 
     @torch.no_grad()
     def styles(self, pair_b, pair_h, eps: float):
-        from ..tasks.hoi import style_reward
+        from .style import style_reward
 
         lb, lh = self.stack([self.disc_b.net.normalize(pair_b), self.disc_h.net.normalize(pair_h)])
         return style_reward(lb.squeeze(-1), eps), style_reward(lh.squeeze(-1), eps)

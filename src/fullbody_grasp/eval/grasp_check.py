@@ -22,6 +22,9 @@ cache, so that stage reuses the hulls). A candidate is kept when both frames hol
     checker = GraspChecker(cfg, model_file, work_dir)
     ok = checker.check(rows)      # rows: ``synthetic._generate_one`` summaries
     why = checker.check_reasons(rows)   # None (kept) or the rejection reason per row
+
+It lives in ``eval`` (it holds grasps with ``eval.hold``, on ``humanoid`` and ``objects`` outputs) and is
+injected into data generation: ``data.synthetic.generate_dataset(..., checker=GraspChecker(...))``.
 """
 from __future__ import annotations
 
@@ -32,16 +35,20 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..data import kinematics as K
+from ..data.preprocess_align import ground_offsets, neutral_transl, thumb_offset
+from ..data.preprocess_refs import eval_clip_start, first_contact_frame, frames_per, reference_frame
+from ..humanoid.build import build_humanoid
 from ..log import get_logger
+from ..objects import prepare_object
+from .hold import kinematic_hold
 
-log = get_logger("data.grasp_check")
+log = get_logger("eval.grasp_check")
 THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
 
 
 class GraspChecker:
     def __init__(self, cfg, model_file, work_dir, cache_dir=None):
-        from . import kinematics as K
-
         self.cfg, self.model_file, self.work = cfg, Path(model_file), Path(work_dir)
         self.cache = Path(cache_dir) if cache_dir else None
         self._humanoid = None
@@ -53,8 +60,6 @@ class GraspChecker:
         """The neutral humanoid (built once), joint limits wide open."""
         if self._humanoid is not None:
             return self._humanoid
-        from ..humanoid.build import build_humanoid
-
         d = self.work / "humanoid"
         d.mkdir(parents=True, exist_ok=True)
         # limits wide open: the final humanoid's limits contain every pose of the dataset (its range
@@ -70,8 +75,6 @@ class GraspChecker:
         """The simulation-ready object (prepare_objects' recipe) under ``work/objects/<name>``."""
         import trimesh
 
-        from ..objects import prepare_object
-
         root = self.work / "objects"
         if name not in self._objects:
             src = self.work / "meshes" / f"{name}.ply"
@@ -85,10 +88,6 @@ class GraspChecker:
         """The candidate's hold items as preprocessing will present them on the neutral body:
         [(object, params, object_transl, object_rotvec)] at the best reference frame and at the last
         frame of the test clip preprocessing will cut from it (the frames the ground-truth check holds)."""
-        from . import kinematics as K
-        from .preprocess_align import ground_offsets, neutral_transl, thumb_offset
-        from .preprocess_refs import eval_clip_start, first_contact_frame, frames_per, reference_frame
-
         pc, m = self.cfg.preprocess, row["motion"]
         fp = np.asarray(m["fullpose"], np.float64)
         T = len(fp)
@@ -125,13 +124,21 @@ class GraspChecker:
                         np.asarray(m["object_global_orient"][f], np.float64)))
         return out
 
+    @property
+    def protocol(self) -> str:
+        """How a grasp is checked (the dataset manifest records it)."""
+        return ("training candidates only (test sequences are kept as generated): on the neutral "
+                "body as preprocess presents it, the best reference frame and the clip's last frame "
+                f"held with the PD for {self.cfg.eval.success_hold_seconds} s, table removed, root "
+                f"free, finger targets closed {self.cfg.data.synthetic.grasp_check_close_offset_rad} rad "
+                "(a plausibility filter for training data, not the evaluation's protocol; "
+                "eval/grasp_check.py)")
+
     def check_reasons(self, rows: list) -> list:
         """Per row None (both frames held) or the rejection reason of its first failing frame:
         'no_right_hand_contact', '<frame>_dropped_to_floor' (the object touched the floor within
         the hold) or '<frame>_slipped_out_of_hand' (lost hand contact without touching the floor
         first), frame in reference_frame | last_frame."""
-        from ..eval.hold import kinematic_hold
-
         hdir = self.humanoid()
         items, owner = [], []
         odir = None
