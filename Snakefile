@@ -47,7 +47,8 @@ def _make_rule(cs):
             runtime=cs.resources.runtime_min,
         threads: cs.resources.threads
         log: f"results/{PROFILE}/logs/{cs.rule}.log"
-        shell: "{params.cmd} 2>&1 | tee {log}; exit ${{PIPESTATUS[0]}}"
+        # `times`: the job's CPU seconds (its children's user and sys) for scripts/bench_make_run.py
+        shell: "{params.cmd} 2>&1 | tee {log}; rc=${{PIPESTATUS[0]}}; times > {log}.times; exit $rc"
 
 
 for _cs in STAGES:

@@ -23,7 +23,7 @@ data:
     max_objects_per_subject: 0   # 0 = all objects for every subject
     seq_seconds: 6.0
     # --- the kinematic generator (all chosen: a plausible stand-in, not from the paper) ---
-    workers: 1                    # scale; processes generating sequences (output independent of it)
+    workers: 1                    # scale; processes generating sequences and running the grasp check, object by object (output independent of it)
     grasp_check_attempts: 5       # each candidate's grasp, as preprocessing will put it on the neutral body, held in the simulator (eval.hold protocol) before it is kept; redrawn up to 5 times, then dropped (issue 18; 0 = no check)
     intents: [lift, pass, offhand, use]     # GRAB's motion intents
     betas_std: 0.3                # subject betas ~ N(0, 0.3^2): a real shape difference for the neutral conversion, small enough that a grasp survives it (issue 18: at 1.0 the neutral body's arm carries the hand centimetres off the object once it moves; chosen)

@@ -1,7 +1,7 @@
 # smoke: any CPU, CI. Synthetic data, a few worlds, a few iterations per stage.
 run: {device: cpu}
 data:
-  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4}
+  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, workers: 2}   # workers: the 2-core CI machine
 preprocess: {refine_iterations: 20, refine_surface_points: 1000}
 hand_prior: &prior {num_envs: 8, max_iterations: 4, ppo: {num_mini_batches: 2, save_interval: 2}}
 body_prior: *prior

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import logging
 import os
+import platform
 import sys
 
 _FMT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
@@ -19,6 +20,32 @@ def setup_logging(level: str | int | None = None) -> logging.Logger:
         logger.propagate = False
     logger.setLevel(level)
     return logger
+
+
+def debug_enabled() -> bool:
+    """Debug output on: $FBG_DEBUG set (not empty or 0) or $FBG_LOG_LEVEL=DEBUG."""
+    return os.environ.get("FBG_DEBUG", "") not in ("", "0") or os.environ.get("FBG_LOG_LEVEL", "").upper() == "DEBUG"
+
+
+def configure_warp():
+    """Warp's own log level: warnings and errors only, unless debug output is on ($FBG_DEBUG=1 or
+    $FBG_LOG_LEVEL=DEBUG), when its init banner and per-module "Module ... load on device" lines
+    come back. CPU kernels are compiled for a fixed x86-64-v3 target, not ``-march=native``
+    (``determinism.WARP_CPU_FLAGS``; ``$FBG_WARP_CPU_FLAGS`` overrides). Call before warp initialises (the first device query, kernel launch or model
+    build); idempotent. Warp >= 1.10 reads ``config.log_level``; older versions ``config.quiet``.
+    Returns the warp module."""
+    import warp as wp
+
+    from .determinism import WARP_CPU_FLAGS
+
+    if platform.machine().lower() in ("x86_64", "amd64"):   # the same kernel code on every x86_64 CPU (determinism.py)
+        wp.config.cpu_compiler_flags = os.environ.get("FBG_WARP_CPU_FLAGS", WARP_CPU_FLAGS)
+    debug = debug_enabled()
+    if hasattr(wp.config, "log_level"):
+        wp.config.log_level = wp.LOG_INFO if debug else wp.LOG_WARNING
+    else:                                   # pragma: no cover - warp < 1.10
+        wp.config.quiet = not debug
+    return wp
 
 
 def get_logger(name: str) -> logging.Logger:

@@ -64,7 +64,7 @@ class SyntheticDataConfig:
     test_objects: list = const("GOAL test objects (procedural stand-ins)")
     max_objects_per_subject: int = scale("0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const("length of a generated sequence")
-    workers: int = scale("processes generating sequences (files do not depend on it)")
+    workers: int = scale("processes generating sequences and running the grasp check (files do not depend on it)")
     grasp_check_attempts: int = const("candidates per planned sequence checked in the simulator before it is "
                                       "dropped (0: no check)")
     intents: list = const("GRAB motion intents drawn per sequence")

@@ -32,8 +32,10 @@ THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
 
 
 class GraspChecker:
-    def __init__(self, cfg, model_file, work_dir, cache_dir=None):
+    def __init__(self, cfg, model_file, work_dir, cache_dir=None, workers: int = 1):
         from . import kinematics as K
+
+        self.workers = int(workers)      # processes holding objects in parallel (same result as 1)
 
         self.cfg, self.model_file, self.work = cfg, Path(model_file), Path(work_dir)
         self.cache = Path(cache_dir) if cache_dir else None
@@ -120,7 +122,7 @@ class GraspChecker:
 
     def check(self, rows: list) -> list:
         """Hold success per row (both of its frames held)."""
-        from ..eval.hold import kinematic_success
+        from ..eval.hold_parallel import kinematic_success_parallel
 
         hdir = self.humanoid()
         items, owner = [], []
@@ -132,7 +134,7 @@ class GraspChecker:
                 owner.append(i)
         if not items:
             return [False] * len(rows)
-        ok = kinematic_success(self.cfg, hdir, odir, items, self.cfg.run.device)
+        ok = kinematic_success_parallel(self.cfg, hdir, odir, items, self.cfg.run.device, self.workers)
         out = [False] * len(rows)
         for i in range(len(rows)):
             got = [s for s, o in zip(ok, owner) if o == i]

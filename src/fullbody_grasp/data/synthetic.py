@@ -535,14 +535,9 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
 
 
 def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic sequences") -> list:
-    if workers <= 1 or len(jobs) <= 1:
-        return [job(*a) for a in (progress(jobs, desc=desc) if progress else jobs)]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from ..parallel import map_ordered   # one pool for the first draw and every redraw, results in plan order
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        it = pool.map(job, *zip(*jobs))
-        return list(progress(it, total=len(jobs), desc=desc) if progress else it)
+    return map_ordered(job, jobs, workers, progress, desc)
 
 
 def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,
@@ -575,7 +570,7 @@ def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float,
     from .grasp_check import GraspChecker
 
     checker = GraspChecker(check_cfg, model_file, Path(work_dir or Path(out_root) / ".grasp_check"),
-                           cache_dir=cache_dir)
+                           cache_dir=cache_dir, workers=sc.workers)
     final: list = [None] * len(plan)
     pending = list(range(len(plan)))
     tries = [0] * len(plan)

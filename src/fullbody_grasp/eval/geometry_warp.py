@@ -10,7 +10,10 @@ Computed in float32 (sub-micrometre at object scale).
 from __future__ import annotations
 
 import numpy as np
-import warp as wp
+
+from ..log import configure_warp
+
+wp = configure_warp()
 
 _DEVICE = "cpu"
 _FAR = 1.0e6   # query radius: every point finds its closest face

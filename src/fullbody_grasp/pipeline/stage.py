@@ -62,20 +62,47 @@ def reports_dir(cfg: Config) -> Path:
     return REPO_ROOT / "reports" / cfg.profile
 
 
+# what the pipeline writes into the repository: not code. A commit that only adds these (the default
+# job's committed outputs) does not change the code version an output names, and regenerating
+# them does not make the tree "dirty" (so a fresh clone's make run rewrites them byte for byte).
+OUTPUT_PATHS = ("reports", "paper_tables", "dvc.lock", "pipelines/*/dvc.lock")
+
+
+def _git(*args: str) -> str:
+    r = subprocess.run(["git", *args], cwd=REPO_ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise OSError(r.stderr.strip())
+    return r.stdout.strip()
+
+
 def git_commit() -> str:
+    """The code version: the newest commit that changed anything but the pipeline's committed
+    outputs (``OUTPUT_PATHS``), "-dirty" if code or config differs from it."""
+    excl = [f":(exclude){p}" for p in OUTPUT_PATHS]
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO_ROOT,
-                               capture_output=True, text=True).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else "unknown"
+        sha = _git("log", "-1", "--format=%H", "--", ".", *excl) or _git("rev-parse", "HEAD")
+        dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *excl)
+        return sha + ("-dirty" if dirty else "")
+    except OSError:
+        return "unknown"
+
+
+def code_date(commit: str) -> str:
+    """The code commit's date (UTC ISO), the one timestamp an output carries: the time a stage ran
+    would make every output differ between two runs of the same code (docs/decisions.md,
+    "Determinism across machines")."""
+    try:
+        return _git("show", "-s", "--format=%cI", commit.removesuffix("-dirty"))
     except OSError:
         return "unknown"
 
 
 def provenance(cfg: Config, stage: str, data_source: str, **extra) -> dict:
-    """What every output says about itself: stage, profile, data source, config, code version."""
+    """What every output says about itself: stage, profile, data source, config, code version (no
+    wall-clock time: the same code and config give the same bytes)."""
+    commit = git_commit()
     return {"stage": stage, "profile": cfg.profile, "variant": cfg.variant.name, "data_source": data_source,
-            "git_commit": git_commit(), "created_unix": int(time.time()), **extra, "config": to_dict(cfg)}
+            "git_commit": commit, "code_date": code_date(commit), **extra, "config": to_dict(cfg)}
 
 
 def write_json(path: Path, obj) -> None:

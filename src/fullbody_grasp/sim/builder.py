@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..log import get_logger
+from ..log import configure_warp, get_logger
 
 log = get_logger("sim.builder")
 
@@ -187,6 +187,8 @@ def build_template(cfg, humanoid_dir, object_dir, hand_only: bool = False, work_
     import newton
     import warp as wp
 
+    configure_warp()
+
     b = newton.ModelBuilder()
     newton.solvers.SolverMuJoCo.register_custom_attributes(b)
     info = TemplateInfo()
@@ -315,6 +317,8 @@ def build_model(cfg, humanoid_dir, object_dir, num_worlds: int, device: str, han
     ``info.object_of_world`` say which object each world holds."""
     import newton
     import warp as wp
+
+    configure_warp()
 
     dirs = [object_dir] if isinstance(object_dir, (str, Path)) else list(object_dir)
     blocks = object_blocks(len(dirs), num_worlds)

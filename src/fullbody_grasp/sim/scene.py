@@ -45,7 +45,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ..log import get_logger
+from ..log import configure_warp, get_logger
 from . import pd
 from .builder import build_model
 
@@ -74,7 +74,7 @@ class Scene:
         from newton.sensors import SensorContact
 
         global _ACC
-        wp.config.quiet = True
+        configure_warp()                 # warp's per-module load lines only with FBG_DEBUG=1
         self.cfg, self.W, self.hand_only = cfg, int(num_worlds), hand_only
         if cfg.sim.sim_hz % cfg.sim.policy_hz:
             raise ValueError(f"cfg.sim.sim_hz={cfg.sim.sim_hz} must be a multiple of policy_hz={cfg.sim.policy_hz}")
