@@ -117,7 +117,7 @@ PROFILE = "share"
 SHARE_PROFILE = """# test profile (tests/test_pipeline_sharing.py): smoke's data, two iterations per training stage
 run: {device: cpu}
 data:
-  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4}
+  synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, workers: 2}
 preprocess: {refine_iterations: 5, refine_surface_points: 500}
 hand_prior: &prior {num_envs: 4, max_iterations: 2, ppo: {num_mini_batches: 2, save_interval: 1}}
 body_prior: *prior

@@ -48,5 +48,7 @@ def pin_numerics() -> list:
     if platform.machine().lower() not in ("x86_64", "amd64"):
         return []
     for k, v in PINNED.items():
+        if k == "NPY_DISABLE_CPU_FEATURES" and "NPY_ENABLE_CPU_FEATURES" in os.environ:
+            continue                      # numpy refuses both at once (ImportError): the user's choice wins
         os.environ.setdefault(k, v)
     return [m for m in ("numpy", "torch") if m in sys.modules]
