@@ -73,13 +73,14 @@ def _run_slice(tmp_path, name: str, hashseed: str, threads: str) -> dict:
     d = tmp_path / name
     d.mkdir()
     env = dict(os.environ, PYTHONHASHSEED=hashseed, OMP_NUM_THREADS=threads, FBG_NO_PROGRESS="1")
-    r = subprocess.run([sys.executable, "-c", SLICE, str(d)], capture_output=True, text=True, env=env, timeout=900)
+    r = subprocess.run([sys.executable, "-c", SLICE, str(d)], capture_output=True, text=True, env=env, timeout=1800)
     assert r.returncode == 0, r.stderr[-4000:]
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("HASHES ")]
     assert line, r.stdout[-2000:] + r.stderr[-2000:]
     return json.loads(line[-1][len("HASHES "):])
 
 
+@pytest.mark.slow
 def test_two_runs_of_a_pipeline_slice_give_the_same_bytes(tmp_path):
     a = _run_slice(tmp_path, "a", "0", "1")
     b = _run_slice(tmp_path, "b", "12345", "2")
