@@ -139,13 +139,18 @@ def main(argv=None) -> None:
     p.add_argument("--no-run", action="store_true", help="skip make run (with --tests: time the tests only)")
     p.add_argument("--parse-only", metavar="CLONE", default=None, help="only parse CLONE's Snakemake log")
     p.add_argument("--label", default="", help="free text stored with the entry (e.g. 'before', 'after')")
+    p.add_argument("--note", default="", help="free text on the conditions (machine load, venv, what ran)")
     p.add_argument("--out", default=str(OUT))
     a = p.parse_args(argv)
     entry = {"date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"), "label": a.label,
-             "machine": machine(), "steps": []}
+             "note": a.note, "machine": machine(), "load_1min_now": _load(), "steps": []}
     if a.parse_only:
         entry["clone"] = a.parse_only
         entry["jobs"] = snakemake_jobs(Path(a.parse_only))
+        done = [j for j in entry["jobs"] if j["wall_s"] is not None]
+        if done:
+            t = [_dt.datetime.strptime(j[k], "%H:%M:%S") for j in done for k in ("start", "finish")]
+            entry["snakemake_span_s"] = (max(t) - min(t)).total_seconds() % 86400
         append(entry, Path(a.out))
         return
     work = Path(a.workdir or tempfile.mkdtemp(prefix="fbg-bench-"))
