@@ -61,7 +61,7 @@ def main(argv=None) -> None:
             model_file, model_source = resolve_model_dir(cfg, results_dir(cfg) / "body_model")
             check = {}
             checker = GraspChecker(cfg, model_file, results_dir(cfg) / ".cache" / "grasp_check",
-                                   cache_dir=results_dir(cfg) / ".cache" / "coacd")
+                                   cache_dir=results_dir(cfg) / ".cache" / "coacd", workers=d.synthetic.workers)
             rows = generate_dataset(model_file, d.synthetic, cfg.run.seed, cfg.sim.table_height,
                                     float(d.framerate), tmp, progress, checker=checker, report=check)
             if check.get("checked"):

@@ -1,5 +1,9 @@
 """Shared test helpers. The layers helper's functions come first (the stage loader and the Snakemake dry-run
-parser that tests used to copy), each also as a fixture; session fixtures of other helpers go below them."""
+parser that tests used to copy), each also as a fixture; session fixtures of other helpers go below them.
+
+Determinism (issue 23): importing the package first pins the numerical libraries' CPU code paths
+before any test module loads numpy or torch (fullbody_grasp/determinism.py)."""
+import fullbody_grasp  # noqa: F401  (first: sets OPENBLAS_CORETYPE, MKL_CBWR, ... before numpy/torch load)
 import importlib.util
 import subprocess
 import sys

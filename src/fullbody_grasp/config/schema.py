@@ -64,7 +64,7 @@ class SyntheticDataConfig:
     test_objects: list = const("GOAL test objects (procedural stand-ins)")
     max_objects_per_subject: int = scale("0 = every object for every subject; else a seeded subset")
     seq_seconds: float = const("length of a generated sequence")
-    workers: int = scale("processes generating sequences (files do not depend on it)")
+    workers: int = scale("processes generating sequences and running the grasp check (files do not depend on it)")
     test_subject_sequences_per_object: int = scale("sequences per object of the last subject (s10, the IMoS test "
                                                    "subject: both test splits); 0 = sequences_per_object")
     grasp_check_attempts: int = const("candidates per planned *training* sequence checked in the simulator before "

@@ -41,14 +41,15 @@ from ..data.preprocess_refs import eval_clip_start, first_contact_frame, frames_
 from ..humanoid.build import build_humanoid
 from ..log import get_logger
 from ..objects import prepare_object
-from .hold import kinematic_hold
+from .hold_parallel import kinematic_hold_parallel
 
 log = get_logger("eval.grasp_check")
 THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
 
 
 class GraspChecker:
-    def __init__(self, cfg, model_file, work_dir, cache_dir=None):
+    def __init__(self, cfg, model_file, work_dir, cache_dir=None, workers: int = 1):
+        self.workers = int(workers)      # processes holding objects in parallel (same result as 1)
         self.cfg, self.model_file, self.work = cfg, Path(model_file), Path(work_dir)
         self.cache = Path(cache_dir) if cache_dir else None
         self._humanoid = None
@@ -150,8 +151,8 @@ class GraspChecker:
         out: list = ["no_right_hand_contact"] * len(rows)
         if not items:
             return out
-        res = kinematic_hold(self.cfg, hdir, odir, items, self.cfg.run.device,
-                             close_offset_rad=self.cfg.data.synthetic.grasp_check_close_offset_rad)
+        res = kinematic_hold_parallel(self.cfg, hdir, odir, items, self.cfg.run.device, self.workers,
+                                      close_offset_rad=self.cfg.data.synthetic.grasp_check_close_offset_rad)
         for i in range(len(rows)):
             got = [(name, h) for h, (o, name) in zip(res, owner) if o == i]
             if not got:

@@ -50,7 +50,7 @@ from typing import Optional
 
 import torch
 
-from ..log import get_logger
+from ..log import configure_warp, get_logger
 from .builder import build_model
 from .nan_guard import NaNGuard
 from .scene_contacts import SceneContacts
@@ -70,7 +70,7 @@ class Scene(SceneContacts, SceneStepping, NaNGuard, SceneResets):
         import newton
         import warp as wp
 
-        wp.config.quiet = True
+        configure_warp()                 # warp's per-module load lines only with FBG_DEBUG=1
         self.cfg, self.W, self.hand_only = cfg, int(num_worlds), hand_only
         if cfg.sim.sim_hz % cfg.sim.policy_hz:
             raise ValueError(f"cfg.sim.sim_hz={cfg.sim.sim_hz} must be a multiple of policy_hz={cfg.sim.policy_hz}")
