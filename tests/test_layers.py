@@ -48,3 +48,24 @@ def test_a_planted_back_arrow_breaks_the_contract(tmp_path, low, high):
     assert r.returncode != 0
     assert "BROKEN" in r.stdout and f"fullbody_grasp.{low[:-3].replace('/', '.')}" in r.stdout, r.stdout
 
+
+
+def test_function_level_imports_in_the_package_name_their_reason():
+    """Imports of the package's own modules inside functions hide the graph from a reader: each left one says why
+    (a ``# lazy: <reason>`` comment on its line or above its block of imports), e.g. it pulls warp or rsl_rl."""
+    import ast
+
+    bad = []
+    for p in sorted((REPO_ROOT / "src" / "fullbody_grasp").rglob("*.py")):
+        lines = p.read_text().splitlines()
+        tree = ast.parse("\n".join(lines))
+        for fn in [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]:
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("fullbody_grasp")):
+                    i = node.lineno - 1
+                    while i > 0 and lines[i - 1].strip().startswith(("from ", "import ")):
+                        i -= 1                        # the first line of this block of imports
+                    block = lines[max(i - 1, 0): node.end_lineno]
+                    if not any("# lazy:" in ln for ln in block):
+                        bad.append(f"{p.relative_to(REPO_ROOT)}:{node.lineno}")
+    assert not bad, f"{len(bad)} function-level internal imports without a '# lazy: <reason>' comment: {bad[:10]}"

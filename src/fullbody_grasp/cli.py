@@ -18,13 +18,15 @@ import sys
 
 import yaml
 
+from .config import ConfigError, available, load_config, to_dict
+from .config.loader import CONFIG_DIR, REPO_ROOT
+from .pipeline import dvcgen
+from .pipeline.registry import ABLATIONS, STAGES, concrete_stages
+from .pipeline.stage import results_dir
+from .report import trace
+
 
 def main(argv=None) -> int:
-    from .config import ConfigError, available, load_config, to_dict
-    from .config.loader import REPO_ROOT
-    from .pipeline import dvcgen
-    from .pipeline.registry import STAGES, concrete_stages
-
     p = argparse.ArgumentParser(prog="fbg", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("stages", help="list stages")
@@ -145,10 +147,6 @@ def main(argv=None) -> int:
 def _show(args) -> int:
     from pathlib import Path
 
-    from .config import ConfigError, load_config
-    from .config.loader import REPO_ROOT
-    from .pipeline.stage import results_dir
-
     try:
         cfg = load_config(args.profile, args.variant, args.overrides)
     except ConfigError as e:
@@ -156,7 +154,7 @@ def _show(args) -> int:
         return 2
     import torch
 
-    from .report import show
+    from .report import show   # lazy: pulls scipy, trimesh and the renderer; fbg --help and fbg stages stay fast
 
     torch.set_num_threads(1)
     root = results_dir(cfg)
@@ -183,10 +181,6 @@ def _show(args) -> int:
 
 
 def _trace(args) -> int:
-    from .config.loader import CONFIG_DIR, REPO_ROOT
-    from .pipeline.registry import ABLATIONS
-    from .report import trace
-
     if args.list or not (args.row and args.column):
         print(f"rows:    {', '.join(trace.rows(args.table, ABLATIONS))}")
         print(f"columns: {', '.join(trace.columns(args.table, ABLATIONS))}")

@@ -19,6 +19,7 @@ from typing import Optional
 import numpy as np
 
 from .skeleton import NUM_FACES, NUM_JOINTS, NUM_LANDMARKS, NUM_VERTICES
+from ..config.loader import REPO_ROOT
 
 MODEL_FILE = Path("smplx") / "SMPLX_NEUTRAL.npz"
 V, F, NJ = NUM_VERTICES, NUM_FACES, NUM_JOINTS
@@ -82,7 +83,6 @@ def resolve_model_dir(cfg, synthetic_dir: Optional[Path] = None) -> tuple[Path, 
     if cfg.data.smplx_model_dir:
         return validate_model_file(cfg.data.smplx_model_dir), "smplx"
     if synthetic_dir is None:
-        from ..config.loader import REPO_ROOT
         synthetic_dir = REPO_ROOT / "results" / cfg.profile / "body_model"
     f = model_file(synthetic_dir)
     if not f.is_file():

@@ -9,6 +9,7 @@ import numpy as np
 
 from .skeleton import (JOINT_INDEX as JI, NUM_BETAS, NUM_DYNAMIC_LANDMARKS, NUM_EXPRESSION, NUM_JOINTS,
                        NUM_LANDMARKS, NUM_POSE_BASIS, PARENTS)
+from .skeleton import HAND
 
 POSE_BULGE_M = 0.01          # outward bulge at 90 deg flexion x 1/(1-cos 90) (pose correctives)
 HAND_MEAN_CURL_RAD = 0.15    # relaxed curl of every finger joint in the hand mean
@@ -85,7 +86,6 @@ def flexion_axes(side: str) -> np.ndarray:
     """(15, 3) flexion axis of every hand joint (SMPL-X order): d x n, finger direction d and the
     palm normal n = -y of the T-pose, so a positive angle curls the finger towards the palm; for
     the thumb n points from its base to where the curled fingertips meet it (opposition)."""
-    from .skeleton import HAND
     mirror = np.array([-1.0, 1.0, 1.0]) if side == "right" else np.ones(3)
     axes = []
     for f in _HAND_ORDER:

@@ -86,7 +86,7 @@ def ablation_table(profile: str = "smoke", config_dir: Optional[Path] = None) ->
     """Every ablation file -> Tab. 3's rows and switch columns. Columns: the ``variant`` switches,
     then every other whitelisted key some file sets (sorted). Rows: fewer switches on first (the
     ablation adds the method's parts one by one), then by the switches, then by name."""
-    from . import loader   # loader imports this module (its whitelist)
+    from . import loader   # lazy: loader imports this module (its whitelist) at its top
 
     cdir = Path(config_dir) if config_dir else loader.CONFIG_DIR
     names = sorted(p.stem for p in (cdir / "ablations").glob("*.yaml"))

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from .grab import GrabSequence
 from .splits import SPLITS, first_contact
+from .grab import OBJECT_MESH_DIR, list_sequences, read_sequence, validate_sequence
 
 MANIFEST = "manifest.json"
 
@@ -62,8 +63,6 @@ def sequence_paths(manifest: dict, split: str) -> list[Path]:
 def index_grab(grab_root, progress=None) -> list[dict]:
     """Read and validate every sequence of a real GRAB tree (shapes, meshes, finite values,
     hand-object contact); the first bad file stops it with an error naming that file."""
-    from .grab import list_sequences, read_sequence, validate_sequence
-
     root = Path(grab_root).resolve()
     paths = list_sequences(root)
     if not paths:
@@ -81,8 +80,6 @@ def copy_object_meshes(grab_root, dest_root) -> list[Path]:
     """Copy GRAB's object contact meshes (small .ply files, incl. table.ply) into the dataset
     folder's GRAB layout, so the object stages read one place for both data sources."""
     import shutil
-
-    from .grab import OBJECT_MESH_DIR
 
     src = Path(grab_root) / OBJECT_MESH_DIR
     if not src.is_dir():

@@ -12,6 +12,9 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
+from ..bodymodel.model import create_body_model
+from .grab import resolve_model_file
+
 
 def rot(axis: str, angle) -> np.ndarray:
     """(…, 3, 3) rotation about a coordinate axis."""
@@ -48,8 +51,6 @@ def fk_joints(local_R: torch.Tensor, J_rest: torch.Tensor, parents, transl: torc
 def load_smplx_buffers(model_file: str) -> dict:
     """The arrays smplx's ``lbs`` needs, read once through the project's constructor
     (``bodymodel.model.create_body_model``: absolute hands, flat hand mean)."""
-    from ..bodymodel.model import create_body_model
-
     m = create_body_model(model_file, batch_size=1, use_pca=False, flat_hand_mean=True,
                           num_betas=10, num_expression_coeffs=10)
     return {"v_template": m.v_template.detach().clone(), "shapedirs": m.shapedirs.detach().clone(),
@@ -161,8 +162,6 @@ def _ancestors(parents, j):
 
 
 def model_file_of(model_dir) -> Path:
-    from .grab import resolve_model_file
-
     return resolve_model_file(model_dir, "neutral")
 
 

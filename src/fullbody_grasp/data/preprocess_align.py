@@ -29,6 +29,8 @@ from typing import Optional
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..bodymodel.model import create_body_model
+
 # SMPL-X structure (model file facts, not method constants): joint ids in SMPL-X order
 PELVIS = 0
 R_WRIST = 21
@@ -92,8 +94,6 @@ class SmplxPoser:
 
     def __init__(self, model_file, v_template: Optional[np.ndarray] = None, chunk: int = 128):
         import torch
-
-        from ..bodymodel.model import create_body_model
 
         self.model_file = Path(model_file)
         kw = {}

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .preprocess_align import POSE_KEYS
+from .preprocess_align import fullpose_matrix
 
 FORMAT_VERSION = 1
 SPLITS = ("train", "goal_test", "s10_test")
@@ -202,8 +203,6 @@ def pose_stats(results: list, percentiles=(1.0, 99.0)) -> dict:
     """Per SMPL-X joint (55) angle statistics over all frames of ``results`` (the whole dataset):
     axis-angle components and intrinsic XYZ Euler angles (scipy 'XYZ': R = Rx(a) Ry(b) Rz(c), the
     order of three successive hinges x, y, z), min / max / mean / std and the given percentiles."""
-    from .preprocess_align import fullpose_matrix
-
     if not results:
         raise ValueError("pose_stats: no sequences to take joint statistics from")
     aa = np.concatenate([fullpose_matrix(r.params) for r in results])        # (N, 55, 3)

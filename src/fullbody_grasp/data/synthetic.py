@@ -44,6 +44,8 @@ from ..log import get_logger
 from . import kinematics as K
 from .grab import GRAB_GENDERS, GrabSequence
 from .objects import object_mesh, object_sdf, surface_points, table_mesh
+from .grab import write_sequence
+from .preprocess_refs import hand_contact_counts
 
 log = get_logger("data.synthetic")
 
@@ -514,8 +516,6 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
     """Generate and write one planned sequence (also the process-pool worker). The row carries
     what the simulator check needs (``eval.grasp_check.GraspChecker.check``): the subject template,
     the object mesh, the motion and the per-frame hand contact counts."""
-    from .grab import write_sequence
-
     torch.set_num_threads(1)
     buf = K.load_smplx_buffers(str(model_file))
     s, o, intent, k = item
@@ -524,7 +524,6 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
         _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
     seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps, attempt)
     path = write_sequence(seq, out_root, model_path=model_file)
-    from .preprocess_refs import hand_contact_counts
 
     return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
             "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"], "attempt": attempt,

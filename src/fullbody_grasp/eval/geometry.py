@@ -67,7 +67,7 @@ def inside_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, thr
     out = np.zeros(len(points), dtype=bool)
     if cand.any():
         if backend == "warp":
-            from . import geometry_warp
+            from . import geometry_warp  # lazy: pulls warp only when called
 
             out[cand] = geometry_warp.inside(points[cand], vertices, faces, threshold)
         else:
@@ -144,7 +144,7 @@ def surface_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray
         cand = np.all((points >= lo) & (points <= hi), axis=1)
     if cand.any():
         if backend == "warp":
-            from . import geometry_warp
+            from . import geometry_warp  # lazy: pulls warp only when called
 
             out[cand] = geometry_warp.distance(points[cand], vertices, faces)
         else:

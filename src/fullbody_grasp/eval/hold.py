@@ -19,6 +19,8 @@ import numpy as np
 import torch
 
 from . import metrics as M
+from ..humanoid.mapping import PoseMapping
+from ..sim import Scene
 
 
 def hold_actions(target_q: torch.Tensor, theta: torch.Tensor, limit_centre: torch.Tensor,
@@ -96,9 +98,6 @@ def kinematic_success(cfg, humanoid_dir, objects_dir, items: list, device: str =
     from pathlib import Path
 
     from scipy.spatial.transform import Rotation
-
-    from ..humanoid.mapping import PoseMapping
-    from ..sim import Scene
 
     mapping = PoseMapping.from_summary(Path(humanoid_dir))
     out: list = [None] * len(items)

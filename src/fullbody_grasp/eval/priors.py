@@ -31,6 +31,11 @@ import torch
 
 from ..log import get_logger
 from ..rl.ase_losses import sample_latents
+from ..humanoid.mapping import PoseMapping
+from ..sim import Scene
+from ..sim.builder import find_mjcf
+from ..tasks.rotations import quat_conj, quat_mul, quat_rotate
+from ..data.preprocess_io import load_clips
 
 log = get_logger("eval.priors")
 
@@ -116,12 +121,8 @@ def hand_style(env, prior, disc, steps: int, seed: int) -> tuple[dict, dict]:
 def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, device) -> torch.Tensor:
     """(N, 7) object poses in the simulator wrist frame (xyz + xyzw) of every hand-object reference
     of ``clips`` (one object), through the full humanoid's mapping and FK."""
-    from ..humanoid.mapping import PoseMapping
-    from ..sim import Scene
-    from ..sim.builder import find_mjcf
-    from ..tasks.envs.hoi_refs import references_from_clips
+    from ..tasks.envs.hoi_refs import references_from_clips  # lazy: pulls rsl_rl only when called
     from ..tasks.envs.kinematics import ChainFK
-    from ..tasks.rotations import quat_conj, quat_rotate
 
     hum = Path(humanoid_dir)
     full = Scene(cfg, hum, object_dir, 1, "cpu")
@@ -144,8 +145,6 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
 def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts: int, threshold: float,
                 seed: int) -> tuple[dict, dict]:
     """The grasp-closure probe on a hand-only ``HandPriorEnv`` whose scene holds the references' object."""
-    from ..tasks.rotations import quat_mul, quat_rotate
-
     sc, W, dev = env.scene, env.num_envs, env.device
     gen = torch.Generator(device=dev).manual_seed(int(seed))
     wrist = env.cfg_full.sim.hand_root_body
@@ -219,7 +218,7 @@ def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, with
 
 def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
     """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
-    from ..data.preprocess_io import load_clips
+    # lazy: pulls rsl_rl only when called
     from ..compose.hierarchical_hoi import check_prior_dims, data_source, load_frozen_prior, pick_object_dir, train_objects
     from ..tasks.envs import build_prior_env
 

@@ -34,6 +34,7 @@ from .hold import _dof_order, hold_actions, object_lowest_z
 from .score import EvalSequence
 from .sequence import eval_sequence, smplx_forward
 from .smoothing import smooth_smplx_params
+from ..humanoid.render import geom_mesh
 
 # SMPL-X's canonical frame is y-up; GRAB's global_orient includes the y-up -> z-up turn (+90 deg
 # about x, NOTES "GRAB sequence files"); an upright body is that turn followed by a heading yaw.
@@ -141,8 +142,6 @@ def rollout(env, policy: Callable, starts: list) -> dict:
 
 def geometry_points(summary: dict, humanoid_dir: Path) -> list:
     """Per humanoid body (summary order) the vertices of its collision geometry in the body frame."""
-    from ..humanoid.render import geom_mesh
-
     return [np.asarray(geom_mesh(b, Path(humanoid_dir) / "meshes").vertices, float) for b in summary["bodies"]]
 
 

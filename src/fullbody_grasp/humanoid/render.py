@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..bodymodel.render import draw_mesh
+
 CAPSULE_COUNT = (8, 12)   # trimesh capsule tessellation (rings, segments)
 CYLINDER_SECTIONS = 16
 
@@ -64,8 +66,6 @@ def render_humanoid(summary: dict, humanoid_dir: Path, path: Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..bodymodel.render import draw_mesh
 
     v, f, ids = humanoid_mesh(summary, humanoid_dir)
     tri = v[f]

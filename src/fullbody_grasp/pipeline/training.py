@@ -31,6 +31,13 @@ from pathlib import Path
 from typing import Iterable, Optional
 
 from ..compose.hierarchical_hoi import build_hoi_env, data_source, pick_object_dir, prior_env_json
+from ..rl.train import latest_checkpoint, train_ase
+from ..log import get_logger
+from ..tasks.envs.base import check_device
+from .stage import parse_stage_args, provenance, reports_dir, results_dir, write_json
+from ..config import to_dict
+from ..tasks.envs import ENV_CLASSES, build_prior_env
+from ..rl.hoi import policy_env_json, stage_iterations, train_hoi
 
 # algorithm statistics of the ASE runner (rl.ase) shown beside the env's own curves
 PRIOR_ALGO_TAGS = ["Loss/style_reward", "Loss/encoder_reward", "Loss/disc_acc_demo", "Loss/disc_acc_policy",
@@ -76,8 +83,6 @@ def prepare_work(work: Path, resolved: dict, log, init_id: Optional[str] = None,
     started from the same initial checkpoint ``init_id``); else delete it."""
     import yaml
 
-    from ..rl.train import latest_checkpoint
-
     if (work / "config.yaml").is_file() and yaml.safe_load((work / "config.yaml").read_text()) != resolved:
         log.warning("%s holds a run with another config: starting over", work)
         shutil.rmtree(work)
@@ -91,8 +96,6 @@ def prepare_work(work: Path, resolved: dict, log, init_id: Optional[str] = None,
 def start_iteration(work: Path) -> int:
     """The iteration a (resumed) run starts at: the last checkpoint's + 1, or 0."""
     import torch
-
-    from ..rl.train import latest_checkpoint
 
     ckpt = latest_checkpoint(work)
     return 0 if ckpt is None else torch.load(ckpt, map_location="cpu", weights_only=False)["iter"] + 1
@@ -108,10 +111,6 @@ def finish_work(work: Path, final: Path) -> None:
 def _setup(name: str, argv, variants: bool = False):
     import torch
 
-    from ..log import get_logger
-    from ..tasks.envs.base import check_device
-    from .stage import parse_stage_args
-
     log = get_logger(name)
     args, cfg = parse_stage_args(name, argv, variants=variants)
     device = check_device(cfg.run.device)
@@ -123,11 +122,7 @@ def _setup(name: str, argv, variants: bool = False):
 
 def run_prior_training(name: str, kind: str, argv=None) -> None:
     """A prior-training stage (see the module docstring)."""
-    from ..config import to_dict
-    from ..report.figures import plot_training_curves, read_scalars
-    from ..rl.train import latest_checkpoint, train_ase
-    from ..tasks.envs import ENV_CLASSES, build_prior_env
-    from .stage import provenance, reports_dir, results_dir, write_json
+    from ..report.figures import plot_training_curves, read_scalars  # lazy: pulls matplotlib only when called
 
     log, cfg, device = _setup(name, argv)
     p = {"hand": cfg.hand_prior, "body": cfg.body_prior, "fullbody": cfg.fullbody_prior}[kind]
@@ -190,11 +185,7 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
     """A hand-object policy stage, one per ablation variant (see the module docstring)."""
     import torch
 
-    from ..config import to_dict
-    from ..report.figures import plot_training_curves, read_scalars
-    from ..rl.hoi import policy_env_json, stage_iterations, train_hoi
-    from ..rl.train import latest_checkpoint
-    from .stage import provenance, reports_dir, results_dir, write_json
+    from ..report.figures import plot_training_curves, read_scalars  # lazy: pulls matplotlib only when called
 
     log, cfg, device = _setup(name, argv, variants=True)
     v, h = cfg.variant, cfg.hoi

@@ -19,6 +19,10 @@ from typing import Optional
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..bodymodel.model import create_body_model
+from ..eval.sequence import smplx_forward
+from .render import CONTACT, MeshClip, OBJECT, SKIN, TABLE
+
 FORMAT = "fullbody_grasp.smplx_sequence/1"
 POSE_KEYS = {"transl": 3, "global_orient": 3, "body_pose": 63, "left_hand_pose": 45, "right_hand_pose": 45,
              "jaw_pose": 3, "leye_pose": 3, "reye_pose": 3}
@@ -104,15 +108,11 @@ def clip_motion(clip, table_top_local, meta: Optional[dict] = None) -> Motion:
 
 def body_model(model_dir: Path):
     """The project's SMPL-X model as the exports assume it: neutral, 45-D absolute hand poses."""
-    from ..bodymodel.model import create_body_model
-
     return create_body_model(model_dir, batch_size=1, use_pca=False, flat_hand_mean=True, num_betas=N_BETAS)
 
 
 def vertices(model, params: dict) -> np.ndarray:
     """(T, V, 3) float32 SMPL-X vertices of ``params`` (``eval.sequence.smplx_forward``)."""
-    from ..eval.sequence import smplx_forward
-
     return smplx_forward(model, params)[0].astype(np.float32)
 
 
@@ -194,8 +194,6 @@ def contact_mask(verts: np.ndarray, hand_ids: np.ndarray, obj_v: np.ndarray, obj
 
 def mesh_clip(motion: Motion, verts: np.ndarray, faces: np.ndarray, hand_ids: np.ndarray, obj_v: np.ndarray,
               obj_f: np.ndarray, table_extents, contact_m: float, label: str):
-    from .render import MeshClip
-
     c = contact_mask(verts, hand_ids, obj_v, obj_f, motion.object_pos, motion.object_quat, contact_m)
     return MeshClip(label, verts, np.asarray(faces, np.int64), c, np.asarray(hand_ids), np.asarray(obj_v, float),
                     np.asarray(obj_f, np.int64), motion.object_pos, motion.object_quat, motion.table_pos,
@@ -213,8 +211,6 @@ def write_rrd(motion: Motion, clip, path: Path, force_scale: float = 0.01) -> Pa
     frame), ``world/table``, ``world/contact_forces`` (arrows, ``force_scale`` m per N) and
     ``plots/hand_object_force/<body>`` (N); timelines ``frame`` and ``time``."""
     import rerun as rr
-
-    from .render import CONTACT, OBJECT, SKIN, TABLE
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

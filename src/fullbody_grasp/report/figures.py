@@ -14,6 +14,8 @@ from typing import Optional
 
 import matplotlib
 
+from . import tables
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -158,8 +160,6 @@ def plot_training_curves(scalars: dict, path: Path, tags: Optional[list] = None,
 def write_eval_figures(ms, paper: dict, out_dir: Path) -> list[Path]:
     """The evaluation figures for the report from a ``tables.MetricsSet``: ``per_object.png``
     (Tab. 5, ours vs paper) and ``metrics_vs_paper.png`` (Tab. 1). Missing data shows as n/a."""
-    from . import tables
-
     out_dir = Path(out_dir)
     doc = ms.ours.get((ms.main, tables.PER_OBJECT_SPLIT))
     po = (doc or {}).get("per_object", {}) if doc and doc.get("provided") else {}

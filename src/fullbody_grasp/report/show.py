@@ -12,6 +12,13 @@ import subprocess
 from pathlib import Path
 from typing import Optional
 
+from ..data.preprocess_io import load_clips, read_index
+from ..eval.ground_truth import at_policy_rate, load_object_mesh
+from .export import body_model, clip_motion, mesh_clip, rollout_motions, safe_name, vertices
+from . import export, render
+from ..eval import results
+from ..eval.hand import hand_mesh_from_weights
+
 
 
 class Assets:
@@ -19,9 +26,6 @@ class Assets:
 
     def __init__(self, cfg, root: Path):
         import json
-
-        from ..eval.hand import hand_mesh_from_weights
-        from .export import body_model
 
         self.cfg, self.root = cfg, root
         self.model = body_model(root / "body_model")
@@ -32,25 +36,17 @@ class Assets:
         self._objects: dict = {}
 
     def object_mesh(self, name: str):
-        from ..eval.ground_truth import load_object_mesh
-
         if name not in self._objects:
             self._objects[name] = load_object_mesh(self.root / "dataset", name)
         return self._objects[name]
 
     def mesh_clip(self, motion, label: str):
-        from .export import mesh_clip, vertices
-
         v, f = self.object_mesh(motion.object_name)
         return mesh_clip(motion, vertices(self.model, motion.params), self.faces, self.hand_ids, v, f,
                          self.table["extents"], self.cfg.eval.contact_m, label)
 
 
 def ground_truth_motions(cfg, root: Path, split: str, table: dict) -> dict:
-    from ..data.preprocess_io import load_clips
-    from ..eval.ground_truth import at_policy_rate
-    from .export import clip_motion
-
     return {c.name: clip_motion(at_policy_rate(c, cfg.sim.policy_hz), table["top_center_local"], {"profile": cfg.profile})
             for c in load_clips(root / "preprocessed", split, None)}
 
@@ -68,8 +64,6 @@ def label(motion, source: str, profile: str) -> str:
 def render_motion(assets: Assets, motions: list, stem: Path, source: str, write_exports: Path = None) -> dict:
     """Render ``motions`` as rows of one video (files ``stem``.mp4/.gif/.png); export the first
     (npz + rrd) under ``write_exports`` when given. Returns the index entry."""
-    from . import export, render
-
     cfg = assets.cfg
     clips = [assets.mesh_clip(m, label(m, source, cfg.profile)) for m in motions]
     r = cfg.render
@@ -97,9 +91,6 @@ def find_motions(cfg, root: Path, clip: str, variant: str, split: Optional[str],
     ``ground_truth``) with the ground truth beside it, else the ground truth alone."""
     import json
 
-    from ..eval import results
-    from .export import rollout_motions
-
     table = json.loads((root / "objects" / "table.json").read_text())
     splits = [split] if split else ["goal_test", "s10_test"]
     known = []
@@ -125,9 +116,6 @@ def find_motions(cfg, root: Path, clip: str, variant: str, split: Optional[str],
 def list_clips(cfg, root: Path, variant: str) -> list[str]:
     import json
 
-    from ..eval import results
-    from .export import rollout_motions
-
     table = json.loads((root / "objects" / "table.json").read_text())
     out = []
     for s in ("goal_test", "s10_test"):
@@ -141,9 +129,6 @@ def list_clips(cfg, root: Path, variant: str) -> list[str]:
 def show(cfg, root: Path, clip: str, out_dir: Path, variant: str = "full", split: Optional[str] = None,
          ground_truth: bool = False, open_viewer: bool = False) -> dict:
     """Write ``out_dir/<clip>.{mp4,gif,png,npz,rrd}`` for one clip; optionally open the .rrd in rerun."""
-    from ..data.preprocess_io import read_index
-    from .export import safe_name
-
     rows, s = find_motions(cfg, root, clip, variant, split, ground_truth)
     source = read_index(root / "preprocessed").get("data_source", "unknown")
     out_dir = Path(out_dir)

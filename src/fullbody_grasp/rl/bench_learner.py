@@ -14,6 +14,9 @@ import time
 
 import torch
 
+from ..config import load_config, replace
+from .train import rsl_train_cfg
+
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -26,10 +29,8 @@ def main(argv=None) -> None:
     ap.add_argument("--mini-batch", type=int, default=16384, help="samples per minibatch (ASE 16384)")
     ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    from ..config import load_config, replace
-    from .runner import ASERunner
+    from .runner import ASERunner  # lazy: pulls rsl_rl only when called
     from .toy_env import ShapeEnv
-    from .train import rsl_train_cfg
 
     device = "cuda" if torch.cuda.is_available() else "cpu"
     results = []

@@ -16,6 +16,9 @@ from pathlib import Path
 
 import torch
 
+from ..config import load_config, replace
+from .train import rsl_train_cfg
+
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -24,10 +27,8 @@ def main(argv=None) -> None:
     ap.add_argument("--iterations", type=int, default=2)
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    from ..config import load_config, replace
-    from .runner import ASERunner
+    from .runner import ASERunner  # lazy: pulls rsl_rl only when called
     from .toy_env import CircleToyEnv
-    from .train import rsl_train_cfg
 
     rank = int(os.environ.get("RANK", "0"))
     device = args.device if args.device == "cpu" else f"cuda:{int(os.environ.get('LOCAL_RANK', '0'))}"

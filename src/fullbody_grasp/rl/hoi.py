@@ -22,6 +22,8 @@ from typing import Callable, Optional
 import torch
 
 from .train import hoi_train_cfg, run_training
+from ..config.loader import REPO_ROOT
+from ..config.schema import VariantConfig
 
 
 def stage_iterations(h, stage: int) -> int:
@@ -46,8 +48,6 @@ def policy_env_json(env, h, variant, stage: int, checkpoint: str, results_dir) -
     """The ``env.json`` of a stage folder: how to rebuild the env (``build_hoi_env`` arguments) and
     the policy network."""
     from dataclasses import asdict
-
-    from ..config.loader import REPO_ROOT
 
     meta = dict(getattr(env, "meta", {}))
     res = Path(results_dir).resolve()
@@ -107,8 +107,6 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
 
     ``policy.info`` holds the stage's ``env.json``.
     """
-    from ..config.schema import VariantConfig
-
     d = Path(stage_dir)
     ej = d / "env.json"
     if not ej.is_file():
@@ -125,7 +123,6 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
     pol.actor.load_state_dict({k: v for k, v in state.items() if not k.startswith("distribution.")}, strict=True)
     pol = pol.to(device).eval()
     pol.info = info
-    from ..config.loader import REPO_ROOT
 
     args = dict(info["build_hoi_env"])
     args["variant"] = VariantConfig(**args["variant"])

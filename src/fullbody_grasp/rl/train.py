@@ -88,7 +88,7 @@ def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = 
     continues where its last checkpoint left off. ``init_checkpoint`` (e.g. HOI stage 1's final
     model for stage 2) loads weights only, when ``log_dir`` holds no checkpoint of its own.
     """
-    from .runner import ASERunner
+    from .runner import ASERunner  # lazy: pulls rsl_rl, torch only when called
 
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -109,7 +109,7 @@ def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = 
     runner.current_learning_iteration = start
     prof_dir = os.environ.get("FBG_PROFILE_DIR")
     if prof_dir and total - start >= 2:      # issue 19: trace one iteration (after one warm-up)
-        from .profiling import profile_iteration
+        from .profiling import profile_iteration  # lazy: pulls torch only when called
 
         profile_iteration(runner, Path(prof_dir), device)
         start = runner.current_learning_iteration

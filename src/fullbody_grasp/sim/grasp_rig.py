@@ -17,6 +17,10 @@ import numpy as np
 import torch
 
 from .testing import primitive_object
+from ..bodymodel.synthetic import write_synthetic_smplx
+from ..humanoid.build import build_humanoid
+from .builder import extract_hand_mjcf
+from .scene import Scene
 
 RADIUS, LENGTH = 0.02, 0.13   # m, the cylinder (issue 4: radius 2-3 cm, length 12-15 cm)
 CLOSE_FRAC = 0.6              # closed pose: flexion hinges at this fraction of their upper limit
@@ -77,11 +81,6 @@ def _palm_frame(hand_xml, summary):
 def cylinder_hold(cfg, workdir: Path, model_file: Path | None = None) -> dict:
     """Run the rig; returns p0 (2, 3), traj (HOLD_STEPS, 2, 3), f_hand (H, 3) of world 0 ... (see the end)."""
     from scipy.spatial.transform import Rotation
-
-    from ..bodymodel.synthetic import write_synthetic_smplx
-    from ..humanoid.build import build_humanoid
-    from .builder import extract_hand_mjcf
-    from .scene import Scene
 
     d = Path(workdir)
     d.mkdir(parents=True, exist_ok=True)

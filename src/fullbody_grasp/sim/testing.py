@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..objects import prepare_object
+
 FINGERS = ["index", "middle", "pinky", "ring", "thumb"]
 
 
@@ -59,8 +61,6 @@ def primitive_object(out_dir: Path, cfg, kind: str = "box", size=(0.1, 0.1, 0.1)
     import copy
 
     import trimesh
-
-    from ..objects import prepare_object
 
     out_dir = Path(out_dir)
     mesh = trimesh.creation.box(extents=size) if kind == "box" else \

@@ -22,6 +22,7 @@ import torch
 from .body_prior import r_xi_b
 from .kernels import band_excess
 from .rotations import quat_conj, quat_geodesic_angle, quat_mul, quat_to_6d
+from .rotations import heading_quat, quat_mul, quat_rotate_inverse, quat_to_6d
 
 
 # --- goal features ---------------------------------------------------------------------------
@@ -199,8 +200,6 @@ def r_HO(r_T_: torch.Tensor, r_S_: torch.Tensor, w_T: float, w_S: float) -> torc
 def point_box_distance(p: torch.Tensor, box_pos: torch.Tensor, box_quat: torch.Tensor,
                        half_extents: torch.Tensor) -> torch.Tensor:
     """Euclidean distance (N,) from points (N, 3) to oriented boxes (0 inside): x_tab for the table."""
-    from .rotations import quat_rotate_inverse
-
     local = quat_rotate_inverse(box_quat, p - box_pos)
     return torch.linalg.norm(torch.clamp(local.abs() - half_extents, min=0.0), dim=-1)
 
@@ -208,8 +207,6 @@ def point_box_distance(p: torch.Tensor, box_pos: torch.Tensor, box_quat: torch.T
 def object_pose_features(obj_pos, obj_quat, obj_lin_vel, obj_ang_vel, root_pos, root_quat) -> torch.Tensor:
     """(T_o, T_o_dot) in the root heading frame: position (3), rotation 6D (6), linear and angular
     velocity (3 + 3), (N, 15)."""
-    from .rotations import heading_quat, quat_mul, quat_rotate_inverse, quat_to_6d
-
     h = heading_quat(root_quat)
     return torch.cat([quat_rotate_inverse(h, obj_pos - root_pos), quat_to_6d(quat_mul(quat_conj(h), obj_quat)),
                       quat_rotate_inverse(h, obj_lin_vel), quat_rotate_inverse(h, obj_ang_vel)], dim=-1)

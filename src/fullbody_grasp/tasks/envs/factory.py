@@ -12,6 +12,10 @@ from .body_prior_env import BodyPriorEnv, FullbodyPriorEnv
 from .hand_prior_env import HandPriorEnv
 from .kinematics import ChainFK
 from .motion_lib import MotionLib, segments_from_clips, sim_segments
+from ...data.preprocess_io import load_clips
+from ...humanoid.mapping import PoseMapping
+from ...sim import Scene
+from ...sim.builder import find_mjcf
 
 log = get_logger("tasks.envs")
 ENV_CLASSES = {"hand": HandPriorEnv, "body": BodyPriorEnv, "fullbody": FullbodyPriorEnv}
@@ -38,11 +42,6 @@ def build_prior_env(kind: str, cfg, humanoid_dir: Path, object_dir: Path, prepro
                     num_envs: int, split: str = "train"):
     """Scene + motion library from the ``split`` clips (training: train; the skill evaluation's
     held-out references: a test split) + env (see module docstring)."""
-    from ...data.preprocess_io import load_clips
-    from ...humanoid.mapping import PoseMapping
-    from ...sim import Scene
-    from ...sim.builder import find_mjcf
-
     cls = _kind(kind)
     clips = load_clips(preprocessed_dir, split)
     if not clips:
