@@ -19,13 +19,20 @@ import sys
 
 import yaml
 
+from .config import ConfigError, available, load_config, to_dict
+from .config.loader import CONFIG_DIR, REPO_ROOT
+from .pipeline import dvcgen
+from .pipeline.registry import ABLATIONS, STAGES, concrete_stages
+from .pipeline.stage import results_dir
+from .report import trace
+
 
 DVC_PROFILE = "smoke"   # = pipeline.registry.DVC_PROFILE (tests/test_cli_robust.py checks); not imported here, so
 #                         that --help and commands that need no registry work while a variant's YAML is broken
 
 
 def main(argv=None) -> int:
-    from .config import ConfigError
+    from .config import ConfigError   # lazy: configs load only when a command runs (--help works with a broken YAML)
 
     try:
         return _main(argv)
@@ -35,6 +42,7 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
+    # lazy: the config and the registry load only for commands that need them (--help, issue 27)
     from .config import ConfigError, available, load_config, to_dict
     from .config.loader import REPO_ROOT, find_root, no_checkout_message
 
@@ -102,6 +110,7 @@ def _main(argv=None) -> int:
         print(f"fbg {args.cmd}: {no_checkout_message()}", file=sys.stderr)
         return 2
     if args.cmd in ("push", "pull"):          # before the registry import and the minutes of hashing
+        # lazy: push/pull check the remote before the registry is imported (fails in under a second)
         from .pipeline.remote import NoRemote, check_remote, workflow_root
 
         try:
@@ -110,6 +119,7 @@ def _main(argv=None) -> int:
             print(f"fbg {args.cmd}: {e}", file=sys.stderr)
             return 1
     if args.cmd in ("stages", "dvc-gen", "align", "push", "pull", "metrics"):
+        # lazy: the registry reads every ablation YAML; commands above work without it
         from .pipeline import dvcgen
         from .pipeline.registry import STAGES, concrete_stages
 
@@ -147,7 +157,7 @@ def _main(argv=None) -> int:
     if args.cmd == "show":
         return _show(args)
     if args.cmd == "metrics":
-        from .report.metrics_view import metrics_report
+        from .report.metrics_view import metrics_report   # lazy: only `fbg metrics` needs it
 
         stages = [cs for cs in concrete_stages(args.profile) if cs.metrics and (not args.stage or args.stage in cs.rule)]
         if not stages:
@@ -185,10 +195,6 @@ def _main(argv=None) -> int:
 def _show(args) -> int:
     from pathlib import Path
 
-    from .config import ConfigError, load_config
-    from .config.loader import REPO_ROOT
-    from .pipeline.stage import results_dir
-
     try:
         cfg = load_config(args.profile, args.variant, args.overrides)
     except ConfigError as e:
@@ -196,7 +202,7 @@ def _show(args) -> int:
         return 2
     import torch
 
-    from .report import show
+    from .report import show   # lazy: pulls scipy, trimesh and the renderer; fbg --help and fbg stages stay fast
 
     torch.set_num_threads(1)
     root = results_dir(cfg)
@@ -223,10 +229,6 @@ def _show(args) -> int:
 
 
 def _trace(args) -> int:
-    from .config.loader import CONFIG_DIR, REPO_ROOT
-    from .pipeline.registry import ABLATIONS
-    from .report import trace
-
     if args.list or not (args.row and args.column):
         print(f"rows:    {', '.join(trace.rows(args.table, ABLATIONS))}")
         print(f"columns: {', '.join(trace.columns(args.table, ABLATIONS))}")

@@ -51,7 +51,7 @@ def read_json(path: Path | str, what: str = "JSON", fix: Optional[str] = None) -
 def read_yaml(path: Path | str, what: str = "YAML", fix: Optional[str] = None) -> Any:
     import yaml
 
-    from .config.loader import yaml_error_message
+    from .config.loader import yaml_error_message   # lazy: files sits below config (config reads files through it)
 
     path = Path(path)
     if not path.is_file():

@@ -6,6 +6,8 @@ import os
 import platform
 import sys
 
+from .determinism import WARP_CPU_FLAGS
+
 _FMT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
 
 
@@ -36,7 +38,6 @@ def configure_warp():
     Returns the warp module."""
     import warp as wp
 
-    from .determinism import WARP_CPU_FLAGS
 
     if platform.machine().lower() in ("x86_64", "amd64"):   # the same kernel code on every x86_64 CPU (determinism.py)
         wp.config.cpu_compiler_flags = os.environ.get("FBG_WARP_CPU_FLAGS", WARP_CPU_FLAGS)

@@ -41,9 +41,12 @@ import torch
 from scipy.spatial import cKDTree
 
 from ..log import get_logger
+from ..parallel import map_ordered
 from . import kinematics as K
 from .grab import GRAB_GENDERS, GrabSequence
 from .objects import object_mesh, object_sdf, surface_points, table_mesh
+from .grab import write_sequence
+from .preprocess_refs import hand_contact_counts
 
 log = get_logger("data.synthetic")
 
@@ -526,8 +529,6 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
     """Generate and write one planned sequence (also the process-pool worker). The row carries
     what the simulator check needs (``eval.grasp_check.GraspChecker.check``): the subject template,
     the object mesh, the motion and the per-frame hand contact counts."""
-    from .grab import write_sequence
-
     torch.set_num_threads(1)
     buf = K.load_smplx_buffers(str(model_file))
     s, o, intent, k = item
@@ -536,7 +537,6 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
         _SUBJECTS[key] = make_subject(buf, s, seed, sc.betas_std)
     seq = generate_sequence(buf, _SUBJECTS[key], o, intent, k, sc, seed, table_height, fps, attempt)
     path = write_sequence(seq, out_root, model_path=model_file)
-    from .preprocess_refs import hand_contact_counts
 
     return {"path": path, "subject": s, "object": o, "intent": intent, "n_frames": seq.n_frames,
             "grasp_frame": seq.extras["grasp_frame"], "ik_error_m": seq.extras["ik_error_m"], "attempt": attempt,
@@ -547,9 +547,8 @@ def _generate_one(model_file, sc, seed: int, table_height: float, fps: float, ou
 
 
 def _run(job, jobs: list, workers: int, progress=None, desc: str = "synthetic sequences") -> list:
-    from ..parallel import map_ordered   # one pool for the first draw and every redraw, results in plan order
 
-    return map_ordered(job, jobs, workers, progress, desc)
+    return map_ordered(job, jobs, workers, progress, desc)   # one pool for the first draw and every redraw, plan order
 
 
 def generate_dataset(model_file, sc, seed: int, table_height: float, fps: float, out_root, progress=None,

@@ -25,8 +25,11 @@ from typing import Optional
 import numpy as np
 
 from .hand import HandMesh
+from .hold import _dof_order, eval_sim_cfg, hold_actions
 from .score import EvalSequence
 from .sequence import eval_sequence
+from ..humanoid.mapping import PoseMapping
+from ..sim import Scene
 
 POSE_KEYS = ("transl", "global_orient", "body_pose", "jaw_pose", "leye_pose", "reye_pose",
              "left_hand_pose", "right_hand_pose")
@@ -144,9 +147,6 @@ def replay_clips(cfg, humanoid_dir, objects_dir, clips: list, table_top_local, d
     import torch
     from scipy.spatial.transform import Rotation
 
-    from ..humanoid.mapping import PoseMapping
-    from ..sim import Scene
-    from .hold import _dof_order, eval_sim_cfg, hold_actions
 
     scfg = eval_sim_cfg(cfg)
     mapping = PoseMapping.from_summary(Path(humanoid_dir))

@@ -26,6 +26,8 @@ import numpy as np
 import torch
 
 from . import metrics as M
+from ..humanoid.mapping import PoseMapping
+from ..sim import Scene
 
 
 def hold_actions(target_q: torch.Tensor, theta: torch.Tensor, limit_centre: torch.Tensor,
@@ -150,9 +152,6 @@ def kinematic_hold(cfg, humanoid_dir, objects_dir, items: list, device: str = "c
     from pathlib import Path
 
     from scipy.spatial.transform import Rotation
-
-    from ..humanoid.mapping import PoseMapping
-    from ..sim import Scene
 
     off = cfg.eval.hold_close_offset_rad if close_offset_rad is None else float(close_offset_rad)
     scfg = eval_sim_cfg(cfg)

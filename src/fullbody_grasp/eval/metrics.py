@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from .geometry import inside_mesh, surface_distance
+from ..tasks.hoi import target_schedule_step   # the schedule training follows (issue 24)
 
 
 # --------------------------------------------------------------------------- ground distance, GD
@@ -108,7 +109,6 @@ def ttr_sequential(wrist: np.ndarray, targets: np.ndarray, start_frame: int, fps
     ``tasks.hoi.target_schedule_step``, the one the training env's targets follow."""
     import torch
 
-    from ..tasks.hoi import target_schedule_step   # the schedule training follows (issue 24)
 
     wrist, targets = np.asarray(wrist, float), np.asarray(targets, float).reshape(-1, 3)
     window = int(round(window_s * fps))

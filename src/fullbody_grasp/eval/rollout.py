@@ -33,6 +33,8 @@ from .hold import _dof_order, hold_actions, object_lowest_z
 from .score import EvalSequence
 from .sequence import eval_sequence, smplx_forward
 from .smoothing import smooth_smplx_params
+from ..humanoid.render import geom_mesh
+from ..sim.grasp_rig import creep_stats
 
 # the start state lives in tasks.start_state (training resets call the same function, issue 24)
 from ..tasks.start_state import Y_UP_TO_Z_UP, tpose_start_state, upright_heading  # noqa: E402,F401
@@ -129,8 +131,6 @@ def rollout(env, policy: Callable, starts: list) -> dict:
 
 def geometry_points(summary: dict, humanoid_dir: Path) -> list:
     """Per humanoid body (summary order) the vertices of its collision geometry in the body frame."""
-    from ..humanoid.render import geom_mesh
-
     return [np.asarray(geom_mesh(b, Path(humanoid_dir) / "meshes").vertices, float) for b in summary["bodies"]]
 
 
@@ -210,7 +210,6 @@ def in_hand_creep(rec: dict, w: int, held: np.ndarray, wrist_row: int, fps: floa
     object's displacement in the simulated wrist's frame over the longest run of held frames
     (``held`` from ``sim_success``), from the run's first frame; None when no run lasts ``min_s``.
     A firm grasp has ~0; the grasp rig measures the same quantity (``sim.grasp_rig.creep_stats``)."""
-    from ..sim.grasp_rig import creep_stats
 
     h = np.asarray(held, bool)
     best, cur, start, best_start = 0, 0, 0, 0

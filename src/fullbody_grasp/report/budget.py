@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Optional
 
 from ..files import read_json
+from ..config import load_config
 
 PRIORS = ("body", "hand", "fullbody")
 HOI_STAGES = (1, 2)
@@ -78,7 +79,6 @@ class PaperBudget:
 
 def paper_budget() -> PaperBudget:
     """The paper's scale, from configs/profiles/paper.yaml (the values of Sec. 5.1)."""
-    from ..config import load_config
 
     c = load_config("paper", None)
     return PaperBudget(c.body_prior.max_iterations, c.body_prior.num_envs, c.hoi.max_iterations, c.hoi.num_envs,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import markdown, tables
+from . import budget as B
 
 
 @dataclass
@@ -47,7 +48,6 @@ def _relink(caption: str, figure_dir: Path, report_dir: Path) -> str:
 def render_report(ms: tables.MetricsSet, paper: dict, report_dir: Path, data_source: str,
                   training: list[Figure], evaluation: list[Figure], videos: list[Figure], notes: list[str]) -> str:
     """The Markdown text of the report (links relative to ``report_dir``)."""
-    from . import budget as B
 
     p = ms.profile
     pb = ms.paper_budget or B.paper_budget()

@@ -25,6 +25,7 @@ import yaml
 
 from ..config.ablations import Ablations
 from ..eval import results
+from .budget import caption_text, paper_budget, read_budgets
 from .latex import Column, Row, Section, document, escape, fmt, render
 
 # Tab. 3's rows and switch columns come from configs/ablations/*.yaml (``config.ablations.ablation_table``) and the
@@ -71,7 +72,6 @@ class MetricsSet:
 
     def budget_text(self, variants: list) -> str:
         """The caption sentence: the training budget behind the rows of ``variants`` (budget.caption_text)."""
-        from .budget import caption_text
 
         return caption_text(self.budgets, variants, self.paper_budget)
 
@@ -98,7 +98,6 @@ def load_metrics_set(eval_root: Path, profile: str, baselines: list, ablations: 
         ms.ground_truth[s] = results.load(results.ground_truth_path(eval_root, s))
     for name, _phase, split in baselines:
         ms.baselines[(name, split)] = results.load(results.baseline_path(eval_root, name, split))
-    from .budget import paper_budget, read_budgets
 
     ms.budgets = read_budgets(Path(eval_root).parent)     # results/<p>/{priors,hoi}/**/summary.json
     ms.paper_budget = paper_budget()

@@ -32,6 +32,8 @@ import torch
 import torch.nn as nn
 from rsl_rl.algorithms import PPO
 
+from .style import style_reward
+
 PERF_KEYS = ("fused_adam", "defer_loss_reads", "use_mixed_precision")
 
 
@@ -207,7 +209,7 @@ class BatchedPriors(nn.Module):
     def _latent(self, prior, feats, z):
         from tensordict import TensorDict
 
-        from .ase import LATENT_GROUP
+        from .ase import LATENT_GROUP   # lazy: rl.ase imports this module (DeferredPPO)
 
         return prior.actor.get_latent(TensorDict({"policy": feats, LATENT_GROUP: z}, batch_size=[feats.shape[0]]))
 
@@ -234,7 +236,5 @@ class BatchedDiscriminators(nn.Module):
 
     @torch.no_grad()
     def styles(self, pair_b, pair_h, eps: float):
-        from .style import style_reward
-
         lb, lh = self.stack([self.disc_b.net.normalize(pair_b), self.disc_h.net.normalize(pair_h)])
         return style_reward(lb.squeeze(-1), eps), style_reward(lh.squeeze(-1), eps)

@@ -17,6 +17,10 @@ import numpy as np
 import torch
 
 from .testing import primitive_object
+from ..bodymodel.synthetic import write_synthetic_smplx
+from ..humanoid.build import build_humanoid
+from .builder import extract_hand_mjcf
+from .scene import Scene
 
 RADIUS, LENGTH = 0.02, 0.13   # m, the cylinder (issue 4: radius 2-3 cm, length 12-15 cm)
 CLOSE_FRAC = 0.6              # closed pose: flexion hinges at this fraction of their upper limit
@@ -78,11 +82,6 @@ def cylinder_hold(cfg, workdir: Path, model_file: Path | None = None, hold_steps
     """Run the rig (``hold_steps`` free policy steps); returns p0 (2, 3), traj (hold_steps, 2, 3),
     f_hand (H, 3) of world 0 ... (see the end) and ``creep`` (``creep_stats`` of world 0)."""
     from scipy.spatial.transform import Rotation
-
-    from ..bodymodel.synthetic import write_synthetic_smplx
-    from ..humanoid.build import build_humanoid
-    from .builder import extract_hand_mjcf
-    from .scene import Scene
 
     d = Path(workdir)
     d.mkdir(parents=True, exist_ok=True)
@@ -199,10 +198,6 @@ def press_in_contact(cfg, workdir: Path, model_file: Path | None = None, steps: 
     closure). Returns the box's peak and final speed (m/s), its displacement (m), the deepest
     finger sink into the box (m; from the capsule geometry in the box frame, every policy step),
     the peak hand-object force and whether the fingers touched the box."""
-    from ..bodymodel.synthetic import write_synthetic_smplx
-    from ..humanoid.build import build_humanoid
-    from .builder import extract_hand_mjcf
-    from .scene import Scene
 
     d = Path(workdir)
     d.mkdir(parents=True, exist_ok=True)

@@ -76,6 +76,7 @@ from .hoi_observations import HOIObservations, hand_in_object_frame, phase
 from .hoi_refs import HOIReferences, references_from_clips  # noqa: F401  (re-exported)
 from .hoi_rewards import reward_terms as _reward_terms
 from .hoi_terminations import terminations
+from .kinematics import fingertip_offsets, points_in_frames
 from .observations import BodySpec, HandSpec
 
 _OBS_GROUPS = ("policy", "prior_body", "prior_hand", "targets_gt", "tguid_active")
@@ -141,8 +142,7 @@ class HOIEnv(TaskEnv):
         self.tip_rows = torch.tensor([names.index(n) for n in pe.hand_tip_bodies], device=dev) \
             if refs.ref_tips is not None else None
         if refs.ref_tips is not None:
-            from .kinematics import fingertip_offsets
-            self.tip_offsets = fingertip_offsets(scene.info.mjcf, list(pe.hand_tip_bodies)).to(dev)
+                self.tip_offsets = fingertip_offsets(scene.info.mjcf, list(pe.hand_tip_bodies)).to(dev)
         else:
             self.tip_offsets = None
         self.tpose = torch.zeros(W, dtype=torch.bool, device=dev)   # episodes started in the T-pose
@@ -315,7 +315,6 @@ class HOIEnv(TaskEnv):
         """Simulated fingertip points (W, T, 3), world frame (None without reference tips)."""
         if self.tip_rows is None:
             return None
-        from .kinematics import points_in_frames
         return points_in_frames(s["body_pos"][:, self.tip_rows], s["body_quat"][:, self.tip_rows], self.tip_offsets)
 
     def _scene_actions(self, a: torch.Tensor) -> torch.Tensor:
