@@ -190,6 +190,8 @@ CURVE_LABELS = {
     "eta": ("η: target-guidance mix", "fraction"),
     "held_raised": ("Object held raised", FRACTION),
     "targets_reached": ("Trajectory targets reached", "targets per world"),
+    "targets_active": ("Trajectory targets active (after the grasp)", "share of worlds"),
+    "tpose_start": ("Episodes started in the evaluation T-pose", "share of worlds"),
     "fell": ("Humanoid fell", FRACTION),
     "dropped": ("Object dropped", FRACTION),
     "terminated": ("Episodes terminated", FRACTION),
