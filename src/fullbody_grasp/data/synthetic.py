@@ -120,7 +120,7 @@ def _hand_geometry(buf: dict, vt: np.ndarray, J: np.ndarray) -> dict:
 
 # ------------------------------------------------------------------ the sequence generator
 @dataclass
-class Scene:
+class SceneLayout:
     obj_pos: np.ndarray      # (3,) object origin on the table (world)
     obj_yaw: float
     table_pos: np.ndarray    # (3,) table top centre
@@ -130,7 +130,7 @@ class Scene:
     via: np.ndarray          # (2,) Bezier control point
 
 
-def _plan(rng, sc, table_height: float, obj_v: np.ndarray) -> Scene:
+def _plan(rng, sc, table_height: float, obj_v: np.ndarray) -> SceneLayout:
     tx = sc.table_size[0] / 2
     obj_yaw = float(rng.uniform(-sc.object_yaw_range, sc.object_yaw_range))
     Rz = K.rot("z", obj_yaw)
@@ -146,7 +146,7 @@ def _plan(rng, sc, table_height: float, obj_v: np.ndarray) -> Scene:
     mid = 0.5 * (start + stand)
     perp = np.array([-np.sin(ang), np.cos(ang)])
     via = mid + perp * rng.uniform(-0.25, 0.25) * dist
-    return Scene(obj, obj_yaw, np.array([0.0, 0.0, table_height]), stand, heading, start, via)
+    return SceneLayout(obj, obj_yaw, np.array([0.0, 0.0, table_height]), stand, heading, start, via)
 
 
 def _root_R(yaw):
@@ -155,7 +155,7 @@ def _root_R(yaw):
     return K.rot("z", yaw + np.pi / 2) @ Y_UP_TO_Z_UP
 
 
-def _walk(sc, scene: Scene, subj: Subject, T: int, fps: float, t_stop: float):
+def _walk(sc, scene: SceneLayout, subj: Subject, T: int, fps: float, t_stop: float):
     """Pelvis path, heading, and the walking body pose (T, 63); returns also the speed (T,)."""
     t = np.arange(T) / fps
     u = K.smoothstep(t / t_stop)

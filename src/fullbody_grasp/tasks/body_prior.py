@@ -1,13 +1,13 @@
 """Body-prior task reward (supp. "Body-Prior Reward Function"): r_xi^b and r_reg^b.
 
-The deltas use the shared band kernel (``tasks.kernels``, SPEC decision 8): Delta t =
+The deltas use the shared band kernel (``tasks.band_kernel``, SPEC decision 8): Delta t =
 clamp(|t^i - t| - beta, min=0), the printed min(|t^i - t|, beta) - beta with ``as_printed``.
 """
 from __future__ import annotations
 
 import torch
 
-from .kernels import band_excess
+from .band_kernel import band_excess
 
 
 def delta_t(target: torch.Tensor, current: torch.Tensor, beta: float, as_printed: bool = False) -> torch.Tensor:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import torch
 
 from .body_prior import r_xi_b
-from .kernels import band_excess
+from .band_kernel import band_excess
 from .rotations import quat_conj, quat_geodesic_angle, quat_mul, quat_to_6d
 from .rotations import heading_quat, quat_mul, quat_rotate_inverse, quat_to_6d
 

@@ -4,7 +4,7 @@ import math
 import pytest
 import torch
 
-from fullbody_grasp.tasks.kernels import band_excess, band_reward
+from fullbody_grasp.tasks.band_kernel import band_excess, band_reward
 
 torch.set_num_threads(1)
 
