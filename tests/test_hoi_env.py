@@ -268,7 +268,7 @@ def test_task_reward_rises_monotonically_along_a_straight_line_approach(env):
     rise monotonically, from the start 36 cm away to the grasp; every term is logged (printed per
     step). States are the simulator's (object, root, velocities) with the hand bodies placed on the
     path; the wrist history follows the path (constant speed: r_reg constant)."""
-    from fullbody_grasp.tasks.hoi_reward import TERMS
+    from fullbody_grasp.tasks.hoi_reward_table import TERMS
     from fullbody_grasp.tasks.rotations import quat_from_axis_angle, quat_mul, quat_rotate
 
     env.reset(noise=False)
@@ -462,7 +462,7 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     mean wrist-object distance is lower and its r_c,mask higher than the untrained policy's
     (measured 2026-12-15, shared 2-core CPU, ~2 min per seed: seed 0 0.185 -> 0.169 m, r_c,mask
     0.098 -> 0.315; seed 1 0.195 -> 0.170 m, 0.158 -> 0.367)."""
-    from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.rl.hoi_training import train_hoi
     from fullbody_grasp.rl.train import hoi_train_cfg, run_training
     from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
@@ -536,7 +536,7 @@ def test_commands_sample_only_clips_of_the_worlds_object():
 
 
 def test_stage_split_and_pinning_per_variant():
-    from fullbody_grasp.rl.hoi import stage_iterations
+    from fullbody_grasp.rl.hoi_training import stage_iterations
     from fullbody_grasp.compose.hierarchical_hoi import object_pinned
 
     h = cfg_replace(load_config("smoke").hoi, max_iterations=10, stage1_fraction=0.3)
@@ -551,7 +551,7 @@ def test_stage_split_and_pinning_per_variant():
 
 def test_load_hoi_policy_round_trip(env, tmp_path):
     """A trained stage folder -> (build args, policy) giving the runner's deterministic actions."""
-    from fullbody_grasp.rl.hoi import load_hoi_policy, policy_env_json, train_hoi
+    from fullbody_grasp.rl.hoi_training import load_hoi_policy, policy_env_json, train_hoi
     from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
     stage_dir = tmp_path / "stage2"

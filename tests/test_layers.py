@@ -35,7 +35,7 @@ def test_layer_contract_is_kept():
     assert "1 kept, 0 broken" in r.stdout
 
 
-@pytest.mark.parametrize("low,high", [("data/splits.py", "eval"), ("tasks/hoi.py", "rl.style"),
+@pytest.mark.parametrize("low,high", [("data/splits.py", "eval"), ("tasks/hoi_terms.py", "rl.style"),
                                        ("report/latex.py", "pipeline.registry")])
 def test_a_planted_back_arrow_breaks_the_contract(tmp_path, low, high):
     root = _copy(tmp_path)

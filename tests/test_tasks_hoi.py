@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from fullbody_grasp.rl import style as S
-from fullbody_grasp.tasks import hoi as H
+from fullbody_grasp.tasks import hoi_terms as H
 from fullbody_grasp.tasks.rotations import quat_from_axis_angle
 
 torch.set_num_threads(1)
@@ -136,7 +136,7 @@ def test_goal_features():
 
 def test_task_reward_terms_sum_with_config():
     from fullbody_grasp.config import load_config
-    from fullbody_grasp.tasks.hoi_reward import HOIRewardInputs, task_reward_terms
+    from fullbody_grasp.tasks.hoi_reward_table import HOIRewardInputs, task_reward_terms
 
     cfg = load_config("smoke").hoi.reward
     n, j = 2, 4
@@ -162,7 +162,7 @@ def test_weighted_term_table_drops_a_term_by_weight_zero():
     import dataclasses
 
     from fullbody_grasp.config import ConfigError, load_config
-    from fullbody_grasp.tasks.hoi_reward import TERMS, HOIRewardInputs, task_reward_terms, weights_of
+    from fullbody_grasp.tasks.hoi_reward_table import TERMS, HOIRewardInputs, task_reward_terms, weights_of
 
     cfg = load_config("smoke").hoi.reward
     assert weights_of(cfg) == {t: 1.0 for t in TERMS}

@@ -20,7 +20,7 @@ from ..rl.hierarchical import FrozenDiscriminator, FrozenPrior, HierarchicalVecE
 from ..rl.train import latest_checkpoint
 from ..sim import Scene
 from ..sim.builder import find_mjcf
-from ..tasks import hoi as H
+from ..tasks import hoi_terms as H
 from ..tasks.envs.hoi_env import HOIEnv
 from ..tasks.envs.hoi_refs import references_from_clips
 from ..tasks.envs.kinematics import ChainFK

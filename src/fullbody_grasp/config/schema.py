@@ -306,7 +306,7 @@ class BodyPriorRewardConfig:
 
 @dataclass
 class HOIRewardWeights:
-    """Per-term weights of r_T (summed by ``tasks.hoi_reward.weighted_sum``); 0 drops a term."""
+    """Per-term weights of r_T (summed by ``tasks.hoi_reward_table.weighted_sum``); 0 drops a term."""
     r_x: float = const("supp.: r_T = r_x + r_theta + r_c + r_xi + r_reg (no weights printed: 1.0)")
     r_theta: float = const("supp. (1.0)")
     r_c_mask: float = const("supp.: r_c = r_c,mask + r_c,force + r_c,tab (1.0)")

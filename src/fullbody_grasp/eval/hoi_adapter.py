@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from .rollout import EvalStart
-from ..rl.hoi import load_hoi_policy
+from ..rl.hoi_training import load_hoi_policy
 
 class HOIEvalEnv:
     """``EvalEnv`` over a ``HOIHierarchicalEnv`` (``env.base`` the ``HOIEnv``), through the env's
@@ -57,7 +57,7 @@ class HOIEvalEnv:
 
 
 def hoi_env_and_policy(cfg, root: Path, object_name: str, n_worlds: int, split: str):
-    """(HOIEvalEnv, policy) of the variant's trained stage-2 policy (``rl.hoi.load_hoi_policy``:
+    """(HOIEvalEnv, policy) of the variant's trained stage-2 policy (``rl.hoi_training.load_hoi_policy``:
     the actor's mean, frozen) on ``object_name``'s clips of ``split``
     (``results/<p>/hoi/<variant>/stage2``), the env built by ``build_hoi_env`` as in training."""
     from ..compose.hierarchical_hoi import build_hoi_env  # lazy: pulls rsl_rl only when called

@@ -14,7 +14,7 @@ env-steps/s) and ``provenance.json``; the figure goes to ``reports/<p>/figures/t
 
 HOI (``run_hoi_training``): ``results/<p>/hoi/<v>/.stage<k>.work/`` -> ``results/<p>/hoi/<v>/stage<k>/``
 (only the last ``model_<it>.pt`` kept) plus ``policy.pt`` (its actor and critic), ``env.json``
-(``rl.hoi.load_hoi_policy``), ``summary.json`` and ``provenance.json``; the figure goes to
+(``rl.hoi_training.load_hoi_policy``), ``summary.json`` and ``provenance.json``; the figure goes to
 ``reports/<p>/figures/train_hoi_stage<k>_<v>.png``. Stage 1: object pinned (variant.two_stage) or
 free, ``stage_iterations(1)`` iterations from scratch; stage 2: object free, from stage 1's ``policy.pt``.
 
@@ -37,7 +37,7 @@ from ..tasks.envs.base import check_device
 from .stage import parse_stage_args, provenance, reports_dir, results_dir, write_json
 from ..config import to_dict
 from ..tasks.envs import ENV_CLASSES, build_prior_env
-from ..rl.hoi import policy_env_json, stage_iterations, train_hoi
+from ..rl.hoi_training import policy_env_json, stage_iterations, train_hoi
 
 # algorithm statistics of the ASE runner (rl.ase) shown beside the env's own curves
 PRIOR_ALGO_TAGS = ["Loss/style_reward", "Loss/encoder_reward", "Loss/disc_acc_demo", "Loss/disc_acc_policy",

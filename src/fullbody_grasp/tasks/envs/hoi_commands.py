@@ -23,7 +23,7 @@ from typing import Optional
 
 import torch
 
-from .. import hoi as H
+from .. import hoi_terms as H
 from ..rotations import quat_from_axis_angle, quat_mul, quat_rotate
 from .hoi_refs import HOIReferences
 

@@ -20,23 +20,23 @@ Observation groups (``HierarchicalVecEnv``'s contract):
                variant.target_guidance only) after the grasp (hand-object contact)
 
 phi_ho = (T_o, T_o_dot, g_x, g_theta, g_c, g_xi, f, x_tab, eta) with, in the root heading frame:
-T_o / T_o_dot the object pose (position, 6D) and velocity (``hoi.object_pose_features``); g_x
+T_o / T_o_dot the object pose (position, 6D) and velocity (``hoi_terms.object_pose_features``); g_x
 the reference minus current hand joint positions; g_theta the 6D rotation difference of the hand
 joints; g_c = (c_bar, c_bar (-) c); g_xi = (t_b^i - t_b, t_h^i - t_h) with t_h the root-relative
 wrist (wrist - root, world axes) and t_h^i = wrist target - root target; f the net contact forces
 on the J hand bodies, the object and the table (3 each); x_tab the wrist-table box distance; eta
-the phase (``hoi.eta``: six states; in stage 1 the pinned object counts as on the table).
+the phase (``hoi_terms.eta``: six states; in stage 1 the pinned object counts as on the table).
 The J = 16 hand joints are the wrist and 15 finger bodies (the paper's 16 contact bodies); the
 simulator has no fingertip bodies, so the fingertip points of the reference are not used.
 
 Layout (the seams of mjlab / Isaac Lab manager-based envs, without a manager framework):
 ``hoi_refs`` (per-clip references, built once), ``hoi_commands.HOICommands`` (per-world clip,
 hand pose reference, targets, start poses; public ``resample(mask, clip=None, noise=True)``),
-``hoi_observations`` (groups, phase), ``hoi_rewards`` + ``tasks.hoi_reward`` (the weighted term
+``hoi_observations`` (groups, phase), ``hoi_reward_inputs`` + ``tasks.hoi_reward_table`` (the weighted term
 table, ``hoi.reward.weights``), ``hoi_terminations``, this thin env on ``base.TaskEnv``'s step
 skeleton (shared with the priors), and ``compose.hierarchical_hoi.build_hoi_env``.
 
-Task reward: ``hoi_reward.task_reward_terms`` on the state after the step against the targets the
+Task reward: ``hoi_reward_table.task_reward_terms`` on the state after the step against the targets the
 policy observed; x and x_bar in the object frame (supp.); contacts c_h from the per-hand-body
 hand-object forces (> ``contact_force_threshold``); f_tab = the net force on the table (humanoid-
 table collisions are off, so it is the object's); targets advance when the wrist is within
@@ -63,13 +63,13 @@ from typing import Optional
 import torch
 from tensordict import TensorDict
 
-from .. import hoi as H
-from ..hoi_reward import TERMS
+from .. import hoi_terms as H
+from ..hoi_reward_table import TERMS
 from .base import TaskEnv
 from .hoi_commands import HOICommands
 from .hoi_observations import HOIObservations, hand_in_object_frame, phase
 from .hoi_refs import HOIReferences, references_from_clips  # noqa: F401  (re-exported)
-from .hoi_rewards import reward_terms as _reward_terms
+from .hoi_reward_inputs import reward_terms as _reward_terms
 from .hoi_terminations import terminations
 from .observations import BodySpec, HandSpec
 

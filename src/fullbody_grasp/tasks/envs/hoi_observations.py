@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import torch
 
-from .. import hoi as H
+from .. import hoi_terms as H
 from ..rotations import heading_quat, quat_conj, quat_mul, quat_rotate, quat_rotate_inverse
 from .observations import body_features, goals_local, hand_features
 
@@ -23,7 +23,7 @@ def hand_in_object_frame(s: dict, hand_rows: torch.Tensor, hand_cols: torch.Tens
 
 
 def phase(s: dict, wrist: torch.Tensor, c: torch.Tensor, obj_start_z: torch.Tensor, pinned: bool, rw) -> torch.Tensor:
-    """eta in [0, 1] (``hoi.eta``); a pinned object counts as on the table."""
+    """eta in [0, 1] (``hoi_terms.eta``); a pinned object counts as on the table."""
     on_table = s["contact_object_table"].norm(dim=-1) > rw.contact_force_threshold
     if pinned:
         on_table = torch.ones_like(on_table)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import torch
 
 from ..config.schema import HOIRewardConfig
-from . import hoi as H
+from . import hoi_terms as H
 
 TERMS = ("r_x", "r_theta", "r_c_mask", "r_c_force", "r_c_tab", "r_xi", "r_reg")
 

@@ -1,10 +1,10 @@
 """The reward side of the HOI env: the per-step inputs of the weighted term table
-(``tasks.hoi_reward``) from a state, the commands and the contact/wrist history."""
+(``tasks.hoi_reward_table``) from a state, the commands and the contact/wrist history."""
 from __future__ import annotations
 
 import torch
 
-from ..hoi_reward import HOIRewardInputs, task_reward_terms
+from ..hoi_reward_table import HOIRewardInputs, task_reward_terms
 from .hoi_observations import hand_in_object_frame
 
 
