@@ -159,7 +159,7 @@ def _wrist_to_reference(env, policy, steps, seed=123):
                    "iterations; 30.6 min on the shared 2-core CPU); docs/decisions.md 'Learning evidence'")
 @pytest.mark.parametrize("seed", [0, 1])
 def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, seed):
-    from fullbody_grasp.rl.hoi import train_hoi
+    from fullbody_grasp.rl.hoi_training import train_hoi
     from fullbody_grasp.sim import Scene
     from fullbody_grasp.sim.builder import find_mjcf
     from fullbody_grasp.compose.hierarchical_hoi import object_pinned

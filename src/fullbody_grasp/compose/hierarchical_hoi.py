@@ -22,7 +22,7 @@ from ..rl.perf import BatchedDiscriminators
 from ..rl.train import latest_checkpoint
 from ..sim import Scene
 from ..sim.builder import find_mjcf
-from ..tasks import hoi as H
+from ..tasks import hoi_terms as H
 from ..tasks.envs.hoi_env import HOIEnv
 from ..tasks.envs.hoi_refs import references_from_clips
 from ..tasks.envs.kinematics import ChainFK, fingertip_offsets

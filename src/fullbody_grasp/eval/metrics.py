@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .geometry import inside_mesh, surface_distance
-from ..tasks.hoi import target_schedule_step   # the schedule training follows (issue 24)
+from ..tasks.hoi_terms import target_schedule_step   # the schedule training follows (issue 24)
 
 
 # --------------------------------------------------------------------------- ground distance, GD
@@ -106,7 +106,7 @@ def ttr_sequential(wrist: np.ndarray, targets: np.ndarray, start_frame: int, fps
     radius (12 cm), *failed* when it has been active for ``window_s`` (0.2 s) without being
     reached; either way the next target becomes active on the following frame. Targets still
     pending when the sequence ends fail. Returns (N_success, N_tot = number of targets). The step is
-    ``tasks.hoi.target_schedule_step``, the one the training env's targets follow."""
+    ``tasks.hoi_terms.target_schedule_step``, the one the training env's targets follow."""
     import torch
 
 
