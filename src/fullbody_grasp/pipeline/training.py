@@ -117,6 +117,13 @@ def finish_work(work: Path, final: Path) -> None:
     work.rename(final)
 
 
+def add_budget_arg(p) -> None:
+    p.add_argument("--budget-s", type=float, default=None, metavar="S",
+                   help="wall-clock budget of this run in seconds (env build included): training stops at the "
+                        "last iteration boundary that fits, saves model_<it>.pt in the work folder and exits 0; "
+                        "the next run resumes there (see also python -m fullbody_grasp.pipeline.campaign)")
+
+
 def _setup(name: str, argv, variants: bool = False):
     import torch
 
@@ -125,12 +132,39 @@ def _setup(name: str, argv, variants: bool = False):
     from .stage import parse_stage_args
 
     log = get_logger(name)
-    args, cfg = parse_stage_args(name, argv, variants=variants)
+    args, cfg = parse_stage_args(name, argv, variants=variants, add_args=add_budget_arg)
     device = check_device(cfg.run.device)
     if device == "cpu":
         torch.set_num_threads(1)
     torch.manual_seed(cfg.run.seed)
-    return log, cfg, device
+    return log, cfg, device, args.budget_s
+
+
+def remaining(budget_s: Optional[float], t0: float) -> Optional[float]:
+    """What is left of ``budget_s`` since ``t0`` (None: no budget)."""
+    return None if budget_s is None else max(float(budget_s) - (time.time() - t0), 0.0)
+
+
+def write_progress(work: Path, runner, start: int, total: int, steps_per_iter: int, t_train0: float,
+                   t_stage0: float) -> dict:
+    """``progress.json`` in the work folder of a run stopped by its budget (or finished): the
+    iterations and timings of this run (``runner.iter_log``), for the campaign ledger."""
+    from .stage import write_json
+
+    rows = list(getattr(runner, "iter_log", []))
+    done = int(runner.current_learning_iteration) + 1 if rows else start
+    train_s = sum(r["collect_s"] + r["learn_s"] for r in rows)
+    prog = {"start_iteration": start, "next_iteration": done, "total_iterations": total,
+            "iterations_this_run": len(rows), "steps_per_iteration": steps_per_iter,
+            "env_steps_this_run": len(rows) * steps_per_iter,
+            "env_steps_per_s": len(rows) * steps_per_iter / train_s if train_s > 0 else None,
+            "setup_s": (rows[0]["t_end"] - rows[0]["collect_s"] - rows[0]["learn_s"] - t_stage0) if rows else None,
+            "first_iteration_s": (rows[0]["collect_s"] + rows[0]["learn_s"]) if rows else None,
+            "train_s": train_s, "stage_wall_s": time.time() - t_stage0,
+            "stopped_by_budget": bool(getattr(runner, "stopped_by_budget", False)),
+            "iterations": rows, "t_stage_start": t_stage0, "t_train_start": t_train0}
+    write_json(work / "progress.json", prog)
+    return prog
 
 
 def prior_env_json(kind: str, env, latent_dim: int) -> dict:
@@ -172,7 +206,8 @@ def run_prior_training(name: str, kind: str, argv=None) -> None:
     from ..tasks.envs import ENV_CLASSES, build_prior_env
     from .stage import provenance, reports_dir, results_dir, write_json
 
-    log, cfg, device = _setup(name, argv)
+    t_stage0 = time.time()
+    log, cfg, device, budget_s = _setup(name, argv)
     p = {"hand": cfg.hand_prior, "body": cfg.body_prior, "fullbody": cfg.fullbody_prior}[kind]
     res = results_dir(cfg)
     hum, pre = res / "humanoid", res / "preprocessed"
@@ -188,8 +223,15 @@ def run_prior_training(name: str, kind: str, argv=None) -> None:
     env = build_prior_env(kind, cfg, hum, pick_object_dir(res / "objects"), pre, device, p.num_envs)
     t0 = time.time()
     start = start_iteration(work)
-    runner = train_ase(env, p, work, device=device, resolved_config=resolved)
+    runner = train_ase(env, p, work, device=device, resolved_config=resolved, budget_s=remaining(budget_s, t_stage0))
     wall = time.time() - t0
+    write_json(work / "env.json", prior_env_json(kind, env, p.latent_dim))
+    prog = write_progress(work, runner, start, p.max_iterations, p.num_envs * p.ppo.num_steps_per_env, t0, t_stage0)
+    if runner.stopped_by_budget:
+        log.info("%s prior: budget reached after iteration %d of %d (%d this run, %.0f env-steps/s); "
+                 "run the stage again to resume from %s", kind, prog["next_iteration"] - 1, p.max_iterations,
+                 prog["iterations_this_run"], prog["env_steps_per_s"] or 0.0, latest_checkpoint(work))
+        return
     iters = max(p.max_iterations - start, 0)
     steps = iters * p.num_envs * p.ppo.num_steps_per_env
     try:
@@ -200,7 +242,6 @@ def run_prior_training(name: str, kind: str, argv=None) -> None:
     def last(tag):
         return float(sc[tag][1][-1]) if tag in sc and len(sc[tag][1]) else None
 
-    write_json(work / "env.json", prior_env_json(kind, env, p.latent_dim))
     write_json(work / "summary.json", {
         "iterations": p.max_iterations, "iterations_this_run": iters, "resumed_from": start,
         "num_envs": p.num_envs, "device": device, "wall_s": wall,
@@ -240,7 +281,8 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
     from ..tasks.envs.hoi_env import build_hoi_env
     from .stage import provenance, reports_dir, results_dir, write_json
 
-    log, cfg, device = _setup(name, argv, variants=True)
+    t_stage0 = time.time()
+    log, cfg, device, budget_s = _setup(name, argv, variants=True)
     v, h = cfg.variant, cfg.hoi
     res = results_dir(cfg)
     out_root = res / "hoi" / v.name
@@ -265,8 +307,16 @@ def run_hoi_training(name: str, stage: int, argv=None) -> None:
     log.info("HOI stage %d, variant %s: objects %s (clips), %s object, %d worlds, %d iterations",
              stage, v.name, env.meta["objects"], "pinned" if env.meta["pinned"] else "free", h.num_envs, total)
     t0 = time.time()
-    runner = train_hoi(env, h, work, total, device, resolved, init_checkpoint=init)
+    runner = train_hoi(env, h, work, total, device, resolved, init_checkpoint=init,
+                       budget_s=remaining(budget_s, t_stage0))
     wall = time.time() - t0
+    write_json(work / "env.json", policy_env_json(env, h, v, stage, getattr(latest_checkpoint(work), "name", ""), res))
+    prog = write_progress(work, runner, start, total, h.num_envs * h.ppo.num_steps_per_env, t0, t_stage0)
+    if runner.stopped_by_budget:
+        log.info("HOI stage %d (%s): budget reached after iteration %d of %d (%d this run); run the stage again "
+                 "to resume from %s", stage, v.name, prog["next_iteration"] - 1, total, prog["iterations_this_run"],
+                 latest_checkpoint(work))
+        return
     iters = max(total - start, 0)
     steps = iters * h.num_envs * h.ppo.num_steps_per_env
     last_ck = latest_checkpoint(work)

@@ -35,11 +35,11 @@ def stage_iterations(h, stage: int) -> int:
 
 
 def train_hoi(env, h, log_dir: Path, total: int, device: str = "cpu", resolved_config: Optional[dict] = None,
-              init_checkpoint: Optional[Path] = None, resume: bool = True):
+              init_checkpoint: Optional[Path] = None, resume: bool = True, budget_s: Optional[float] = None):
     """HOIPPO on ``env`` (a ``HierarchicalVecEnv``) to ``total`` iterations in ``log_dir``, resuming
     from its last checkpoint, else starting from ``init_checkpoint``'s weights. Returns the runner."""
     cfg = hoi_train_cfg(h, env.latent_b, env.latent_h)
-    return run_training(env, cfg, log_dir, total, device, resolved_config, resume, init_checkpoint)
+    return run_training(env, cfg, log_dir, total, device, resolved_config, resume, init_checkpoint, budget_s=budget_s)
 
 
 def policy_env_json(env, h, variant, stage: int, checkpoint: str, results_dir) -> dict:

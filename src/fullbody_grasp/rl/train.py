@@ -72,23 +72,44 @@ def hoi_train_cfg(h: HOIConfig, latent_b: int, latent_h: int, obs_groups: Option
 
 
 def train_ase(env, p: PriorConfig, log_dir: Path, device: str = "cpu", resolved_config: Optional[dict] = None,
-              iterations: Optional[int] = None, resume: bool = True, obs_groups: Optional[dict] = None):
+              iterations: Optional[int] = None, resume: bool = True, obs_groups: Optional[dict] = None,
+              budget_s: Optional[float] = None):
     """Train a prior until ``iterations`` (default ``p.max_iterations``) in total, resuming from the
-    last checkpoint in ``log_dir``. Returns the runner."""
+    last checkpoint in ``log_dir`` (``budget_s``: see ``run_training``). Returns the runner."""
     total = p.max_iterations if iterations is None else iterations
     return run_training(env, rsl_train_cfg(p, obs_groups), log_dir, total, device,
-                        resolved_config or {"prior": asdict(p)}, resume)
+                        resolved_config or {"prior": asdict(p)}, resume, budget_s=budget_s)
+
+
+def resume_load_cfg(ckpt: Path) -> Optional[dict]:
+    """What ``runner.load`` restores from ``ckpt``: everything (None) for a full rsl-rl checkpoint;
+    networks, normalisers and the iteration counter but not the optimiser moments for one imported
+    from a compact checkpoint (``rl.compact``: a documented warm restart of Adam, docs/decisions.md)."""
+    import torch
+
+    ck = torch.load(ckpt, map_location="cpu", weights_only=False)
+    if "optimizer_state_dict" in ck:
+        return None
+    return {"actor": True, "critic": "critic_state_dict" in ck, "optimizer": False, "iteration": True,
+            "disc": "disc_state_dict" in ck}
 
 
 def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = "cpu",
-                 resolved_config: Optional[dict] = None, resume: bool = True, init_checkpoint: Optional[Path] = None):
+                 resolved_config: Optional[dict] = None, resume: bool = True, init_checkpoint: Optional[Path] = None,
+                 budget_s: Optional[float] = None):
     """Run rsl-rl (through ``ASERunner``) to ``total`` iterations with checkpoints and resume.
 
     A resumed run starts at the checkpoint's iteration + 1, so killing a stage and restarting it
     continues where its last checkpoint left off. ``init_checkpoint`` (e.g. HOI stage 1's final
     model for stage 2) loads weights only, when ``log_dir`` holds no checkpoint of its own.
+    ``budget_s``: wall-clock seconds from this call on; training stops at the last iteration boundary
+    that fits and saves ``model_<it>.pt`` (``runner.stopped_by_budget`` is then True).
     """
-    from .runner import ASERunner
+    import time
+
+    from .runner import ASERunner, BudgetReached
+
+    t_start = time.time()
 
     log_dir = Path(log_dir)
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -96,8 +117,9 @@ def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = 
     runner = ASERunner(env, train_cfg, log_dir=str(log_dir), device=device)
     start = 0
     ckpt = latest_checkpoint(log_dir) if resume else None
+    runner.stopped_by_budget = False
     if ckpt is not None:
-        runner.load(str(ckpt), map_location=device)
+        runner.load(str(ckpt), load_cfg=resume_load_cfg(ckpt), map_location=device)
         start = runner.current_learning_iteration + 1
         log.info("resuming from %s (iteration %d)", ckpt, start)
     elif init_checkpoint is not None:
@@ -115,5 +137,15 @@ def run_training(env, train_cfg: dict, log_dir: Path, total: int, device: str = 
         start = runner.current_learning_iteration
         if start >= total:
             return runner
-    runner.learn(total - start)
+    if budget_s is not None:
+        runner.deadline = t_start + float(budget_s)
+    try:
+        runner.learn(total - start)
+    except BudgetReached as stop:
+        runner.stopped_by_budget = True
+        if runner.logger.writer is not None:
+            runner.save(str(log_dir / f"model_{stop.it}.pt"))
+            runner.logger.stop_logging_writer()
+        log.info("budget of %.0f s reached: stopped after iteration %d of %d, saved model_%d.pt",
+                 budget_s, stop.it, total, stop.it)
     return runner

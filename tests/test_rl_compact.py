@@ -1,0 +1,106 @@
+"""Issue 22: a wall-clock budget stops training at an iteration boundary; save -> compact -> resume
+continues the run (weights within fp16 tolerance, the iteration counter goes on, training goes on)."""
+
+import json
+
+import pytest
+import torch
+
+from fullbody_grasp.config import load_config
+from fullbody_grasp.config import replace as cfg_replace
+from fullbody_grasp.rl.compact import (MAX_FILE_BYTES, export_compact, import_frozen, import_resume,
+                                       read_meta)
+from fullbody_grasp.rl.toy_env import CircleToyEnv
+from fullbody_grasp.rl.train import latest_checkpoint, train_ase
+
+torch.set_num_threads(1)
+
+# actor/critic layers of 128 units: matrices above the fp16 threshold (4096 elements) and small
+# tensors (normaliser statistics, biases) below it, so both paths are exercised
+TOY = dict(num_envs=16, actor_hidden_dims=[128, 64], critic_hidden_dims=[128, 64], disc_hidden=[64, 64], latent_dim=4,
+           learning_rate=3e-3, init_std=0.1, num_mini_batches=2, num_learning_epochs=2, gamma=0.95,
+           gradient_penalty=0.1, demo_buffer_size=2000, replay_buffer_size=2000, save_interval=100)
+
+
+def toy_prior(**kw):
+    return cfg_replace(load_config("smoke").hand_prior, **{**TOY, **kw})
+
+
+def test_budget_stops_at_an_iteration_boundary_and_resumes(tmp_path):
+    torch.manual_seed(0)
+    p = toy_prior(max_iterations=10_000)
+    r = train_ase(CircleToyEnv(num_envs=16, seed=0), p, tmp_path, budget_s=1.5)
+    assert r.stopped_by_budget
+    it = r.current_learning_iteration
+    assert 0 <= it < 9_999
+    ck = latest_checkpoint(tmp_path)
+    assert ck.name == f"model_{it}.pt" and torch.load(ck, weights_only=False)["iter"] == it
+    assert len(r.iter_log) == it + 1 and [row["it"] for row in r.iter_log] == list(range(it + 1))
+    # no iteration was started that could not end in the budget: the last one ended inside it
+    assert r.iter_log[-1]["t_end"] - r.iter_log[0]["t_end"] < 1.5
+    r2 = train_ase(CircleToyEnv(num_envs=16, seed=1), p, tmp_path, budget_s=0.5)
+    assert r2.iter_log[0]["it"] == it + 1
+
+
+def test_save_compact_resume_round_trip(tmp_path):
+    torch.manual_seed(0)
+    p = toy_prior(max_iterations=4, save_interval=2)
+    work = tmp_path / "work"
+    r1 = train_ase(CircleToyEnv(num_envs=16, seed=0), p, work)
+    full = latest_checkpoint(work)
+    assert full.name == "model_3.pt"
+    cfg = {"hand_prior": {"max_iterations": 4}, "run": {"seed": 0}}
+    meta = export_compact(full, tmp_path / "store" / "hand", "resume",
+                          {"config": cfg, "env": {"kind": "toy"}, "cumulative": {"env_steps": 123}})
+    assert meta["iteration"] == 3 and meta["mode"] == "resume"
+    files = sorted(f.name for f in (tmp_path / "store" / "hand").iterdir())
+    assert files == ["actor.pt", "critic.pt", "disc.pt", "meta.json"]
+    assert all(f.stat().st_size <= MAX_FILE_BYTES for f in (tmp_path / "store" / "hand").iterdir())
+    actor = torch.load(tmp_path / "store" / "hand" / "actor.pt", weights_only=True)
+    assert any(v.dtype == torch.float16 for v in actor.values())        # the big matrices
+    assert any(v.dtype == torch.float32 for v in actor.values())        # normaliser statistics kept
+    # compact is much smaller than the full checkpoint (no optimiser moments, half precision)
+    compact_bytes = sum(meta["files"].values())
+    assert compact_bytes < 0.3 * full.stat().st_size, (compact_bytes, full.stat().st_size)
+
+    # import into a fresh work folder (another machine) and resume
+    work2 = tmp_path / "work2"
+    cfg_now = {"hand_prior": {"max_iterations": 7}, "run": {"seed": 0}}
+    model, changed = import_resume(tmp_path / "store" / "hand", work2, cfg_now)
+    assert model.name == "model_3.pt" and changed == ["hand_prior.max_iterations"]
+    assert json.loads((work2 / "env.json").read_text()) == {"kind": "toy"}
+    saved = torch.load(full, weights_only=False)
+    r2 = train_ase(CircleToyEnv(num_envs=16, seed=1), cfg_replace(p, max_iterations=4), work2)   # already done: loads only
+    for key, net in (("actor_state_dict", r2.alg._raw_actor), ("critic_state_dict", r2.alg._raw_critic),
+                     ("disc_state_dict", r2.alg.disc)):
+        for k, v in saved[key].items():
+            got = net.state_dict()[k]
+            assert got.dtype == v.dtype
+            assert torch.allclose(got, v, rtol=1e-3, atol=1e-4), (key, k)   # fp16: ~5e-4 relative
+    assert r2.current_learning_iteration == 3
+    # the Adam moments were dropped: a fresh optimiser (warm restart), documented in meta
+    assert "optimizer_state_dict" in meta["dropped"] and not r2.alg.optimizer.state
+    r3 = train_ase(CircleToyEnv(num_envs=16, seed=1), cfg_replace(p, max_iterations=7), work2)
+    assert [row["it"] for row in r3.iter_log] == [4, 5, 6]
+    assert latest_checkpoint(work2).name == "model_6.pt"
+    # training went on: the weights moved away from the imported ones
+    moved = max(float((r3.alg._raw_actor.state_dict()[k] - v).abs().max())
+                for k, v in saved["actor_state_dict"].items() if v.is_floating_point() and v.numel() > 100)
+    assert moved > 1e-4
+    assert all(r["mean_reward"] is None or r["mean_reward"] == r["mean_reward"] for r in r3.iter_log)   # no NaN
+
+
+def test_frozen_export_keeps_actor_and_discriminator(tmp_path):
+    torch.manual_seed(0)
+    p = toy_prior(max_iterations=2, save_interval=1)
+    train_ase(CircleToyEnv(num_envs=16, seed=0), p, tmp_path / "work")
+    full = latest_checkpoint(tmp_path / "work")
+    export_compact(full, tmp_path / "hand", "frozen", {"env": {"kind": "hand"}, "config": {"a": 1}})
+    assert sorted(f.name for f in (tmp_path / "hand").iterdir()) == ["actor.pt", "disc.pt", "meta.json"]
+    with pytest.raises(ValueError, match="cannot resume"):
+        import_resume(tmp_path / "hand", tmp_path / "w")
+    model = import_frozen(tmp_path / "hand", tmp_path / "prior")
+    ck = torch.load(model, weights_only=False)
+    assert set(ck) >= {"actor_state_dict", "disc_state_dict", "iter"} and "critic_state_dict" not in ck
+    assert (tmp_path / "prior" / "env.json").is_file() and (tmp_path / "prior" / "config.yaml").is_file()
+    assert read_meta(tmp_path / "hand")["mode"] == "frozen"
