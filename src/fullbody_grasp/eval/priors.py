@@ -217,31 +217,49 @@ def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, with
     return out
 
 
-def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
-    """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
+def _inputs(res: Path, prior_dirs: dict) -> tuple:
+    hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"
+    need = [(hum, "build_humanoid"), (pre, "preprocess"), (objs, "prepare_objects")]
+    need += [(d, f"train_{k}_prior") for k, d in prior_dirs.items()]
+    for d, st in need:
+        if not Path(d).is_dir():
+            raise FileNotFoundError(f"{d} missing; run the {st} stage first (snakemake {d})")
+    return hum, pre, objs
+
+
+def evaluate_body(cfg, results_dir: Path, device: str, prior_dir: Path | None = None) -> tuple[dict, dict]:
+    """(metrics, raw) of the body prior in ``prior_dir`` (default ``results/<p>/priors/body``; a
+    training work folder also works: the campaign evaluates it between GPU calls)."""
+    from ..pipeline.training import check_prior_dims, pick_object_dir
+    from ..tasks.envs import build_prior_env
+    from ..tasks.envs.hoi_builder import load_frozen_prior
+
+    res = Path(results_dir)
+    prior_dir = Path(prior_dir) if prior_dir is not None else res / "priors" / "body"
+    hum, pre, objs = _inputs(res, {"body": prior_dir})
+    ev, c2 = cfg.prior_eval, heldout_cfg(cfg)
+    bi, body, _ = load_frozen_prior(prior_dir, cfg.body_prior, torch.device(device))
+    benv = build_prior_env("body", c2, hum, pick_object_dir(objs), pre, device, ev.num_envs)
+    check_prior_dims("body", bi, benv, prior_dir)
+    bm, braw = body_skill(benv, body, ev.body_seconds, list(ev.within_m), c2.run.seed)
+    del benv
+    return bm, braw
+
+
+def evaluate_hand(cfg, results_dir: Path, device: str, prior_dir: Path | None = None) -> tuple[dict, dict]:
+    """(metrics {"style", "grasp", "heldout_split"}, raw) of the hand prior in ``prior_dir``
+    (default ``results/<p>/priors/hand``)."""
     from ..data.preprocess_io import load_clips
-    from ..pipeline.training import check_prior_dims, data_source, pick_object_dir
+    from ..pipeline.training import check_prior_dims
     from ..tasks.envs import build_prior_env
     from ..tasks.envs.hoi_builder import load_frozen_prior, train_objects
 
     res = Path(results_dir)
-    hum, pre, objs = res / "humanoid", res / "preprocessed", res / "objects"
-    for d, st in ((hum, "build_humanoid"), (pre, "preprocess"), (objs, "prepare_objects"),
-                  (res / "priors" / "body", "train_body_prior"), (res / "priors" / "hand", "train_hand_prior")):
-        if not d.is_dir():
-            raise FileNotFoundError(f"{d} missing; run the {st} stage first (snakemake {d})")
-    ev = cfg.prior_eval
-    c2 = heldout_cfg(cfg)
-    seed = c2.run.seed
-    dev = torch.device(device)
-    # body prior
-    bi, body, _ = load_frozen_prior(res / "priors" / "body", cfg.body_prior, dev)
-    benv = build_prior_env("body", c2, hum, pick_object_dir(objs), pre, device, ev.num_envs)
-    check_prior_dims("body", bi, benv, res / "priors" / "body")
-    bm, braw = body_skill(benv, body, ev.body_seconds, list(ev.within_m), seed)
-    del benv
-    # hand prior: held-out references of the split's most frequent object
-    hi, hand, hdisc = load_frozen_prior(res / "priors" / "hand", cfg.hand_prior, dev)
+    prior_dir = Path(prior_dir) if prior_dir is not None else res / "priors" / "hand"
+    hum, pre, objs = _inputs(res, {"hand": prior_dir})
+    ev, c2 = cfg.prior_eval, heldout_cfg(cfg)
+    seed, dev = c2.run.seed, torch.device(device)
+    hi, hand, hdisc = load_frozen_prior(prior_dir, cfg.hand_prior, dev)
     clips = load_clips(pre, ev.heldout_split)
     if not clips:
         raise ValueError(f"{pre}/{ev.heldout_split}.npz holds no clips (prior_eval.heldout_split); rerun preprocess")
@@ -251,12 +269,24 @@ def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, di
     if not (obj_dir / "info.json").is_file():
         raise FileNotFoundError(f"{obj_dir}/info.json missing: run the prepare_objects stage")
     henv = build_prior_env("hand", c2, hum, obj_dir, pre, device, ev.num_envs, split=ev.heldout_split)
-    check_prior_dims("hand", hi, henv, res / "priors" / "hand")
+    check_prior_dims("hand", hi, henv, prior_dir)
     sm, sraw = hand_style(henv, hand, hdisc, ev.style_steps, seed)
     offsets = wrist_object_offsets(c2, hum, obj_dir, hclips, dev)
     gm, graw = grasp_probe(henv, hand, offsets, ev.grasp_seconds, ev.grasp_min_contacts,
                            cfg.hoi.reward.contact_force_threshold, seed + 1)
     gm["object"] = obj
-    metrics = {"profile": cfg.profile, "data_source": data_source(pre), "heldout_seed": seed,
-               "body": bm, "hand": {"style": sm, "grasp": gm, "heldout_split": ev.heldout_split}}
-    return metrics, braw, {**sraw, **graw}
+    del henv
+    return {"style": sm, "grasp": gm, "heldout_split": ev.heldout_split}, {**sraw, **graw}
+
+
+def evaluate_priors(cfg, results_dir: Path, device: str) -> tuple[dict, dict, dict]:
+    """(metrics, body raw, hand raw) of the trained body and hand priors under ``results_dir``."""
+    from ..pipeline.training import data_source
+
+    res = Path(results_dir)
+    _inputs(res, {"body": res / "priors" / "body", "hand": res / "priors" / "hand"})
+    bm, braw = evaluate_body(cfg, res, device)
+    hm, hraw = evaluate_hand(cfg, res, device)
+    metrics = {"profile": cfg.profile, "data_source": data_source(res / "preprocessed"),
+               "heldout_seed": heldout_cfg(cfg).run.seed, "body": bm, "hand": hm}
+    return metrics, braw, hraw

@@ -63,7 +63,8 @@ def export_compact(ckpt: Path, out_dir: Path, mode: str, meta: Optional[dict] = 
     if mode not in PARTS:
         raise ValueError(f"mode {mode!r}: one of {sorted(PARTS)}")
     ck = torch.load(ckpt, map_location="cpu", weights_only=False)
-    missing = [k for k in PARTS[mode].values() if k not in ck]
+    need = ["actor_state_dict"] + (["critic_state_dict"] if mode == "resume" else [])
+    missing = [k for k in need if k not in ck]
     if missing:
         raise KeyError(f"{ckpt}: no {missing} (not a prior/policy checkpoint of rl.train?)")
     out_dir = Path(out_dir)
@@ -72,6 +73,8 @@ def export_compact(ckpt: Path, out_dir: Path, mode: str, meta: Optional[dict] = 
     tmp.mkdir(parents=True)
     files = {}
     for name, key in PARTS[mode].items():
+        if key not in ck:      # the hand-object policy has no discriminator
+            continue
         f = tmp / f"{name}.pt"
         torch.save(half_state(ck[key]), f)
         files[f.name] = f.stat().st_size
@@ -89,7 +92,7 @@ def export_compact(ckpt: Path, out_dir: Path, mode: str, meta: Optional[dict] = 
 
 def _rebuild(folder: Path, meta: dict) -> dict:
     ck = {key: full_state(torch.load(Path(folder) / f"{name}.pt", map_location="cpu", weights_only=True))
-          for name, key in PARTS[meta["mode"]].items()}
+          for name, key in PARTS[meta["mode"]].items() if f"{name}.pt" in meta["files"]}
     ck["iter"] = int(meta["iteration"])
     ck["infos"] = {"compact": str(folder), "mode": meta["mode"]}
     return ck

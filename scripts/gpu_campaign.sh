@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# One GPU period of the training campaign (issue 22), on any machine with a CUDA GPU and the
+# project's packages: resume STAGE from models/gpu/, train it for BUDGET_S seconds, evaluate its
+# skill, and leave the new compact checkpoint + ledger row in $OUT (docs: README "Training on your
+# own GPU"; python -m fullbody_grasp.pipeline.campaign --help).
+#
+#   OUT=/tmp/out bash scripts/gpu_campaign.sh STAGE BUDGET_S [--set k=v ...]
+#
+# STAGE: hand | body | fullbody | hoi1 | hoi2. Before training it
+#   * unpacks carry/data.tar.xz into results/gpu/ when results/gpu holds no data yet (the data stages'
+#     outputs built on a CPU; their DATA_NOTE.txt travels inside) and regenerates the body model
+#     (seeded, prepare_body_model);
+#   * unpacks every carry/warpcache*.tar.xz into the warp kernel cache ($WARP_CACHE_PATH), so that
+#     kernels compiled ahead (pipeline.kernel_cache aot) or by an earlier GPU call are loaded, not built.
+# After it packs the kernel cache's CUDA binaries into $OUT/warpcache.tar.xz (for the next period).
+# STORE_IN_PLACE=1 (your own GPU): the checkpoint and ledger row also go into models/gpu/ directly.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+export FBG_CALL_T0=${FBG_CALL_T0:-$(date +%s.%N)}
+STAGE=${1:?usage: bash scripts/gpu_campaign.sh STAGE BUDGET_S [--set k=v ...]}
+BUDGET=${2:?usage: bash scripts/gpu_campaign.sh STAGE BUDGET_S [--set k=v ...]}
+shift 2
+OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
+export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}" GIT_PYTHON_REFRESH=quiet PYTHONUNBUFFERED=1 FBG_NO_PROGRESS=1
+export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$HOME/.cache/fbg-warp}
+mkdir -p "$WARP_CACHE_PATH"
+stamp() { echo "=== $(date +%T) +$(python3 -c "import time,os;print(f'{time.time()-float(os.environ[\"FBG_CALL_T0\"]):.1f}')")s $*"; }
+stamp "start: $STAGE, budget ${BUDGET}s, $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo 'no nvidia-smi')"
+for a in carry/warpcache*.tar.xz; do
+  [[ -f $a ]] && tar -xJf "$a" -C "$WARP_CACHE_PATH" && stamp "kernel cache unpacked: $a"
+done
+echo "kernel binaries in the cache: $(find "$WARP_CACHE_PATH" -name '*.cubin' -o -name '*.ptx' | wc -l)"
+touch "$OUT/.t0"
+if [[ ! -d results/gpu/humanoid ]]; then
+  [[ -f carry/data.tar.xz ]] || { echo "results/gpu has no data and carry/data.tar.xz is missing: build the data stages (snakemake results/gpu/humanoid) or carry them" >&2; exit 3; }
+  mkdir -p results/gpu && tar -xJf carry/data.tar.xz -C results/gpu && stamp "data unpacked"
+fi
+if [[ ! -d results/gpu/body_model ]]; then
+  python3 stages/prepare_body_model.py --profile gpu >"$OUT/body_model.log" 2>&1 || { tail "$OUT/body_model.log"; exit 4; }
+  stamp "body model regenerated"
+fi
+extra=(); [[ -n "${STORE_IN_PLACE:-}" ]] && extra=(--store-in-place)
+python3 -m fullbody_grasp.pipeline.campaign train --stage "$STAGE" --budget-s "$BUDGET" --out "$OUT" "${extra[@]}" "$@"
+rc=$?
+stamp "campaign train exit $rc"
+# the kernel cache's CUDA binaries + metadata (not the sources), for the next period
+( cd "$WARP_CACHE_PATH" && find . \( -name '*.cubin' -o -name '*.ptx' -o -name '*.meta' \) -print0 \
+    | tar --null -T - -cf - | xz -T0 -6 > "$OUT/warpcache.tar.xz" ) && ls -la "$OUT/warpcache.tar.xz"
+stamp "done"
+exit $rc

@@ -1,0 +1,409 @@
+"""One training run that grows across short GPU periods (issue 22): ``python -m fullbody_grasp.pipeline.campaign``.
+
+The store (``models/gpu/`` by default, committed) holds one compact checkpoint per stage
+(``rl.compact``: ``hand/``, ``body/``, ``fullbody/``, ``hoi_<variant>_stage1/``, ...) and the ledger
+``ledger.json`` (one row per GPU call). Commands:
+
+``train --stage S --budget-s N --out DIR``  (on the GPU machine, or any machine)
+    imports the stage's compact checkpoint from the store into the stage's work folder (resume
+    state; frozen priors for the HOI stages), runs the training stage with ``--budget-s`` (env build
+    included), evaluates the stage's skill (``eval.priors`` at the profile's scale: body prior:
+    targets reached within 10/20 cm at the end of each ``prior_eval.target_hold_s`` hold, fall rate;
+    hand prior: closure rate, >= 3 finger contacts, on held-out objects, discriminator gap), exports
+    the new compact checkpoint to ``DIR/ckpt/<stage>/`` and the call's ledger row to ``DIR/row.json``.
+    With ``--store-in-place`` (a user's own GPU) it also writes both into the store.
+``record --from DIR --card C --device-s X --cold-start-s Y``  (at home, after a call)
+    moves ``DIR/ckpt/<stage>/`` into the store (overwriting), appends the row with the lease's
+    numbers (device seconds, cold-start seconds: how they were measured goes in ``--cold-start-how``)
+    and renders the report.
+``report``
+    renders ``reports/gpu/report.md`` (table + ``reports/gpu/ledger.png`` curves) from the ledger.
+
+Every row names the data it came from (``results/<p>/DATA_NOTE.txt``) and the config keys that
+changed since the checkpoint was trained (``config_changes``).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+from ..config.loader import REPO_ROOT
+
+STORE = REPO_ROOT / "models" / "gpu"
+REPORT = REPO_ROOT / "reports" / "gpu"
+PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
+HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
+CURVE_KEYS = ("mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
+              "mean_episode_length", "value")
+
+
+def store_name(stage: str, variant: str = "full") -> str:
+    return stage if stage in PRIOR_STAGES else f"hoi_{variant}_stage{HOI_STAGES[stage][1]}"
+
+
+def stage_folders(cfg, stage: str) -> tuple[Path, Path]:
+    """(work, final) folders of a training stage (``pipeline.training``)."""
+    from .stage import results_dir
+
+    res = results_dir(cfg)
+    if stage in PRIOR_STAGES:
+        return res / "priors" / f".{stage}.work", res / "priors" / stage
+    k = HOI_STAGES[stage][1]
+    return res / "hoi" / cfg.variant.name / f".stage{k}.work", res / "hoi" / cfg.variant.name / f"stage{k}"
+
+
+def data_note(res: Path) -> str:
+    f = Path(res) / "DATA_NOTE.txt"
+    if f.is_file():
+        return f.read_text().strip()
+    from .training import data_source
+
+    return f"data source: {data_source(Path(res) / 'preprocessed')} (no DATA_NOTE.txt in {res})"
+
+
+def card_name() -> str:
+    try:
+        import torch
+
+        if torch.cuda.is_available():
+            return torch.cuda.get_device_name(0)
+    except Exception:   # noqa: BLE001 - the name is informative only
+        pass
+    import platform
+
+    return f"cpu ({platform.processor() or platform.machine()})"
+
+
+def _cubins(cache: Optional[Path]) -> set:
+    if cache is None or not Path(cache).is_dir():
+        return set()
+    return {p.relative_to(cache).as_posix() for p in Path(cache).rglob("*") if p.suffix in (".cubin", ".ptx")}
+
+
+def warp_cache_dir() -> Optional[Path]:
+    try:
+        import warp as wp
+
+        wp.init()
+        return Path(wp.config.kernel_cache_dir)
+    except Exception:   # noqa: BLE001
+        return None
+
+
+def _skill(cfg, res: Path, stage: str, folder: Path, device: str) -> dict:
+    """The stage's skill metrics on held-out targets / objects (the ledger's columns)."""
+    from ..eval.priors import evaluate_body, evaluate_hand
+
+    if stage == "body":
+        m, _ = evaluate_body(cfg, res, device, folder)
+        return {"body_within_20cm": m["root_error"].get("within_20cm"),
+                "body_within_10cm": m["root_error"].get("within_10cm"),
+                "body_wrist_within_20cm": m["wrist_error"].get("within_20cm"),
+                "body_root_error_median_m": m["root_error"].get("median_m"),
+                "body_fall_rate": m["fall_rate"], "body_target_hold_s": m["target_hold_s"],
+                "body_targets": m["root_error"].get("n")}
+    if stage == "hand":
+        m, _ = evaluate_hand(cfg, res, device, folder)
+        g, s = m["grasp"], m["style"]
+        return {"hand_closure_rate": g["closure_rate"], "hand_closure_rate_open_hand": g["closure_rate_open_hand"],
+                "hand_mean_finger_contacts": g["mean_finger_contacts"], "hand_disc_gap": s["disc_gap"],
+                "hand_disc_reference": s["disc_reference_mean"], "hand_disc_rollout": s["disc_rollout_mean"],
+                "hand_object": g.get("object"), "hand_heldout_split": m["heldout_split"], "hand_latents": g["latents"]}
+    return {}
+
+
+def _curve(rows: list) -> list:
+    return [[r["it"]] + [r.get(k) for k in CURVE_KEYS] for r in rows]
+
+
+def train(args) -> dict:
+    """The ``train`` command (see the module docstring); returns the ledger row."""
+    import torch
+
+    from ..config import load_config, to_dict
+    from ..log import get_logger
+    from ..rl.compact import export_compact, import_frozen, import_resume, read_meta
+    from ..rl.train import latest_checkpoint
+    from ..log import setup_logging
+    from .stage import results_dir, write_json
+
+    t_call0 = float(os.environ.get("FBG_CALL_T0", time.time()))
+    setup_logging()
+    log = get_logger("campaign")
+    cfg = load_config(args.profile, args.variant, args.overrides)
+    res = results_dir(cfg)
+    store = Path(args.store)
+    name = store_name(args.stage, cfg.variant.name)
+    work, final = stage_folders(cfg, args.stage)
+    resolved = to_dict(cfg)
+    cache = warp_cache_dir()
+    before = _cubins(cache)
+    changed, imported, prev = [], None, {}
+    if (store / name / "meta.json").is_file():
+        meta = read_meta(store / name)
+        prev = meta.get("cumulative") or {}
+        from ..rl.train import latest_checkpoint as _lc
+
+        here = _lc(work)
+        here_it = -1 if here is None else int(torch.load(here, map_location="cpu", weights_only=False)["iter"])
+        if meta["mode"] == "frozen":
+            log.info("%s: finished (%s, iteration %d); nothing to train", name, meta["mode"], meta["iteration"])
+            if not (final / "summary.json").is_file():
+                import_frozen(store / name, final)
+            return {}
+        if here_it >= int(meta["iteration"]):
+            log.info("%s holds iteration %d, the store %d: resuming from the local work folder", work, here_it,
+                     meta["iteration"])
+        else:
+            _, changed = import_resume(store / name, work, resolved)
+            imported = int(meta["iteration"])
+            log.info("imported %s (iteration %d) into %s%s", store / name, imported, work,
+                     f"; config keys changed since: {changed}" if changed else "")
+    if args.stage in HOI_STAGES:
+        for kind in ("hand", "body"):
+            pdir = res / "priors" / kind
+            if not (pdir / "env.json").is_file():
+                if not (store / kind / "meta.json").is_file():
+                    raise FileNotFoundError(f"{pdir} and {store / kind} missing: train the {kind} prior first "
+                                            f"(campaign train --stage {kind})")
+                import_frozen(store / kind, pdir)
+    argv = ["--profile", args.profile, "--budget-s", str(args.budget_s)]
+    argv += [f"--set={o}" for o in args.overrides]
+    from .training import run_hoi_training, run_prior_training
+
+    t_stage = time.time()
+    if args.stage in PRIOR_STAGES:
+        run_prior_training(PRIOR_STAGES[args.stage], args.stage, argv)
+    else:
+        st, k = HOI_STAGES[args.stage]
+        run_hoi_training(st, k, argv + ["--variant", cfg.variant.name])
+    finished = (final / "summary.json").is_file()
+    folder = final if finished else work
+    prog = json.loads((folder / "progress.json").read_text())
+    ckpt = latest_checkpoint(folder)
+    if ckpt is None:
+        raise FileNotFoundError(f"{folder}: no checkpoint after training (see the log above)")
+    t_eval = time.time()
+    skill = {} if args.no_eval else _skill(cfg, res, args.stage, folder, cfg.run.device)
+    eval_s = time.time() - t_eval
+    cum = {"iterations": int(prog["next_iteration"]),
+           "env_steps": int(prev.get("env_steps", 0)) + int(prog["env_steps_this_run"]),
+           "train_s": float(prev.get("train_s", 0.0)) + float(prog["train_s"]),
+           "calls": int(prev.get("calls", 0)) + 1}
+    mode = "resume"   # the stage being trained keeps its resume state; `campaign freeze` when moving on
+    env_info = json.loads((folder / "env.json").read_text()) if (folder / "env.json").is_file() else None
+    note = data_note(res)
+    out = Path(args.out)
+    meta = export_compact(ckpt, out / "ckpt" / name, mode,
+                          {"stage": args.stage, "store_name": name, "profile": cfg.profile, "variant": cfg.variant.name,
+                           "config": resolved, "env": env_info, "cumulative": cum, "data_note": note})
+    after = _cubins(cache)
+    it_rows = prog["iterations"]
+    first, last = (it_rows[0], it_rows[-1]) if it_rows else ({}, {})
+    row = {"date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "card": card_name(),
+           "stage": args.stage, "store_name": name, "profile": cfg.profile,
+           "num_envs": int((getattr(cfg, f"{args.stage}_prior") if args.stage in PRIOR_STAGES else cfg.hoi).num_envs),
+           "iteration_start": int(prog["start_iteration"]), "iteration_end": int(prog["next_iteration"]) - 1,
+           "iterations_call": int(prog["iterations_this_run"]), "iterations_cumulative": cum["iterations"],
+           "env_steps_call": int(prog["env_steps_this_run"]), "env_steps_cumulative": cum["env_steps"],
+           "env_steps_per_s": prog["env_steps_per_s"], "train_s": prog["train_s"],
+           "in_call_to_first_iteration_s": (t_stage - t_call0) + (prog["setup_s"] or 0.0),
+           "stage_setup_s": prog["setup_s"], "first_iteration_s": prog["first_iteration_s"], "eval_s": eval_s,
+           "stopped_by_budget": prog["stopped_by_budget"], "finished": finished, "budget_s": args.budget_s,
+           "resumed_from_store_iteration": imported, "warm_restart_optimizer": imported is not None,
+           "config_changes": changed, "skill": skill,
+           "first": {k: first.get(k) for k in CURVE_KEYS}, "last": {k: last.get(k) for k in CURVE_KEYS},
+           "curve_keys": ["it", *CURVE_KEYS], "curve": _curve(it_rows),
+           "kernels": {"cache": str(cache) if cache else None, "cached_before": len(before),
+                       "compiled_this_call": len(after - before), "compiled": sorted(after - before)[:400]},
+           "checkpoint": {"mode": mode, "iteration": meta["iteration"], "bytes": sum(meta["files"].values())},
+           "data_note": note}
+    write_json(out / f"row_{name}.json", row)
+    log.info("campaign %s: iterations %d..%d (%d this call, %s env-steps/s), cumulative %d iterations / %d env-steps; "
+             "skill %s; %d kernels compiled this call -> %s", name, row["iteration_start"], row["iteration_end"],
+             row["iterations_call"], f"{row['env_steps_per_s']:.0f}" if row["env_steps_per_s"] else "-",
+             cum["iterations"], cum["env_steps"], skill, row["kernels"]["compiled_this_call"], out)
+    if args.store_in_place:
+        record_row(out, store, REPORT, {"device_s": None, "cold_start_s": None, "cold_start_how": "own machine"}, name)
+    return row
+
+
+def record_row(src: Path, store: Path, report_dir: Path, lease: dict, name: Optional[str] = None) -> dict:
+    """Move ``src/ckpt/<name>/`` into ``store`` and append ``src/row_<name>.json`` (+ ``lease``) to the
+    ledger (``name``: the only row in ``src`` if not given)."""
+    src, store = Path(src), Path(store)
+    rows = sorted(src.glob("row_*.json"))
+    if name is not None:
+        rows = [r for r in rows if r.name == f"row_{name}.json"]
+    if len(rows) != 1:
+        raise FileNotFoundError(f"{src}: expected one row_<stage>.json{f' for {name}' if name else ''}, "
+                                f"found {[r.name for r in rows]} (pass --name)")
+    row = json.loads(rows[0].read_text())
+    row.update(lease)
+    name = row["store_name"]
+    ck = src / "ckpt" / name
+    if not (ck / "meta.json").is_file():
+        raise FileNotFoundError(f"{ck}/meta.json missing: the call returned no checkpoint for {name}")
+    store.mkdir(parents=True, exist_ok=True)
+    tmp = store / f".{name}.new"
+    shutil.rmtree(tmp, ignore_errors=True)
+    shutil.copytree(ck, tmp)
+    if (store / name).exists():
+        shutil.rmtree(store / name)
+    tmp.rename(store / name)
+    ledger = read_ledger(store)
+    ledger["rows"].append(row)
+    (store / "ledger.json").write_text(json.dumps(ledger, indent=1) + "\n")
+    render_report(store, report_dir)
+    return row
+
+
+def read_ledger(store: Path) -> dict:
+    f = Path(store) / "ledger.json"
+    if not f.is_file():
+        return {"about": "one row per GPU call of the training campaign (issue 22); "
+                         "python -m fullbody_grasp.pipeline.campaign report renders reports/gpu/report.md",
+                "rows": []}
+    return json.loads(f.read_text())
+
+
+def _fmt(v, nd=2):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{nd}f}"
+    return str(v)
+
+
+def render_report(store: Path, report_dir: Path) -> Path:
+    """``report_dir/report.md`` (the ledger as a table, skill per row) and ``ledger.png`` (curves)."""
+    rows = read_ledger(store)["rows"]
+    report_dir = Path(report_dir)
+    report_dir.mkdir(parents=True, exist_ok=True)
+    L = ["# GPU training campaign (issue 22)", "",
+         f"{len(rows)} GPU call(s) in `models/gpu/ledger.json`. Device seconds and cold-start seconds are the "
+         "lease's numbers (see each row's `cold_start_how`); env-steps/s is over the call's training iterations "
+         "only; skill is measured after the call on held-out targets / objects (`eval.priors`, the profile's "
+         "`prior_eval` scale). A `-` is a number that was not measured.", "",
+         "| # | date | card | stage | device s | cold start s | iterations (call / cum.) | env-steps cum. | "
+         "env-steps/s | mean reward first -> last | skill |", "|" + "---|" * 11]
+    for i, r in enumerate(rows, 1):
+        s = r.get("skill") or {}
+        if r["stage"] == "hand":
+            sk = (f"closure {_fmt(s.get('hand_closure_rate'))} (open hand {_fmt(s.get('hand_closure_rate_open_hand'))}), "
+                  f"D gap {_fmt(s.get('hand_disc_gap'))}")
+        elif r["stage"] == "body":
+            sk = (f"within 20 cm {_fmt(s.get('body_within_20cm'))} (hold {_fmt(s.get('body_target_hold_s'), 1)} s), "
+                  f"fall {_fmt(s.get('body_fall_rate'))}")
+        else:
+            sk = ", ".join(f"{k} {_fmt(v)}" for k, v in s.items()) or "-"
+        L.append(f"| {i} | {r['date']} | {r['card']} | {r['store_name']} | {_fmt(r.get('device_s'), 0)} | "
+                 f"{_fmt(r.get('cold_start_s'), 0)} | {r['iterations_call']} / {r['iterations_cumulative']} | "
+                 f"{r['env_steps_cumulative']:,} | {_fmt(r.get('env_steps_per_s'), 0)} | "
+                 f"{_fmt(r['first'].get('mean_reward'))} -> {_fmt(r['last'].get('mean_reward'))} | {sk} |")
+    L += ["", "Per call: kernels compiled on the device (the rest loaded from the carried cache), "
+          "optimiser warm restart (a compact checkpoint keeps no Adam moments), config keys changed since the "
+          "checkpoint was trained, data.", ""]
+    for i, r in enumerate(rows, 1):
+        k = r.get("kernels") or {}
+        L.append(f"{i}. {r['store_name']} iterations {r['iteration_start']}..{r['iteration_end']}: "
+                 f"{k.get('compiled_this_call', '-')} kernel module(s) compiled, {k.get('cached_before', '-')} cached "
+                 f"before; warm restart: {r.get('warm_restart_optimizer')}; in-call seconds to the first iteration: "
+                 f"{_fmt(r.get('in_call_to_first_iteration_s'), 0)}; cold start measured as: "
+                 f"{r.get('cold_start_how') or '-'}; config changes: {r.get('config_changes') or 'none'}; "
+                 f"data: {r.get('data_note', '-')}")
+    fig = _plot(rows, report_dir / "ledger.png")
+    if fig is not None:
+        L += ["", f"![curves]({fig.name})", "",
+              "Curves: every training iteration of every call, by cumulative iteration; a dotted line marks where "
+              "a call resumed from the committed checkpoint (a jump there would be the warm restart's doing)."]
+    out = report_dir / "report.md"
+    out.write_text("\n".join(L) + "\n")
+    return out
+
+
+def _plot(rows: list, out: Path) -> Optional[Path]:
+    if not any(r.get("curve") for r in rows):
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = ["mean_reward", "style_reward", "encoder_reward", "disc_acc_policy"]
+    stages = list(dict.fromkeys(r["store_name"] for r in rows))
+    fig, ax = plt.subplots(len(stages), len(keys), figsize=(3.2 * len(keys), 2.6 * len(stages)), squeeze=False)
+    for si, st in enumerate(stages):
+        for r in (r for r in rows if r["store_name"] == st):
+            ck = r.get("curve_keys") or ["it", *CURVE_KEYS]
+            cur = r.get("curve") or []
+            for ki, k in enumerate(keys):
+                if k not in ck:
+                    continue
+                j = ck.index(k)
+                xs = [c[0] for c in cur if c[j] is not None]
+                ys = [c[j] for c in cur if c[j] is not None]
+                if xs:
+                    ax[si, ki].plot(xs, ys, lw=1)
+                if cur:
+                    ax[si, ki].axvline(cur[0][0], ls=":", color="grey", lw=0.7)
+                ax[si, ki].set_title(f"{st}: {k}", fontsize=8)
+                ax[si, ki].set_xlabel("iteration (cumulative)", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m fullbody_grasp.pipeline.campaign",
+                                 description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("train", help="resume a stage from the store, train for --budget-s, evaluate, export")
+    t.add_argument("--stage", required=True, choices=[*PRIOR_STAGES, *HOI_STAGES])
+    t.add_argument("--profile", default="gpu")
+    t.add_argument("--variant", default="full")
+    t.add_argument("--budget-s", type=float, required=True, help="wall-clock seconds of the training stage")
+    t.add_argument("--store", default=str(STORE))
+    t.add_argument("--out", required=True, help="where the compact checkpoint (ckpt/<stage>/) and row.json go")
+    t.add_argument("--no-eval", action="store_true", help="skip the skill evaluation (the row's skill stays empty)")
+    t.add_argument("--store-in-place", action="store_true",
+                   help="also write the checkpoint and ledger row into --store (a user's own GPU)")
+    t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    r = sub.add_parser("record", help="store a GPU call's checkpoint and ledger row (at home)")
+    r.add_argument("--from", dest="src", required=True, help="the call's returned folder (ckpt/, row_<stage>.json)")
+    r.add_argument("--name", default=None, help="which stage's row (store name, e.g. hand), if it holds several")
+    r.add_argument("--store", default=str(STORE))
+    r.add_argument("--report-dir", default=str(REPORT))
+    r.add_argument("--device-s", type=float, default=None, help="device seconds of the call (the lease's)")
+    r.add_argument("--cold-start-s", type=float, default=None)
+    r.add_argument("--cold-start-how", default=None, help="how the cold start was measured")
+    r.add_argument("--machine", default=None, help="which lent machine (a new one per period)")
+    r.add_argument("--note", default=None)
+    p = sub.add_parser("report", help="render reports/gpu/report.md from the ledger")
+    p.add_argument("--store", default=str(STORE))
+    p.add_argument("--report-dir", default=str(REPORT))
+    args = ap.parse_args(argv)
+    if args.cmd == "train":
+        train(args)
+    elif args.cmd == "record":
+        row = record_row(Path(args.src), Path(args.store), Path(args.report_dir),
+                         {"device_s": args.device_s, "cold_start_s": args.cold_start_s,
+                          "cold_start_how": args.cold_start_how, "machine": args.machine, "note": args.note},
+                         args.name)
+        print(f"recorded {row['store_name']} iterations {row['iteration_start']}..{row['iteration_end']} -> "
+              f"{Path(args.store) / 'ledger.json'}, {Path(args.report_dir) / 'report.md'}")
+    else:
+        print(render_report(Path(args.store), Path(args.report_dir)))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
