@@ -104,3 +104,46 @@ def test_frozen_export_keeps_actor_and_discriminator(tmp_path):
     assert set(ck) >= {"actor_state_dict", "disc_state_dict", "iter"} and "critic_state_dict" not in ck
     assert (tmp_path / "prior" / "env.json").is_file() and (tmp_path / "prior" / "config.yaml").is_file()
     assert read_meta(tmp_path / "hand")["mode"] == "frozen"
+
+
+def _fake_call(tmp_path, it0, n, env_steps, name="hand"):
+    """A GPU call's returned folder as campaign.train writes it (checkpoint from a toy run)."""
+    from fullbody_grasp.pipeline.stage import write_json
+
+    torch.manual_seed(0)
+    work = tmp_path / f"w{it0}"
+    train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=1, save_interval=1), work)
+    out = tmp_path / f"out{it0}"
+    export_compact(latest_checkpoint(work), out / "ckpt" / name, "resume", {"env": {"kind": name}})
+    curve = [[it0 + i, 0.1 * i, 0.5, 0.2, 0.6, 0.4, 30.0, 1.0] for i in range(n)]
+    write_json(out / f"row_{name}.json", {
+        "date": "2026-12-20 17:00 UTC", "card": "NVIDIA H100 80GB HBM3", "stage": name, "store_name": name,
+        "iteration_start": it0, "iteration_end": it0 + n - 1, "iterations_call": n, "iterations_cumulative": it0 + n,
+        "env_steps_cumulative": env_steps, "env_steps_per_s": 20000.0,
+        "first": {"mean_reward": curve[0][1]}, "last": {"mean_reward": curve[-1][1]},
+        "skill": {"hand_closure_rate": 0.25, "hand_closure_rate_open_hand": 0.0, "hand_disc_gap": 0.3},
+        "curve_keys": ["it", "mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
+                       "mean_episode_length", "value"], "curve": curve,
+        "kernels": {"compiled_this_call": 3, "cached_before": 100}, "data_note": "smoke data"})
+    return out
+
+
+def test_ledger_record_and_report(tmp_path):
+    from fullbody_grasp.pipeline.campaign import main, read_ledger
+
+    store, rep = tmp_path / "store", tmp_path / "report"
+    a = _fake_call(tmp_path, 0, 5, 1000)
+    main(["record", "--from", str(a), "--store", str(store), "--report-dir", str(rep), "--device-s", "400",
+          "--cold-start-s", "95", "--cold-start-how", "lease held_s before the call + in-call seconds"])
+    b = _fake_call(tmp_path, 5, 4, 1800)
+    main(["record", "--from", str(b), "--store", str(store), "--report-dir", str(rep), "--device-s", "300"])
+    rows = read_ledger(store)["rows"]
+    assert [r["iteration_start"] for r in rows] == [0, 5] and rows[0]["cold_start_s"] == 95.0
+    # the store holds one checkpoint per stage, overwritten by the newer call
+    assert sorted(p.name for p in store.iterdir()) == ["hand", "ledger.json"]
+    assert read_meta(store / "hand")["mode"] == "resume"
+    md = (rep / "report.md").read_text()
+    assert md.count("| hand |") == 2 and "closure 0.25" in md and "1,800" in md and "| 95 |" in md
+    assert (rep / "ledger.png").stat().st_size > 1000
+    with pytest.raises(FileNotFoundError, match="row_"):
+        main(["record", "--from", str(tmp_path / "nothing"), "--store", str(store), "--report-dir", str(rep)])
