@@ -30,7 +30,7 @@ for a in carry/warpcache*.tar.xz; do
   [[ -f $a ]] && tar -xJf "$a" -C "$WARP_CACHE_PATH" && stamp "kernel cache unpacked: $a"
 done
 echo "kernel binaries in the cache: $(find "$WARP_CACHE_PATH" -name '*.cubin' -o -name '*.ptx' | wc -l)"
-touch "$OUT/.t0"
+T0F=$(mktemp); touch "$T0F"   # cache files newer than this were compiled by this call
 if [[ ! -d results/gpu/humanoid ]]; then
   [[ -f carry/data.tar.xz ]] || { echo "results/gpu has no data and carry/data.tar.xz is missing: build the data stages (snakemake results/gpu/humanoid) or carry them" >&2; exit 3; }
   mkdir -p results/gpu && tar -xJf carry/data.tar.xz -C results/gpu && stamp "data unpacked"
@@ -43,8 +43,9 @@ extra=(); [[ -n "${STORE_IN_PLACE:-}" ]] && extra=(--store-in-place)
 python3 -m fullbody_grasp.pipeline.campaign train --stage "$STAGE" --budget-s "$BUDGET" --out "$OUT" "${extra[@]}" "$@"
 rc=$?
 stamp "campaign train exit $rc"
-# the kernel cache's CUDA binaries + metadata (not the sources), for the next period
-( cd "$WARP_CACHE_PATH" && find . \( -name '*.cubin' -o -name '*.ptx' -o -name '*.meta' \) -print0 \
+# the CUDA binaries + metadata this call compiled (not the sources), for the next period (which also
+# carries the archives this one unpacked)
+( cd "$WARP_CACHE_PATH" && find . -newer "$T0F" \( -name '*.cubin' -o -name '*.ptx' -o -name '*.o' -o -name '*.meta' \) -print0 \
     | tar --null -T - -cf - | xz -T0 -6 > "$OUT/warpcache.tar.xz" ) && ls -la "$OUT/warpcache.tar.xz"
 stamp "done"
 exit $rc

@@ -145,5 +145,8 @@ def test_ledger_record_and_report(tmp_path):
     md = (rep / "report.md").read_text()
     assert md.count("| hand |") == 2 and "closure 0.25" in md and "1,800" in md and "| 95 |" in md
     assert (rep / "ledger.png").stat().st_size > 1000
+    main(["freeze", "--name", "hand", "--store", str(store)])
+    assert read_meta(store / "hand")["mode"] == "frozen" and not (store / "hand" / "critic.pt").exists()
+    assert read_meta(store / "hand")["env"] == {"kind": "hand"}
     with pytest.raises(FileNotFoundError, match="row_"):
         main(["record", "--from", str(tmp_path / "nothing"), "--store", str(store), "--report-dir", str(rep)])

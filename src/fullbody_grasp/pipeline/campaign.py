@@ -265,6 +265,24 @@ def record_row(src: Path, store: Path, report_dir: Path, lease: dict, name: Opti
     return row
 
 
+def freeze(store: Path, name: str) -> dict:
+    """Replace the store's resume checkpoint ``name`` by its frozen form (actor + discriminator: what
+    the hand-object policy uses) when the campaign moves on to the next stage."""
+    from ..rl.compact import export_compact, import_frozen, read_meta
+
+    store = Path(store)
+    meta = read_meta(store / name)
+    if meta["mode"] == "frozen":
+        return meta
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        model = import_frozen(store / name, Path(d) / "prior")
+        keep = {k: v for k, v in meta.items() if k not in ("version", "mode", "iteration", "source", "float16",
+                                                             "dropped", "files")}
+        return export_compact(model, store / name, "frozen", keep)
+
+
 def read_ledger(store: Path) -> dict:
     f = Path(store) / "ledger.json"
     if not f.is_file():
@@ -388,6 +406,9 @@ def main(argv=None) -> None:
     r.add_argument("--cold-start-how", default=None, help="how the cold start was measured")
     r.add_argument("--machine", default=None, help="which lent machine (a new one per period)")
     r.add_argument("--note", default=None)
+    f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
+    f.add_argument("--name", required=True, help="store name, e.g. hand")
+    f.add_argument("--store", default=str(STORE))
     p = sub.add_parser("report", help="render reports/gpu/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=str(REPORT))
@@ -401,6 +422,9 @@ def main(argv=None) -> None:
                          args.name)
         print(f"recorded {row['store_name']} iterations {row['iteration_start']}..{row['iteration_end']} -> "
               f"{Path(args.store) / 'ledger.json'}, {Path(args.report_dir) / 'report.md'}")
+    elif args.cmd == "freeze":
+        m = freeze(Path(args.store), args.name)
+        print(f"{Path(args.store) / args.name}: frozen at iteration {m['iteration']} ({sum(m['files'].values())} bytes)")
     else:
         print(render_report(Path(args.store), Path(args.report_dir)))
 
