@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEST=${1:-/work/main/.gpurun}
-MAIN=$(cd "$DEST/.." && pwd)
+MAIN=$(cd "$(dirname "$DEST")" && pwd)
 rm -rf "$DEST"; mkdir -p "$DEST"
 git ls-files -z | grep -zvE '^(paper_tables|reports/smoke|reports/paper|docs)/|^dvc\.lock$' \
   | xargs -0 cp --parents -t "$DEST"

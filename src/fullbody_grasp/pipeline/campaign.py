@@ -17,7 +17,7 @@ The store (``models/gpu/`` by default, committed) holds one compact checkpoint p
     numbers (device seconds, cold-start seconds: how they were measured goes in ``--cold-start-how``)
     and renders the report.
 ``report``
-    renders ``reports/gpu/report.md`` (table + ``reports/gpu/ledger.png`` curves) from the ledger.
+    renders ``reports/gpu/campaign/report.md`` (table + ``ledger.png`` curves) from the ledger.
 
 Every row names the data it came from (``results/<p>/DATA_NOTE.txt``) and the config keys that
 changed since the checkpoint was trained (``config_changes``).
@@ -37,7 +37,7 @@ from typing import Optional
 from ..config.loader import REPO_ROOT
 
 STORE = REPO_ROOT / "models" / "gpu"
-REPORT = REPO_ROOT / "reports" / "gpu"
+REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
 PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
 HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
 CURVE_KEYS = ("mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
@@ -145,6 +145,9 @@ def train(args) -> dict:
     resolved = to_dict(cfg)
     cache = warp_cache_dir()
     before = _cubins(cache)
+    import warp as wp
+
+    wp.config.load_module_max_workers = os.cpu_count() or 1   # any explicit module load: in parallel
     changed, imported, prev = [], None, {}
     if (store / name / "meta.json").is_file():
         meta = read_meta(store / name)
@@ -287,7 +290,7 @@ def read_ledger(store: Path) -> dict:
     f = Path(store) / "ledger.json"
     if not f.is_file():
         return {"about": "one row per GPU call of the training campaign (issue 22); "
-                         "python -m fullbody_grasp.pipeline.campaign report renders reports/gpu/report.md",
+                         "python -m fullbody_grasp.pipeline.campaign report renders reports/gpu/campaign/report.md",
                 "rows": []}
     return json.loads(f.read_text())
 
@@ -409,7 +412,7 @@ def main(argv=None) -> None:
     f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
     f.add_argument("--name", required=True, help="store name, e.g. hand")
     f.add_argument("--store", default=str(STORE))
-    p = sub.add_parser("report", help="render reports/gpu/report.md from the ledger")
+    p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=str(REPORT))
     args = ap.parse_args(argv)

@@ -282,7 +282,10 @@ class Scene:
             self._substeps()            # compile + allocate outside the capture
             wp.synchronize_device(self.wp_device)
             try:
-                with wp.ScopedCapture() as cap:
+                # force_module_load=False: the warm-up above loaded every module the step uses; warp's
+                # default would first compile every imported warp module (all of newton's, most
+                # unused) for this device, serially: minutes of a cold start (issue 22)
+                with wp.ScopedCapture(force_module_load=False) as cap:
                     self._substeps()
                 self.graph = cap.graph
             except Exception as e:  # capture is an optimisation: fall back to plain launches
