@@ -9,7 +9,7 @@
 # STAGE: hand | body | fullbody | hoi1 | hoi2. Before training it
 #   * unpacks carry/data.tar.xz into results/gpu/ when results/gpu holds no data yet (the data stages'
 #     outputs built on a CPU; their DATA_NOTE.txt travels inside) and regenerates the body model
-#     (seeded, prepare_body_model);
+#     (seeded, prepare_body_model) for the HOI stages;
 #   * unpacks every carry/warpcache*.tar.xz into the warp kernel cache ($WARP_CACHE_PATH), so that
 #     kernels compiled ahead (pipeline.kernel_cache aot) or by an earlier GPU call are loaded, not built.
 # After it packs the kernel cache's CUDA binaries into $OUT/warpcache.tar.xz (for the next period).
@@ -35,8 +35,8 @@ if [[ ! -d results/gpu/humanoid ]]; then
   [[ -f carry/data.tar.xz ]] || { echo "results/gpu has no data and carry/data.tar.xz is missing: build the data stages (snakemake results/gpu/humanoid) or carry them" >&2; exit 3; }
   mkdir -p results/gpu && tar -xJf carry/data.tar.xz -C results/gpu && stamp "data unpacked"
 fi
-if [[ ! -d results/gpu/body_model ]]; then
-  python3 stages/prepare_body_model.py --profile gpu >"$OUT/body_model.log" 2>&1 || { tail "$OUT/body_model.log"; exit 4; }
+if [[ $STAGE == hoi* && ! -d results/gpu/body_model ]]; then   # the priors do not read it
+  python3 stages/prepare_body_model.py --profile gpu >/tmp/body_model.log 2>&1 || { tail /tmp/body_model.log; exit 4; }
   stamp "body model regenerated"
 fi
 extra=(); [[ -n "${STORE_IN_PLACE:-}" ]] && extra=(--store-in-place)
