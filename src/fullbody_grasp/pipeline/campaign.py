@@ -340,6 +340,12 @@ def render_report(store: Path, report_dir: Path) -> Path:
                  f"{_fmt(r.get('in_call_to_first_iteration_s'), 0)}; cold start measured as: "
                  f"{r.get('cold_start_how') or '-'}; config changes: {r.get('config_changes') or 'none'}; "
                  f"data: {r.get('data_note', '-')}")
+    att = read_ledger(store).get("attempts") or []
+    if att:
+        lost = sum(a.get("device_s") or 0 for a in att)
+        L += ["", f"Device calls that trained nothing ({len(att)}, {lost:.0f} device-s in all): staging calls, "
+              "refusals and failed starts.", "", "| date | what | device s |", "|---|---|---|"]
+        L += [f"| {a['date']} | {a['what']} | {_fmt(a.get('device_s'), 0)} |" for a in att]
     fig = _plot(rows, report_dir / "ledger.png")
     if fig is not None:
         L += ["", f"![curves]({fig.name})", "",
@@ -409,6 +415,11 @@ def main(argv=None) -> None:
     r.add_argument("--cold-start-how", default=None, help="how the cold start was measured")
     r.add_argument("--machine", default=None, help="which lent machine (a new one per period)")
     r.add_argument("--note", default=None)
+    a = sub.add_parser("attempt", help="log a device call that trained nothing (refused, failed start, staging)")
+    a.add_argument("--what", required=True, help="what happened, e.g. 'no machine could be started'")
+    a.add_argument("--device-s", type=float, default=None, help="device seconds it cost (the lease's)")
+    a.add_argument("--store", default=str(STORE))
+    a.add_argument("--report-dir", default=str(REPORT))
     f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
     f.add_argument("--name", required=True, help="store name, e.g. hand")
     f.add_argument("--store", default=str(STORE))
@@ -425,6 +436,14 @@ def main(argv=None) -> None:
                          args.name)
         print(f"recorded {row['store_name']} iterations {row['iteration_start']}..{row['iteration_end']} -> "
               f"{Path(args.store) / 'ledger.json'}, {Path(args.report_dir) / 'report.md'}")
+    elif args.cmd == "attempt":
+        led = read_ledger(Path(args.store))
+        led.setdefault("attempts", []).append(
+            {"date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "what": args.what,
+             "device_s": args.device_s})
+        Path(args.store).mkdir(parents=True, exist_ok=True)
+        (Path(args.store) / "ledger.json").write_text(json.dumps(led, indent=1) + "\n")
+        print(render_report(Path(args.store), Path(args.report_dir)))
     elif args.cmd == "freeze":
         m = freeze(Path(args.store), args.name)
         print(f"{Path(args.store) / args.name}: frozen at iteration {m['iteration']} ({sum(m['files'].values())} bytes)")
