@@ -515,14 +515,18 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
     (shoulder; the other latents a little sideways), the hand prior holds the fingers, and the
     discriminators judge every motion alike (r_S constant: test priors have no style). After a short CPU run the trained policy's
     mean wrist-object distance is lower and its r_c,mask higher than the untrained policy's
-    (measured 2026-12-15, shared 2-core CPU, ~2 min per seed: seed 0 0.185 -> 0.169 m, r_c,mask
-    0.098 -> 0.315; seed 1 0.195 -> 0.170 m, 0.158 -> 0.367)."""
+    (measured 2026-12-20 on the merged issue 22-27 code, 2-core AMD EPYC, ~2 min per seed: seed 0
+    0.386 -> 0.161 m, r_c,mask 0.000 -> 0.282; seed 1 0.349 -> 0.160 m, 0.000 -> 0.256. The untrained
+    start is farther than the 2026-12-15 measurement (0.185 / 0.195 m) because phi_h gained the wrist
+    (issue 13): a wider policy input, so the same seed draws other initial weights)."""
     from fullbody_grasp.rl.hoi_training import train_hoi
     from fullbody_grasp.rl.train import hoi_train_cfg, run_training
     from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
 
     cfg = load_config("smoke", "full")              # the paper's / config's noise, variant full
-    cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0)
+    # the reference-frame starts (the approach phase); the T-pose share of training's resets needs the body
+    # model's T-pose, which this stick rig has not: tests/test_hoi_learning.py starts from it
+    cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0, tpose_start_share=0.0)
     d, stick, _ = assets
     from fullbody_grasp.sim import Scene
 

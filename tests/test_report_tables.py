@@ -114,7 +114,7 @@ def test_reference_rows_are_never_bold_nor_compared():
 def test_gt_diagnostics_table_reads_holds_and_replay():
     from fullbody_grasp.report import tables as T
 
-    ms = T.MetricsSet("smoke", FIXTURE)
+    ms = T.MetricsSet("smoke", FIXTURE, ABLATIONS, list(TEST_SPLITS))
     ms.ground_truth = {"goal_test": {"provided": True, "n_clips": 12, "data_source": "synthetic",
                                      "hold": {"approaching": {"n_holds": 12, "n_success": 3, "n_touched_floor_or_table": 2,
                                                               "n_lost_hand_contact": 9},

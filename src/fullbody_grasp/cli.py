@@ -19,13 +19,6 @@ import sys
 
 import yaml
 
-from .config import ConfigError, available, load_config, to_dict
-from .config.loader import CONFIG_DIR, REPO_ROOT
-from .pipeline import dvcgen
-from .pipeline.registry import ABLATIONS, STAGES, concrete_stages
-from .pipeline.stage import results_dir
-from .report import trace
-
 
 DVC_PROFILE = "smoke"   # = pipeline.registry.DVC_PROFILE (tests/test_cli_robust.py checks); not imported here, so
 #                         that --help and commands that need no registry work while a variant's YAML is broken
@@ -195,6 +188,9 @@ def _main(argv=None) -> int:
 def _show(args) -> int:
     from pathlib import Path
 
+    from .config import ConfigError, load_config   # lazy: configs load only when a command runs
+    from .config.loader import REPO_ROOT
+
     try:
         cfg = load_config(args.profile, args.variant, args.overrides)
     except ConfigError as e:
@@ -202,6 +198,7 @@ def _show(args) -> int:
         return 2
     import torch
 
+    from .pipeline.stage import results_dir   # lazy: with the rest of `fbg show` (--help needs none of it)
     from .report import show   # lazy: pulls scipy, trimesh and the renderer; fbg --help and fbg stages stay fast
 
     torch.set_num_threads(1)
@@ -229,6 +226,11 @@ def _show(args) -> int:
 
 
 def _trace(args) -> int:
+    # lazy: the registry reads every ablation YAML (--help works while one is broken)
+    from .config.loader import CONFIG_DIR, REPO_ROOT
+    from .pipeline.registry import ABLATIONS
+    from .report import trace
+
     if args.list or not (args.row and args.column):
         print(f"rows:    {', '.join(trace.rows(args.table, ABLATIONS))}")
         print(f"columns: {', '.join(trace.columns(args.table, ABLATIONS))}")
