@@ -66,6 +66,10 @@ def reports_dir(cfg: Config) -> Path:
 # job's committed outputs) does not change the code version an output names, and regenerating
 # them does not make the tree "dirty" (so a fresh clone's make run rewrites them byte for byte).
 OUTPUT_PATHS = ("reports", "paper_tables", "dvc.lock", "pipelines/*/dvc.lock")
+# nor do what no stage reads: the docs, the README and the GPU campaign's committed checkpoints and ledger
+# (models/: the campaign reads them, the smoke DAG does not). A commit of docs or of a campaign checkpoint
+# then leaves the smoke outputs byte for byte as they were.
+NOT_CODE_PATHS = OUTPUT_PATHS + ("docs", "README.md", "models")
 
 
 def _git(*args: str) -> str:
@@ -77,8 +81,8 @@ def _git(*args: str) -> str:
 
 def git_commit() -> str:
     """The code version: the newest commit that changed anything but the pipeline's committed
-    outputs (``OUTPUT_PATHS``), "-dirty" if code or config differs from it."""
-    excl = [f":(exclude){p}" for p in OUTPUT_PATHS]
+    outputs and what no stage reads (``NOT_CODE_PATHS``), "-dirty" if code or config differs from it."""
+    excl = [f":(exclude){p}" for p in NOT_CODE_PATHS]
     try:
         sha = _git("log", "-1", "--format=%H", "--", ".", *excl) or _git("rev-parse", "HEAD")
         dirty = _git("status", "--porcelain", "--untracked-files=no", "--", ".", *excl)
