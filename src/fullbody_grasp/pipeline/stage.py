@@ -66,10 +66,10 @@ def reports_dir(cfg: Config) -> Path:
 # job's committed outputs) does not change the code version an output names, and regenerating
 # them does not make the tree "dirty" (so a fresh clone's make run rewrites them byte for byte).
 OUTPUT_PATHS = ("reports", "paper_tables", "dvc.lock", "pipelines/*/dvc.lock")
-# nor do what no stage reads: the docs, the README and the GPU campaign's committed checkpoints and ledger
-# (models/: the campaign reads them, the smoke DAG does not). A commit of docs or of a campaign checkpoint
-# then leaves the smoke outputs byte for byte as they were.
-NOT_CODE_PATHS = OUTPUT_PATHS + ("docs", "README.md", "models")
+# nor do what no stage reads: the docs, the README, the tests, the helper scripts, CI, and the GPU
+# campaign's committed checkpoints and ledger (models/: the campaign reads them, the smoke DAG does not).
+# A commit of any of these leaves the smoke outputs byte for byte as they were.
+NOT_CODE_PATHS = OUTPUT_PATHS + ("docs", "README.md", "models", "tests", "scripts", ".ci")
 
 
 def _git(*args: str) -> str:
