@@ -109,10 +109,10 @@ def hoi_iterations(budgets: list[StageBudget], variant: str) -> Optional[int]:
 
 
 def stage_line(b: StageBudget) -> str:
-    """'4 it. x 8 envs x 32 steps = 1.02k env-steps, cpu, 12 s'."""
-    wall = f", {b.wall_s:.0f} s" if isinstance(b.wall_s, (int, float)) else ""
+    """'4 it. x 8 envs x 32 steps = 1.02k env-steps, cpu' (no wall time: it differs between two runs of the same
+    code, and the committed report must be reproduced byte for byte; it stays in each summary.json)."""
     return (f"{b.iterations if b.iterations is not None else '?'} it. x {b.num_envs or '?'} envs x "
-            f"{b.steps_per_env or '?'} steps = {_n(b.env_steps)} env-steps, {b.device or 'unknown device'}{wall}")
+            f"{b.steps_per_env or '?'} steps = {_n(b.env_steps)} env-steps, {b.device or 'unknown device'}")
 
 
 def caption_text(budgets: list[StageBudget], variants: list[str], paper: Optional[PaperBudget] = None) -> str:
@@ -178,8 +178,10 @@ def section(budgets: list[StageBudget], paper: PaperBudget, repo_root: Optional[
     """A Markdown table: one row per training stage."""
     if not budgets:
         return "No training summaries found (the training stages have not run).\n"
-    head = "| stage | variant | iterations | worlds | steps/iteration | env-steps | device | wall [s] | summary |"
-    rows = [head, "|---|---|---|---|---|---|---|---|---|"]
+    # no wall-time column: it differs between two runs of the same code (the committed report is reproduced
+    # byte for byte, issue 23); each stage's summary.json keeps its wall_s
+    head = "| stage | variant | iterations | worlds | steps/iteration | env-steps | device | summary |"
+    rows = [head, "|---|---|---|---|---|---|---|---|"]
     for b in budgets:
         path = b.summary
         if repo_root is not None:
@@ -187,15 +189,14 @@ def section(budgets: list[StageBudget], paper: PaperBudget, repo_root: Optional[
                 path = b.summary.resolve().relative_to(Path(repo_root).resolve())
             except ValueError:
                 pass
-        wall = f"{b.wall_s:.0f}" if isinstance(b.wall_s, (int, float)) else "not recorded"
         rows.append(f"| {b.stage} | {b.variant or '--'} | {b.iterations if b.iterations is not None else 'not recorded'}"
                     f" | {b.num_envs or 'not recorded'} | {b.steps_per_env or 'not recorded'} | "
                     f"{_n(b.env_steps) if b.env_steps is not None else 'not recorded'} | {b.device or 'not recorded'} | "
-                    f"{wall} | `{path}` |")
+                    f"`{path}` |")
     rows.append(f"| the paper (Sec. 5.1): each prior | | {paper.prior_iterations:,} | {paper.prior_envs:,} | "
                 f"{paper.steps_per_env} | {_n(paper.prior_iterations * paper.prior_envs * paper.steps_per_env)} | "
-                "GPU | | |")
+                "GPU | |")
     rows.append(f"| the paper (Sec. 5.1): HOI, both stages | | {paper.hoi_iterations:,} | {paper.hoi_envs:,} | "
                 f"{paper.steps_per_env} | {_n(paper.hoi_iterations * paper.hoi_envs * paper.steps_per_env)} | "
-                "GPU | | |")
+                "GPU | |")
     return "\n".join(rows) + "\n"
