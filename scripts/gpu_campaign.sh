@@ -10,7 +10,7 @@
 #   * unpacks carry/data.tar.xz into results/gpu/ when results/gpu holds no data yet (the data stages'
 #     outputs built on a CPU; their DATA_NOTE.txt travels inside) and regenerates the body model
 #     (seeded, prepare_body_model) for the HOI stages;
-#   * unpacks every carry/warpcache*.tar.xz into the warp kernel cache ($WARP_CACHE_PATH), so that
+#   * unpacks models/gpu/warpcache*.tar.xz (committed) and carry/warpcache*.tar.xz into the warp kernel cache ($WARP_CACHE_PATH), so that
 #     kernels compiled ahead (pipeline.kernel_cache aot) or by an earlier GPU call are loaded, not built.
 # After it packs the kernel cache's CUDA binaries into $OUT/warpcache.tar.xz (for the next period).
 # STORE_IN_PLACE=1 (your own GPU): the checkpoint and ledger row also go into models/gpu/ directly.
@@ -26,7 +26,7 @@ export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$HOME/.cache/fbg-warp}
 mkdir -p "$WARP_CACHE_PATH"
 stamp() { echo "=== $(date +%T) +$(python3 -c "import time,os;print(f'{time.time()-float(os.environ[\"FBG_CALL_T0\"]):.1f}')")s $*"; }
 stamp "start: $STAGE, budget ${BUDGET}s, $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo 'no nvidia-smi')"
-for a in carry/warpcache*.tar.xz; do
+for a in models/gpu/warpcache*.tar.xz carry/warpcache*.tar.xz; do
   [[ -f $a ]] && tar -xJf "$a" -C "$WARP_CACHE_PATH" && stamp "kernel cache unpacked: $a"
 done
 echo "kernel binaries in the cache: $(find "$WARP_CACHE_PATH" -name '*.cubin' -o -name '*.ptx' | wc -l)"
