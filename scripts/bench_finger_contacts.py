@@ -14,7 +14,6 @@ import copy
 import dataclasses
 import datetime as _dt
 import json
-import platform
 import sys
 import tempfile
 import time
@@ -22,6 +21,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+
+from fullbody_grasp.sim.bench import device_name  # noqa: E402  (the CPU model, as every bench names its machine)
 
 HARD = [0.95, 0.99, 0.001, 0.5, 2.0]
 # name -> {"sim": {...}, "humanoid": {...}} overrides of the profile's config
@@ -45,16 +46,6 @@ SETTINGS = {
                                                       "finger_solmix": 10.0, "impratio": 50.0}},
     "overdamped_imp_hard_mix10": {"sim": {"finger_solref": [0.02, 2.0], "finger_solimp": HARD, "finger_solmix": 10.0}},
 }
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def configured(cfg, over: dict):
@@ -104,7 +95,7 @@ def main(argv=None) -> None:
                         "flexion hinges to their upper limits for 1 s) and cylinder_hold (r 2 cm x 13 cm, "
                         f"{a.hold_seconds:g} s free after 0.5 s pinned); creep_rate_mm_s = slope of the displacement after 1 s",
                 "profile": a.profile, "data": "synthetic SMPL-X model written by the rig (no dataset)",
-                "machine": f"{_cpu_name()} ({__import__('os').cpu_count()} cores, shared with other processes)",
+                "machine": f"{device_name('cpu')} ({__import__('os').cpu_count()} cores, shared with other processes)",
                 "settings": {**doc.get("settings", {}), **{k: SETTINGS[k] for k in a.sets}}})
     res = {r["setting"]: r for r in doc.get("results", [])}
     for name in a.sets:
