@@ -167,6 +167,7 @@ humanoid:
   pd_zeta: 1.0             # critical damping (chosen)
   armature_body: 0.01      # kg m^2, stabilises light distal joints at 120 Hz (chosen)
   armature_hand: 0.001     # kg m^2, fingers: ~0.65 N m/rad per finger joint at w = 25 (chosen)
+  finger_effort_limit: 0.1  # N m, actuator effort limit of every finger hinge (0 = unlimited; issue 24, docs/decisions.md "Finger effort limit")
   rest_contact_margin_m: 0.002   # body pairs touching at rest are excluded from self-collision (chosen)
   rest_contact_poses_deg:        # body pairs touching in these poses are excluded too: with the arms lowered the fitted upper-arm capsules overlap the torso boxes (2 kN self-contact pushed the grasping hand 7 cm; issue 18, chosen)
     - {left_shoulder_z: -75.0, right_shoulder_z: 75.0}

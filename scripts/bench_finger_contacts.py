@@ -45,6 +45,9 @@ SETTINGS = {
                                                       "finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0],
                                                       "finger_solmix": 10.0, "impratio": 50.0}},
     "overdamped_imp_hard_mix10": {"sim": {"finger_solref": [0.02, 2.0], "finger_solimp": HARD, "finger_solmix": 10.0}},
+    # the finger actuators' effort limit (N m per hinge) on top of the contact defaults above
+    # (measured while the default was 0 = unlimited; "effort0" is the unlimited case under a later default)
+    **{f"effort{t:g}": {"humanoid": {"finger_effort_limit": t}} for t in (0, 0.1, 0.2, 0.3, 0.5, 1.0)},
 }
 
 

@@ -159,17 +159,16 @@ def test_humanoid_hand_press_creates_no_energy(tmp_path):
     _check(r)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 24 targets not met: with the default finger contacts the box "
-                   "peaks at 0.25 m/s and the fingers sink 23 mm on impact (9 mm at rest after 1 s); "
-                   "the impact of ~5 m/s fingertips outruns MuJoCo's 2-step contact time constant "
-                   "(docs/decisions.md 'Finger contacts')")
 def test_full_effort_closure_starting_in_contact_does_not_shove(tmp_path):
     """Issue 24, in the contact-start geometry: the built humanoid's hand-only scene, straight
     fingers resting on the top face of a free 0.1 kg box on the table (0 mm gap, no overlap: checked),
     beyond the thumb (which hangs 3 cm lower). Full-effort closure (flexion hinges driven to their
     upper limits) for 1 s with the configured finger contact parameters
-    (``sim.finger_solref/solimp/solmix``). Targets: the box is moved at < 0.2 m/s and the fingers
-    sink at most 3 mm into it (capsule geometry in the box frame, every policy step)."""
+    (``sim.finger_solref/solimp/solmix``) and finger effort limit (``humanoid.finger_effort_limit``).
+    Targets: the box is moved at < 0.2 m/s and the fingers sink at most 3 mm into it (capsule
+    geometry in the box frame, every policy step). Measured with the defaults: 0.03 m/s, 2.1 mm
+    (without the effort limit: 0.25 m/s, 23 mm on impact, 9 mm at rest; docs/decisions.md
+    "Finger effort limit")."""
     from fullbody_grasp.sim.grasp_rig import press_in_contact
 
     r = press_in_contact(load_config("smoke"), tmp_path)

@@ -46,9 +46,10 @@ def test_closed_hand_holds_cylinder_2s(grasp):
     assert (q[flex] > 0.2 * goal[flex]).all()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 24 target not met by the swept finger contact parameters: "
-                   "6.3 mm in 6 s (0.26 mm/s) with the defaults, 15.5 mm (2.0 mm/s) before; "
-                   "reports/bench/finger_contacts_cpu.json")
+@pytest.mark.xfail(strict=True, reason="issue 24 target not met: 8.3 mm in 6 s (7.2 mm at 2 s, 0.26 mm/s "
+                   "after 1 s) with the defaults (finger effort limit 0.1 N m); 6.3 mm without the limit, 15.5 mm "
+                   "(2.0 mm/s) before the issue-24 contact parameters; no swept setting met 5 mm together with the "
+                   "press targets; reports/bench/finger_contacts_cpu.json, docs/decisions.md 'Finger effort limit'")
 def test_held_cylinder_creeps_less_than_5mm_in_6s(grasp):
     """Issue 24: the in-hand creep does not go on: the held cylinder's displacement from its
     release pose stays under 5 mm over 6 s (the creep rate, mm/s after the first second, is the

@@ -178,6 +178,7 @@ class HumanoidConfig:
     pd_zeta: float = const("damping ratio (1 = critical)")
     armature_body: float = const("joint armature of body hinges (kg m^2)")
     armature_hand: float = const("joint armature of finger hinges (kg m^2)")
+    finger_effort_limit: float = const("effort limit of every finger hinge's actuator (N m; 0 = unlimited; issue 24)")
     rest_contact_margin_m: float = const("body pairs closer than this at rest never collide")
     rest_contact_poses_deg: list = const("poses ({hinge: deg}) whose self-contacts are excluded too (arms lowered)")
 

@@ -47,7 +47,10 @@ def build_humanoid(model_file: Path, hc, out_dir: Path, pose_stats: Optional[Pat
                           hc.density, hc.collision_shapes)
     actuated = [b.parent >= 0 and b.name not in hc.welded_joints for b in bodies]
     lim55, limit_source = humanoid_limits(names, hc, pose_stats)
-    hinge_names, limits, gains, groups = [], {}, {}, {"body": [], "hand": []}
+    hinge_names, limits, gains, groups, efforts = [], {}, {}, {"body": [], "hand": []}, {}
+    if hc.finger_effort_limit < 0:
+        raise ValueError(f"humanoid.finger_effort_limit = {hc.finger_effort_limit}: N m per finger hinge, > 0 "
+                         "(0 = unlimited)")
     for i, b in enumerate(bodies):
         if not actuated[i]:
             continue
@@ -58,9 +61,11 @@ def build_humanoid(model_file: Path, hc, out_dir: Path, pose_stats: Optional[Pat
             hinge_names.append(h)
             limits[h] = lim55[b.smplx_joint, k].tolist()
             gains[h] = list(g[k])
+            if is_finger(b.name) and hc.finger_effort_limit > 0:
+                efforts[h] = float(hc.finger_effort_limit)
             groups["hand" if hand_group else "body"].append(h)
     xml, excludes = write_mjcf(out_dir, bodies, actuated, limits, gains, hc.rest_contact_margin_m,
-                               hc.rest_contact_poses_deg)
+                               hc.rest_contact_poses_deg, efforts)
     pos0, quat0 = root_pose(bodies)
     total = sum(b.mass for b in bodies)
     log.info("humanoid: %d bodies, %d hinges (%d body + %d hand), %.1f kg, limits from %s",

@@ -54,8 +54,11 @@ def _geom(parent: ET.Element, b, name: str) -> None:
         ET.SubElement(parent, "geom", name=name, type="mesh", mesh=f"{b.name}_hull")
 
 
-def build_tree(bodies, actuated: list, limits: dict, gains: dict, excludes=()) -> ET.ElementTree:
-    """The MJCF tree. ``actuated[i]``: body i has hinges; ``limits``/``gains`` keyed by hinge name."""
+def build_tree(bodies, actuated: list, limits: dict, gains: dict, excludes=(), efforts=None) -> ET.ElementTree:
+    """The MJCF tree. ``actuated[i]``: body i has hinges; ``limits``/``gains`` keyed by hinge name;
+    ``efforts``: {hinge: N m} effort limits (the joint's ``actuatorfrcrange``, which Newton reads as
+    its effort limit, and the position actuator's ``forcerange``); hinges not in it are unlimited."""
+    efforts = efforts or {}
     root = ET.Element("mujoco", model="smplx_humanoid")
     ET.SubElement(root, "compiler", angle="radian", meshdir="meshes", autolimits="true")
     default = ET.SubElement(root, "default")
@@ -76,8 +79,11 @@ def build_tree(bodies, actuated: list, limits: dict, gains: dict, excludes=()) -
         if actuated[i]:
             for ax, axis in AXES:
                 h = f"{b.name}_{ax}"
-                ET.SubElement(e, "joint", name=h, type="hinge", axis=axis, range=_f(limits[h]),
-                              armature=_f(gains[h][2]))
+                j = ET.SubElement(e, "joint", name=h, type="hinge", axis=axis, range=_f(limits[h]),
+                                  armature=_f(gains[h][2]))
+                if efforts.get(h, 0.0) > 0:
+                    j.set("actuatorfrclimited", "true")
+                    j.set("actuatorfrcrange", _f([-efforts[h], efforts[h]]))
         I = b.inertia
         ET.SubElement(e, "inertial", pos=_f(b.com), mass=_f(b.mass),
                       fullinertia=_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
@@ -88,8 +94,11 @@ def build_tree(bodies, actuated: list, limits: dict, gains: dict, excludes=()) -
         if actuated[i]:
             for ax, _ in AXES:
                 h = f"{b.name}_{ax}"
-                ET.SubElement(act, "position", name=h, joint=h, kp=_f(gains[h][0]), kv=_f(gains[h][1]),
-                              ctrlrange=_f(limits[h]))
+                a = ET.SubElement(act, "position", name=h, joint=h, kp=_f(gains[h][0]), kv=_f(gains[h][1]),
+                                  ctrlrange=_f(limits[h]))
+                if efforts.get(h, 0.0) > 0:
+                    a.set("forcelimited", "true")
+                    a.set("forcerange", _f([-efforts[h], efforts[h]]))
     if excludes:
         con = ET.SubElement(root, "contact")
         for a, c in excludes:
@@ -124,7 +133,8 @@ def rest_contacts(xml_path: Path, margin: float, poses=()) -> list[tuple[str, st
     return sorted(pairs)
 
 
-def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: float, contact_poses=()) -> tuple[Path, list]:
+def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: float, contact_poses=(),
+               efforts=None) -> tuple[Path, list]:
     """Write ``out_dir/humanoid.xml`` and ``out_dir/meshes/*.stl``; returns (xml path, excluded pairs)."""
     import trimesh
 
@@ -134,7 +144,7 @@ def write_mjcf(out_dir: Path, bodies, actuated, limits, gains, rest_margin: floa
         if b.shape == "hull":
             trimesh.Trimesh(b.hull_vertices, b.hull_faces, process=False).export(out_dir / "meshes" / f"{b.name}.stl")
     xml = out_dir / "humanoid.xml"
-    build_tree(bodies, actuated, limits, gains).write(xml)
+    build_tree(bodies, actuated, limits, gains, efforts=efforts).write(xml)
     excludes = rest_contacts(xml, rest_margin, contact_poses)
-    build_tree(bodies, actuated, limits, gains, excludes).write(xml)
+    build_tree(bodies, actuated, limits, gains, excludes, efforts).write(xml)
     return xml, excludes
