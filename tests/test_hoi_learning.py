@@ -12,7 +12,8 @@ little sideways), a hand prior that holds the fingers and style discriminators t
 motion alike. Passing: after training, the deterministic policy brings the wrist within 8 cm of the
 grasp reference's wrist (mean over the last third of an episode, every world) on two seeds; the
 curve (distance after every chunk of iterations) is printed. Measured: it does not (strict xfail,
-the curve in the marker); a run that meets the target turns the marker red.
+the curve in the marker; ``scripts/hoi_learning_curve.py`` writes the same curve to
+``reports/learning/``); a run that meets the target turns the marker red.
 """
 import dataclasses
 import json
@@ -28,7 +29,7 @@ torch.set_num_threads(1)
 BOX = 0.1
 DELTA = 0.6            # rad, right_shoulder_z of the grasp pose (+z lowers the right arm)
 WORLDS = 8
-ITERS, CHUNK = 12, 6   # scaled down (paper 190k); the curve is measured every CHUNK iterations
+ITERS, CHUNK = 12, 3   # scaled down (paper 190k); the curve is measured every CHUNK iterations
 EPISODE_S = 1.5
 
 
@@ -40,17 +41,7 @@ def _hinge_cols(sc, hinge):
 
 @pytest.fixture(scope="module")
 def rig(tmp_path_factory):
-    from fullbody_grasp.bodymodel.synthetic import write_synthetic_smplx
-    from fullbody_grasp.humanoid.build import build_humanoid
-    from fullbody_grasp.sim.testing import primitive_object
-
-    d = tmp_path_factory.mktemp("hoi_learn")
-    cfg = load_config("smoke", "full")
-    model = write_synthetic_smplx(d / "SMPLX_NEUTRAL.npz", seed=0)
-    summary = build_humanoid(model, cfg.humanoid, d / "humanoid")
-    (d / "humanoid" / "summary.json").write_text(json.dumps(summary))
-    primitive_object(d / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
-    return d
+    return build_rig(tmp_path_factory.mktemp("hoi_learn"))
 
 
 def _refs(sc, mjcf, hand_names, frames=45, first_contact=30):
@@ -152,29 +143,40 @@ def _wrist_to_reference(env, policy, steps, seed=123):
     return float(np.mean(d[k:]))
 
 
-@pytest.mark.slow
-@pytest.mark.manual   # ~10-30 CPU minutes for a measured negative result: pytest -m manual
-@pytest.mark.xfail(strict=True, reason="issue 24: lr 2e-5 does not move this rig in CPU-feasible time: seed 0 over "
-                   "24 iterations (8 worlds x 32 steps) read 0.543, 0.494, 0.594, 0.445, 0.463 m (every 6 "
-                   "iterations; 30.6 min on the shared 2-core CPU); docs/decisions.md 'Learning evidence'")
-@pytest.mark.parametrize("seed", [0, 1])
-def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, seed):
-    from fullbody_grasp.rl.hoi_training import train_hoi
+def build_rig(d):
+    """The rig's files in ``d``: the humanoid built from the synthetic SMPL-X model and a 10 cm box."""
+    from fullbody_grasp.bodymodel.synthetic import write_synthetic_smplx
+    from fullbody_grasp.humanoid.build import build_humanoid
+    from fullbody_grasp.sim.testing import primitive_object
+
+    cfg = load_config("smoke", "full")
+    model = write_synthetic_smplx(d / "SMPLX_NEUTRAL.npz", seed=0)
+    summary = build_humanoid(model, cfg.humanoid, d / "humanoid")
+    (d / "humanoid" / "summary.json").write_text(json.dumps(summary))
+    primitive_object(d / "objects" / "box", cfg, "box", size=(BOX,) * 3, mass=0.5)
+    return d
+
+
+def build_env(rig_dir, seed, worlds=WORLDS, episode_s=EPISODE_S, learning_rate=None):
+    """(env, cfg): the hierarchical HOI env on the rig, HOI stage 1, with base.yaml's HOI PPO
+    settings; only the world count and the episode length are scaled (``learning_rate``: an
+    override of hoi.ppo.learning_rate, None = the configured one)."""
     from fullbody_grasp.sim import Scene
     from fullbody_grasp.sim.builder import find_mjcf
     from fullbody_grasp.compose.hierarchical_hoi import object_pinned
     from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
     from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
     from fullbody_grasp.tasks.envs.kinematics import ChainFK
+    from test_hoi_env import _weld_root
 
     base_cfg = load_config("smoke", "full")          # base.yaml's PPO settings: lr 2e-5, gamma 0.99, [1024, 512, 256]
     cfg = dataclasses.replace(base_cfg)
-    cfg.hoi = dataclasses.replace(base_cfg.hoi, episode_seconds=EPISODE_S, tpose_start_share=1.0)
-    sc = Scene(cfg, rig / "humanoid", rig / "objects" / "box", WORLDS, "cpu")
-    from test_hoi_env import _weld_root
-
+    cfg.hoi = dataclasses.replace(base_cfg.hoi, episode_seconds=episode_s, tpose_start_share=1.0)
+    if learning_rate is not None:
+        cfg.hoi = dataclasses.replace(cfg.hoi, ppo=dataclasses.replace(cfg.hoi.ppo, learning_rate=learning_rate))
+    sc = Scene(cfg, rig_dir / "humanoid", rig_dir / "objects" / "box", worlds, "cpu")
     _weld_root(sc)
-    mjcf = find_mjcf(rig / "humanoid")
+    mjcf = find_mjcf(rig_dir / "humanoid")
     wrist = cfg.sim.hand_root_body
     hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
     refs = _refs(sc, mjcf, hand_names)
@@ -191,14 +193,42 @@ def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, s
     base = _Rig(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     r = cfg.hoi.reward
     env = HOIHierarchicalEnv(base, *_priors(base), r.w_task, r.w_style, r.style_eps)
+    return env, cfg
+
+
+def learning_curve(env, cfg, log_dir, seed, iters, chunk, on_point=None):
+    """Train HOI stage 1 (``train_hoi``, resuming in ``log_dir``) to ``iters`` iterations and measure
+    the wrist-to-reference distance every ``chunk`` iterations (iteration 0 = the untrained policy).
+    Returns [(iteration, distance m, wall s so far)]; ``on_point`` is called with the list after
+    every point."""
+    import time
+
+    from fullbody_grasp.rl.hoi_training import train_hoi
+
+    steps = env.base.max_episode_length
+    torch.manual_seed(seed)
+    curve, t0 = [], time.time()
+    for it in range(0, iters + 1, chunk):
+        runner = train_hoi(env, cfg.hoi, log_dir, total=it)
+        curve.append((it, _wrist_to_reference(env, runner.get_inference_policy("cpu"), steps), time.time() - t0))
+        print(f"seed {seed} iteration {it}: wrist to grasp reference {curve[-1][1]:.3f} m ({curve[-1][2]:.0f} s)",
+              flush=True)
+        if on_point is not None:
+            on_point(curve)
+    return curve
+
+
+@pytest.mark.slow
+@pytest.mark.manual   # ~10-30 CPU minutes for a measured negative result: pytest -m manual
+@pytest.mark.xfail(strict=True, reason="issue 24: lr 2e-5 (fixed schedule) does not move this rig in CPU-feasible "
+                   "time: 12 iterations (8 worlds x 32 steps), every 3: seed 0 0.543, 0.549, 0.553, 0.543, 0.528 m; "
+                   "seed 1 0.190, 0.307, 0.320, 0.286, 0.261 m (target 0.08; 6.6 and 8.5 min on the shared 2-core "
+                   "CPU); reports/learning/hoi_configured_optimizer.json, docs/decisions.md 'Learning evidence'")
+@pytest.mark.parametrize("seed", [0, 1])
+def test_configured_ppo_brings_the_wrist_to_the_grasp_reference(rig, tmp_path, seed):
+    env, cfg = build_env(rig, seed)
     h = cfg.hoi.ppo
     assert (h.learning_rate, h.gamma, list(h.actor_hidden_dims)) == (2e-5, 0.99, [1024, 512, 256])
-    steps = base.max_episode_length
-    torch.manual_seed(seed)
-    curve = []
-    for it in range(0, ITERS + 1, CHUNK):
-        runner = train_hoi(env, cfg.hoi, tmp_path / "s1", total=it)
-        curve.append((it, _wrist_to_reference(env, runner.get_inference_policy("cpu"), steps)))
-        print(f"seed {seed} iteration {it}: wrist to grasp reference {curve[-1][1]:.3f} m", flush=True)
-    print(f"seed {seed} curve (iteration, m):", [(i, round(v, 3)) for i, v in curve])
+    curve = learning_curve(env, cfg, tmp_path / "s1", seed, ITERS, CHUNK)
+    print(f"seed {seed} curve (iteration, m):", [(i, round(v, 3)) for i, v, _ in curve])
     assert curve[-1][1] < 0.08, curve
