@@ -194,7 +194,7 @@ sim:
   cone: elliptic           # MuJoCo friction cone: elliptic (true Coulomb cone); needed for impratio > 1 (MuJoCo XML reference, option/impratio: high impratio not recommended with pyramidal). Newton default pyramidal let a grasped cylinder creep out of the hand (tests/test_sim_grasp.py)
   impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/test_sim_grasp.py)
   finger_solref: [0.02, 2.0]   # MuJoCo [timeconst s, dampratio] of the right hand's geoms: over-damped (MuJoCo default [0.02, 1]); chosen by the issue-24 sweep, reports/bench/finger_contacts_cpu.json, docs/decisions.md "Finger contacts"
-  finger_solimp: [0.95, 0.99, 0.001, 0.5, 2.0]  # MuJoCo [dmin, dmax, width m, midpoint, power] of the hand's geoms: harder than MuJoCo's default [0.9, 0.95, ...] (issue-24 sweep)
+  finger_solimp: [0.995, 0.9995, 0.001, 0.5, 2.0]  # MuJoCo [dmin, dmax, width m, midpoint, power] of the hand's geoms: much harder than MuJoCo's default [0.9, 0.95, ...]: the creep rate goes with 1 - dmin (issue-24 sweep, docs/decisions.md "Finger effort limit")
   finger_solmix: 10.0      # weight of the hand's solref/solimp when mixed with the object's (MuJoCo default 1 = average; 10: the finger's dominate, issue-24 sweep)
   integrator: implicitfast # implicit in the PD damping: stiff PD stable at 120 Hz (NOTES.md)
   enable_multiccd: true    # up to 4 contacts per convex pair (NOTES.md: a single hull rests flat)

@@ -48,6 +48,11 @@ SETTINGS = {
     # the finger actuators' effort limit (N m per hinge) on top of the contact defaults above
     # (measured while the default was 0 = unlimited; "effort0" is the unlimited case under a later default)
     **{f"effort{t:g}": {"humanoid": {"finger_effort_limit": t}} for t in (0, 0.1, 0.2, 0.3, 0.5, 1.0)},
+    # with the 0.1 N m default: a harder impedance at small penetration (dmin 0.99) against the creep rate
+    "effort0.1_imp_vhard": {"humanoid": {"finger_effort_limit": 0.1}, "sim": {"finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0]}},
+    "effort0.1_imp_vvhard": {"humanoid": {"finger_effort_limit": 0.1}, "sim": {"finger_solimp": [0.995, 0.9995, 0.001, 0.5, 2.0]}},
+    "effort0.1_imp_vhard_tc2dt": {"humanoid": {"finger_effort_limit": 0.1},
+                                  "sim": {"finger_solimp": [0.99, 0.999, 0.001, 0.5, 2.0], "finger_solref": [0.0167, 2.0]}},
 }
 
 

@@ -166,7 +166,7 @@ def test_full_effort_closure_starting_in_contact_does_not_shove(tmp_path):
     upper limits) for 1 s with the configured finger contact parameters
     (``sim.finger_solref/solimp/solmix``) and finger effort limit (``humanoid.finger_effort_limit``).
     Targets: the box is moved at < 0.2 m/s and the fingers sink at most 3 mm into it (capsule
-    geometry in the box frame, every policy step). Measured with the defaults: 0.03 m/s, 2.1 mm
+    geometry in the box frame, every policy step). Measured with the defaults: 0.038 m/s, 2.0 mm
     (without the effort limit: 0.25 m/s, 23 mm on impact, 9 mm at rest; docs/decisions.md
     "Finger effort limit")."""
     from fullbody_grasp.sim.grasp_rig import press_in_contact

@@ -46,14 +46,12 @@ def test_closed_hand_holds_cylinder_2s(grasp):
     assert (q[flex] > 0.2 * goal[flex]).all()
 
 
-@pytest.mark.xfail(strict=True, reason="issue 24 target not met: 8.3 mm in 6 s (7.2 mm at 2 s, 0.26 mm/s "
-                   "after 1 s) with the defaults (finger effort limit 0.1 N m); 6.3 mm without the limit, 15.5 mm "
-                   "(2.0 mm/s) before the issue-24 contact parameters; no swept setting met 5 mm together with the "
-                   "press targets; reports/bench/finger_contacts_cpu.json, docs/decisions.md 'Finger effort limit'")
 def test_held_cylinder_creeps_less_than_5mm_in_6s(grasp):
     """Issue 24: the in-hand creep does not go on: the held cylinder's displacement from its
     release pose stays under 5 mm over 6 s (the creep rate, mm/s after the first second, is the
-    rig's metric, ``sim.grasp_rig.creep_stats``)."""
+    rig's metric, ``sim.grasp_rig.creep_stats``). Measured with the defaults: 3.6 mm at 6 s, 0.12 mm/s
+    (6.3 mm with the earlier finger solimp and no effort limit, 15.5 mm before issue 24;
+    docs/decisions.md "Finger effort limit")."""
     c = grasp["creep"]
     print("creep:", c)
     assert c["duration_s"] == pytest.approx(6.0, abs=0.05)
