@@ -219,7 +219,7 @@ def learning_curve(env, cfg, log_dir, seed, iters, chunk, on_point=None):
 
 
 @pytest.mark.slow
-@pytest.mark.manual   # ~10-30 CPU minutes for a measured negative result: pytest -m manual
+@pytest.mark.manual   # ~15 CPU minutes (2 seeds x 12 iterations, 20-35 s each on the shared 2-core CPU) for a measured negative result: pytest -m manual
 @pytest.mark.xfail(strict=True, reason="issue 24: lr 2e-5 (fixed schedule) does not move this rig in CPU-feasible "
                    "time: 12 iterations (8 worlds x 32 steps), every 3: seed 0 0.543, 0.549, 0.553, 0.543, 0.528 m; "
                    "seed 1 0.190, 0.307, 0.320, 0.286, 0.261 m (target 0.08; 6.6 and 8.5 min on the shared 2-core "
