@@ -263,3 +263,19 @@ def test_stale_hand_prior_env_json_fails_clearly(hand_env):
     stale.pop("hand_joints")
     with pytest.raises(ValueError, match="retrain the hand prior"):
         check_prior_dims("hand", stale, hand_env, "priors/hand")
+
+
+@pytest.mark.parametrize("which", ["hand", "body", "fullbody"])
+def test_step_outputs_match_the_golden_file(which, assets):
+    """Reward, dones, time-outs, observations and the task-reward logs of 6 steps on a fixed seed are
+    byte-identical to tests/golden/env_steps.json (issue 26: the term table must not move a number)."""
+    from env_golden import check_golden, step_record
+    from fullbody_grasp.sim import Scene
+
+    cfg, d, hand, stick = assets
+    mjcf = hand if which == "hand" else stick
+    sc = Scene(cfg, mjcf.parent, d / "objects" / "box", W, "cpu", hand_only=which == "hand")
+    amp, seed = (0.3, 1) if which == "hand" else (0.1, 2)
+    env = env_from_segments(which, cfg, sc, mjcf, sine_segments(sc.num_actions, frames=30, amplitude=amp, seed=seed))
+    logged = ("/body/r_xi", "/body/r_reg") if which != "hand" else ()
+    check_golden(f"prior_{which}", step_record(env, logged=logged))

@@ -725,3 +725,16 @@ def test_target_schedule_on_a_scripted_wrist_path(env):
     e = env
     e.reset(guided=True)
     assert float(e.get_observations()["tguid_active"].sum()) == float(e.cmd.tgt_started.sum())
+
+
+@pytest.mark.parametrize("pinned", [True, False])
+def test_step_outputs_match_the_golden_file(assets, pinned):
+    """Reward, dones, time-outs, every observation group and each r_T term (raw and weighted) of 6 steps
+    on a fixed seed are byte-identical to tests/golden/env_steps.json (issue 26)."""
+    from env_golden import check_golden, step_record
+    from fullbody_grasp.tasks.hoi_reward_table import TERMS
+
+    e = _make(assets, _cfg(tpose_start_share=0.5, reference_noise_m=0.03, target_noise_m=0.002), pinned=pinned,
+              n_clips=2)
+    logged = [f"HOI/{t}" for t in TERMS] + [f"HOI/weighted/{t}" for t in TERMS] + ["HOI/r_T", "HOI/r_c"]
+    check_golden(f"hoi_{'pinned' if pinned else 'free'}", step_record(e, steps=8, logged=logged))
