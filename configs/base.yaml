@@ -260,14 +260,22 @@ hand_prior: &prior
 body_prior: *prior
 fullbody_prior: *prior     # the no-decoupling ablation (Tab. 3, row 1)
 
-body_prior_reward:         # supp. "Body prior" reward
-  beta_b: 0.2
-  beta_h: 0.005
-  alpha_b: 2.0
-  alpha_h: 3.0
-  v_wrist_ref: 0.8         # r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC d.1)
-  r_reg_cap: 10.0
+body_prior_reward:         # supp. "Body prior" reward: r = r_xi^b + r_reg^b (tasks/terms.py: one block per term)
   kernel_as_printed: false # SPEC d.8: false = clamp(d - beta, min=0) (reward decays outside the band); true = the printed min(d, beta) - beta (flat outside beta: no gradient)
+  terms:                   # term -> {weight, its function's constants}; the supp. prints the plain sum (weights 1.0)
+    r_xi:                  # r_xi^b = exp(-alpha_b Delta t_b) + exp(-alpha_h Delta t_h) (supp. Body-Prior Reward)
+      weight: 1.0          # supp.: unweighted sum
+      beta_b: 0.2          # m, root target band (supp.)
+      beta_h: 0.005        # m, wrist target band (supp.)
+      alpha_b: 2.0         # supp.
+      alpha_h: 3.0         # supp.
+    r_reg:                 # r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (supp.; SPEC d.1)
+      weight: 1.0          # supp.: unweighted sum
+      v_ref: 0.8           # m/s (supp.)
+      cap: 10.0            # supp.
+
+hand_prior_reward:         # supp./Eq. 1: the hand prior has no task reward (ASE style + encoder rewards only)
+  terms: {}                # term -> {weight, constants} (tasks/terms.py); none in the paper
 
 prior_env:                 # skill-prior environments (tasks/envs)
   episode_seconds: 10.0    # time-out; ASE max_episode_length 300 steps at 30 Hz (chosen: paper silent)
@@ -326,37 +334,44 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
   reward:                  # supp. reward function
     w_task: 0.9            # w_T (not given: ASE high-level 0.9, SPEC d.3)
     w_style: 0.1           # w_S (ASE 0.1)
-    beta_x: 0.01           # m
-    beta_theta: 0.1        # rad
-    beta_c: 15.0           # x object mass
-    beta_b: 0.01           # trajectory reward
-    beta_h: 0.01
-    alpha_b: 1.25
-    alpha_h: 3.0
-    alpha_s: 0.008
-    r_x_w_all: 0.5         # r_x = 0.5 exp(-1.25 dx_1:J) + exp(-1.5 dx_1:1) (supp. Position Reward)
-    r_x_alpha_all: 1.25    # supp. Position Reward
-    r_x_alpha_wrist: 1.5   # supp. Position Reward
-    r_theta_alpha: 2.5     # r_theta = exp(-2.5 dq_h) (supp. Orientation Reward)
-    c_mask_alpha: 1.6      # r_c,mask = 1 - exp(-1.6 c_mask) (supp. Contact reward)
-    force_alpha: 0.25      # r_c,force = exp(0.25 eta_force) I (supp.; per joint, mean over target contacts: chosen)
     contact_force_threshold: 0.0  # N; c_h = 1 when the net contact force > 0 (supp.)
     reach_radius: 0.12     # m; wrist within this of a target -> next target (TTR radius, supp. Metric details; chosen)
-    hand_fd_order: 2       # r_reg: supp. prints t_ddot_h (2nd difference) while calling it jerk; 2 = as printed
     eta_far: 0.5           # m; phase state 1/2 boundary (supp. Motion-Phase)
     eta_near: 0.2          # m; phase state 2/3 boundary (supp.)
     eta_rise: 0.03         # m; object raised > 3 cm (supp.)
     eta_states: 6          # six states -> 0.0 .. 1.0 (supp.)
     style_eps: 1.0e-4      # -log(max(1 - sigmoid(D), 1e-4)) (ASE)
     kernel_as_printed: false   # SPEC d.8: false = clamp(d - beta, min=0); true = the printed min(d, beta) - beta (flat outside beta)
-    weights:               # r_T = sum of weight x term (supp. prints the plain sum: every weight 1.0); 0 drops a term (ablations)
-      r_x: 1.0             # supp. Position Reward
-      r_theta: 1.0         # supp. Orientation Reward
-      r_c_mask: 1.0        # supp. Contact Reward (r_c = r_c,mask + r_c,force + r_c,tab)
-      r_c_force: 1.0       # supp. Contact Reward
-      r_c_tab: 1.0         # supp. Contact Reward
-      r_xi: 1.0            # supp. Trajectory Reward
-      r_reg: 1.0           # supp. Regularisation
+    terms:                 # r_T = sum of weight x term (tasks/terms.py); supp. prints the plain sum: every weight 1.0; 0 drops a term (ablations)
+      r_x:                 # r_x = 0.5 exp(-1.25 dx_1:J) + exp(-1.5 dx_1:1) (supp. Position Reward)
+        weight: 1.0        # supp.: unweighted sum
+        beta_x: 0.01       # m (supp.)
+        w_all: 0.5         # supp. Position Reward
+        alpha_all: 1.25    # supp. Position Reward
+        alpha_wrist: 1.5   # supp. Position Reward
+      r_theta:             # r_theta = exp(-2.5 dq_h) (supp. Orientation Reward)
+        weight: 1.0        # supp.
+        beta_theta: 0.1    # rad (supp.)
+        alpha: 2.5         # supp. Orientation Reward
+      r_c_mask:            # r_c,mask = 1 - exp(-1.6 c_mask) (supp. Contact Reward; r_c = r_c,mask + r_c,force + r_c,tab)
+        weight: 1.0        # supp.
+        alpha: 1.6         # supp. Contact Reward
+      r_c_force:           # r_c,force = exp(0.25 eta_force) I (supp.; per joint, mean over target contacts: chosen)
+        weight: 1.0        # supp.
+        beta_c: 15.0       # x object mass (supp.)
+        alpha: 0.25        # supp. Contact Reward
+      r_c_tab:             # r_c,tab = I[f_h > 0] I[f_tab = 0] (supp. Contact Reward; zero = contact_force_threshold)
+        weight: 1.0        # supp.
+      r_xi:                # r_xi = exp(-1.25 dt_b) + exp(-3 dt_h) + 0.008 N_success (supp. Trajectory Reward)
+        weight: 1.0        # supp.
+        beta_b: 0.01       # m (supp.)
+        beta_h: 0.01       # m (supp.)
+        alpha_b: 1.25      # supp.
+        alpha_h: 3.0       # supp.
+        alpha_s: 0.008     # supp.
+      r_reg:               # r_reg = exp(-|t_dot_o|) + exp(-|D^order t_h|) (supp. Regularisation)
+        weight: 1.0        # supp.
+        order: 2           # supp. prints t_ddot_h (2nd difference) while calling it jerk; 2 = as printed
 
 eval:                      # supp. Metric details
   success_hold_seconds: 0.5

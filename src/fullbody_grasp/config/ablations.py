@@ -6,7 +6,7 @@ ablation is one file, e.g. ``configs/ablations/no_reg.yaml``::
 
     # r_T without the regularisation term
     variant: {decoupling: true, two_stage: true, target_guidance: true}
-    hoi: {reward: {weights: {r_reg: 0.0}}}
+    hoi: {reward: {terms: {r_reg: {weight: 0.0}}}}
 
 Tab. 3's switch columns are every whitelisted key that some ablation file sets (``ablation_table``);
 a row's check mark says the key's resolved value is on (true / non-zero) for that variant.
@@ -18,12 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-# dotted key pattern -> Tab. 3 column label (None: the key's last segment)
+# dotted key pattern -> Tab. 3 column label (None: the segment the pattern's '*' matched, else the last one)
 ABLATION_KEYS: dict = {
     "variant.decoupling": "decoupling",          # Tab. 3: separate hand and body priors
     "variant.two_stage": "two-stage",            # Tab. 3: stage 1 with the object pinned
     "variant.target_guidance": "t-guid.",        # Tab. 3: target guidance
-    "hoi.reward.weights.*": None,                # r_T's per-term weights (0 drops a term)
+    "hoi.reward.terms.*.weight": None,           # r_T's per-term weights (0 drops a term); label: the term
     "hoi.reward.w_task": "w_T",                  # r_HO = w_T r_T + w_S r_S
     "hoi.reward.w_style": "w_S",
 }
@@ -45,7 +45,10 @@ def label(dotted: str) -> str:
     """Tab. 3's column label of a whitelisted key."""
     for p, lab in ABLATION_KEYS.items():
         if fnmatch.fnmatchcase(dotted, p) and dotted.count(".") == p.count("."):
-            return lab or dotted.rsplit(".", 1)[-1]
+            if lab:
+                return lab
+            star = [s for s, q in zip(dotted.split("."), p.split(".")) if q == "*"]
+            return star[0] if star else dotted.rsplit(".", 1)[-1]
     raise KeyError(f"{dotted} is not on config.ablations.ABLATION_KEYS")
 
 

@@ -104,6 +104,7 @@ def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None
     for key, value in data.items():
         dotted = f"{prefix}{key}"
         if key not in fields:
+            _renamed(dotted, value, source)
             close = difflib.get_close_matches(str(key), list(fields), n=1)
             hint = f" Did you mean '{prefix}{close[0]}'?" if close else ""
             raise ConfigError(
@@ -111,6 +112,9 @@ def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None
                 f"Valid keys here: {', '.join(sorted(fields))}. Fix or remove it.")
         f = fields[key]
         current = getattr(obj, key)
+        if isinstance(current, dict) and isinstance(value, dict) and f.metadata.get("help", "").startswith("term ->"):
+            _merge_terms(current, value, source, dotted, allowed)    # a term table: block by block
+            continue
         if dataclasses.is_dataclass(current):
             if allowed == "variant" and not ablations.allowed_section(dotted):
                 raise ConfigError(f"{source}: an ablation variant may only set {_WHITELIST}, not '{dotted}'.")
@@ -132,6 +136,52 @@ def _merge(obj: Any, data: dict, source: str, prefix: str, allowed: str) -> None
         setattr(obj, key, value)
 
 
+# keys of earlier configs -> their place now (issue 26: each reward term's own block under <section>.terms)
+RENAMED = {
+    "hoi.reward.beta_x": "hoi.reward.terms.r_x.beta_x", "hoi.reward.r_x_w_all": "hoi.reward.terms.r_x.w_all",
+    "hoi.reward.r_x_alpha_all": "hoi.reward.terms.r_x.alpha_all",
+    "hoi.reward.r_x_alpha_wrist": "hoi.reward.terms.r_x.alpha_wrist",
+    "hoi.reward.beta_theta": "hoi.reward.terms.r_theta.beta_theta",
+    "hoi.reward.r_theta_alpha": "hoi.reward.terms.r_theta.alpha",
+    "hoi.reward.c_mask_alpha": "hoi.reward.terms.r_c_mask.alpha", "hoi.reward.beta_c": "hoi.reward.terms.r_c_force.beta_c",
+    "hoi.reward.force_alpha": "hoi.reward.terms.r_c_force.alpha",
+    **{f"hoi.reward.{k}": f"hoi.reward.terms.r_xi.{k}" for k in ("beta_b", "beta_h", "alpha_b", "alpha_h", "alpha_s")},
+    "hoi.reward.hand_fd_order": "hoi.reward.terms.r_reg.order",
+    **{f"body_prior_reward.{k}": f"body_prior_reward.terms.r_xi.{k}" for k in ("beta_b", "beta_h", "alpha_b", "alpha_h")},
+    "body_prior_reward.v_wrist_ref": "body_prior_reward.terms.r_reg.v_ref",
+    "body_prior_reward.r_reg_cap": "body_prior_reward.terms.r_reg.cap",
+}
+
+
+def _renamed(dotted: str, value: Any, source: str) -> None:
+    """Fail naming the new key when ``dotted`` is a key of an earlier config (``RENAMED``, and
+    ``hoi.reward.weights.<term>`` -> ``hoi.reward.terms.<term>.weight``)."""
+    if dotted in RENAMED:
+        raise ConfigError(f"{source}: '{dotted}' was renamed to '{RENAMED[dotted]}' (each reward term has its own "
+                          "block, tasks/terms.py); move the value there.")
+    if dotted == "hoi.reward.weights" or dotted.startswith("hoi.reward.weights."):
+        terms = list(value) if isinstance(value, dict) else [dotted.rsplit(".", 1)[-1]]
+        new = ", ".join(f"'hoi.reward.terms.{t}.weight'" for t in terms) or "'hoi.reward.terms.<term>.weight'"
+        raise ConfigError(f"{source}: '{dotted}' was renamed: a term's weight is {new} (each reward term has its "
+                          "own block, tasks/terms.py); move the value there.")
+
+
+def _merge_terms(current: dict, data: dict, source: str, dotted: str, allowed: str) -> None:
+    """Merge into a term table (``<section>.terms``) block by block, key by key: a new block adds a term
+    (its function must be registered: ``tasks.terms.RewardTable`` checks), a key sets one constant."""
+    if allowed == "scale":
+        raise ConfigError(f"{source}: '{dotted}' holds constants of the method, not scale settings; profiles change "
+                          "only scale keys.")
+    for name, block in data.items():
+        where = f"{dotted}.{name}"
+        if not isinstance(block, dict):
+            raise ConfigError(f"{source}: '{where}' must be a block {{weight: ..., <constants>}}, got {block!r}")
+        for k in block:
+            if allowed == "variant" and not ablations.allowed(f"{where}.{k}"):
+                raise ConfigError(f"{source}: an ablation variant may only set {_WHITELIST}, not '{where}.{k}'.")
+        current[name] = {**current.get(name, {}), **copy.deepcopy(block)}
+
+
 def _help(f) -> str:
     h = f.metadata.get("help", "")
     return f" ({h})" if h else ""
@@ -146,6 +196,8 @@ def build(cls: type, data: Any, source: str, prefix: str = "") -> Any:
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = [k for k in data if k not in fields]
+    for k in unknown:
+        _renamed(f"{prefix}{k}", data[k], source)
     if unknown:
         key = str(unknown[0])
         close = difflib.get_close_matches(key, list(fields), n=1)

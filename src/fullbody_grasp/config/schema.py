@@ -310,51 +310,28 @@ class PriorEnvConfig:
     target_resample_max_s: float = const("")
 
 
+TERMS_HELP = ("term -> {weight, the constants of its function}: the env's reward term table (tasks/terms.py); "
+              "a term registered with tasks.terms.reward_term joins with its block; weight 0 drops one")
+
+
 @dataclass
 class BodyPriorRewardConfig:
-    beta_b: float = const("supp. body-prior trajectory reward")
-    beta_h: float = const("supp.")
-    alpha_b: float = const("supp.")
-    alpha_h: float = const("supp.")
-    v_wrist_ref: float = const("r_reg^b = 1 - min(exp(|v_wrist| - 0.8), 10) (SPEC decision 1)")
-    r_reg_cap: float = const("")
     kernel_as_printed: bool = const("distance kernel min(d,beta)-beta as printed (flat outside beta); default "
                                     "clamp(d-beta,0) (SPEC decision 8)")
+    terms: dict = const(TERMS_HELP)
 
 
 @dataclass
-class HOIRewardWeights:
-    """Per-term weights of r_T (summed by ``tasks.hoi_reward_table.weighted_sum``); 0 drops a term."""
-    r_x: float = const("supp.: r_T = r_x + r_theta + r_c + r_xi + r_reg (no weights printed: 1.0)")
-    r_theta: float = const("supp. (1.0)")
-    r_c_mask: float = const("supp.: r_c = r_c,mask + r_c,force + r_c,tab (1.0)")
-    r_c_force: float = const("supp. (1.0)")
-    r_c_tab: float = const("supp. (1.0)")
-    r_xi: float = const("supp. (1.0)")
-    r_reg: float = const("supp. (1.0)")
+class HandPriorRewardConfig:
+    terms: dict = const(TERMS_HELP + " (the paper's hand prior has none: ASE rewards only)")
 
 
 @dataclass
 class HOIRewardConfig:
     w_task: float = const("w_T (ASE high-level default, SPEC decision 3)")
     w_style: float = const("w_S")
-    beta_x: float = const("m, static grasp position (supp.)")
-    beta_theta: float = const("rad, static grasp rotation (supp.)")
-    beta_c: float = const("contact force scale x object mass (supp.)")
-    beta_b: float = const("HOI trajectory reward (supp.)")
-    beta_h: float = const("")
-    alpha_b: float = const("")
-    alpha_h: float = const("")
-    alpha_s: float = const("")
-    r_x_w_all: float = const("r_x = 0.5 exp(-1.25 dx_all) + exp(-1.5 dx_wrist) (supp.)")
-    r_x_alpha_all: float = const("supp.")
-    r_x_alpha_wrist: float = const("supp.")
-    r_theta_alpha: float = const("r_theta = exp(-2.5 dq) (supp.)")
-    c_mask_alpha: float = const("r_c,mask = 1 - exp(-1.6 c_mask) (supp.)")
-    force_alpha: float = const("r_c,force = exp(0.25 eta_force) (supp.)")
     contact_force_threshold: float = const("N; contact when force > this (supp.: > 0)")
     reach_radius: float = const("m; target reached -> next target (TTR radius, supp. metrics; chosen)")
-    hand_fd_order: int = const("r_reg finite-difference order of t_h (supp. prints t_ddot_h)")
     eta_far: float = const("m; phase states (supp. Motion-Phase)")
     eta_near: float = const("m")
     eta_rise: float = const("m")
@@ -362,7 +339,7 @@ class HOIRewardConfig:
     style_eps: float = const("-log(max(1 - D, eps)) (ASE)")
     kernel_as_printed: bool = const("distance kernel min(d,beta)-beta as printed (flat outside beta); default "
                                     "clamp(d-beta,0) (SPEC decision 8)")
-    weights: HOIRewardWeights
+    terms: dict = const(TERMS_HELP + "; r_T = sum of weight x term (supp. B)")
 
 
 @dataclass
@@ -481,6 +458,7 @@ class Config:
     body_prior: PriorConfig
     fullbody_prior: PriorConfig
     body_prior_reward: BodyPriorRewardConfig
+    hand_prior_reward: HandPriorRewardConfig
     prior_env: PriorEnvConfig
     hoi: HOIConfig
     eval: EvalConfig

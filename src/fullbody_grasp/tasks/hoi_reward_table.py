@@ -1,22 +1,52 @@
-"""The hand-object task reward r_T as a weighted term table (supp. B), with the config's constants.
+"""The hand-object task reward r_T as a term table (supp. B), its inputs and its terminations.
 
-The environment fills one ``HOIRewardInputs`` per policy step (all tensors batched over worlds).
-``term_values`` computes every term of ``TERMS``; ``weighted_sum`` is the one loop that multiplies
-each by its weight (``hoi.reward.weights``; the supplementary prints the plain sum, so every weight
-is 1.0 in configs/base.yaml) and adds them up. An ablation or a user drops a term with weight 0.
-The env logs the raw term (``HOI/<term>``) and the weighted one (``HOI/weighted/<term>``).
+Every term of r_T is a pure function of ``tasks.hoi_terms`` registered here with the names of its
+inputs (``tasks.terms.reward_term``); its weight and constants are its block of ``hoi.reward.terms``
+in configs/base.yaml (the supplementary prints the plain sum: every weight 1.0; the block comments
+give each constant's source). ``task_reward_terms`` runs the one loop (``tasks.terms.RewardTable``):
+raw terms, ``weighted/<term>``, ``r_c`` (= r_c,mask + r_c,force + r_c,tab, unweighted, a log only) and
+r_T = sum_k w_k term_k in the section's order. An ablation or a user drops a term with weight 0.
+
+The env fills one ``HOIRewardInputs`` per policy step (all tensors batched over worlds);
+``HOIRewardInputs.named`` adds the derived inputs (contacts c, the summed hand force, the shared
+settings) under the names the terms take.
 """
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Optional
 
 import torch
 
 from ..config.schema import HOIRewardConfig
 from . import hoi_terms as H
+from .body_prior import fell
+from .terms import RewardTable, reward_term, reward_terms, termination_term
 
-TERMS = ("r_x", "r_theta", "r_c_mask", "r_c_force", "r_c_tab", "r_xi", "r_reg")
+ENV = "hoi"
+WHERE = "hoi.reward.terms"
+
+# --- r_T's terms, in the order of supp. B (configs/base.yaml lists their blocks in this order) ---------
+reward_term(ENV, ("x_bar", "x", "as_printed"), source="supp. Position Reward")(H.r_x)
+reward_term(ENV, ("q_bar", "q", "as_printed"), source="supp. Orientation Reward")(H.r_theta)
+reward_term(ENV, ("c_bar", "c", "c_prev"), source="supp. Contact Reward")(H.r_c_mask)
+reward_term(ENV, ("f_h", "c_bar", "c", "m_o"), source="supp. Contact Reward")(H.r_c_force)
+reward_term(ENV, ("f_h_total", "f_tab", "contact_force_threshold"), source="supp. Contact Reward")(H.r_c_tab)
+reward_term(ENV, ("t_b_target", "t_b", "t_h_target", "t_h", "n_success", "as_printed"),
+            source="supp. Trajectory Reward")(H.r_xi)
+reward_term(ENV, ("v_o", "t_h_history", "dt"), source="supp. Regularisation")(H.r_reg)
+TERMS = tuple(reward_terms(ENV))   # the shipped terms (a user's registered later join when configured)
+
+
+# --- terminations (the NaN guard and the time-out are the step skeleton's, ``base.TaskEnv``) -----------
+termination_term(ENV, ("root_z", "fall_height"), source="chosen: prior_env.fall_height_m")(fell)   # the priors' fall
+
+
+@termination_term(ENV, ("object_z", "object_start_z", "drop_height", "pinned"), source="chosen: hoi.drop_height_m")
+def dropped(object_z: torch.Tensor, object_start_z: torch.Tensor, drop_height: float, pinned: bool) -> torch.Tensor:
+    """A free object ``drop_height`` (m) below its start (never while pinned)."""
+    return (object_z < object_start_z - drop_height) & (not pinned)
 
 
 @dataclass
@@ -36,53 +66,37 @@ class HOIRewardInputs:
     t_h: torch.Tensor          # (N, 3) root-relative wrist position
     n_success: torch.Tensor    # (N,) targets reached so far
     v_o: torch.Tensor          # (N, 3) object linear velocity
-    t_h_history: torch.Tensor  # (N, K, 3) wrist positions, oldest first, K > hand_fd_order
+    t_h_history: torch.Tensor  # (N, K, 3) wrist positions, oldest first, K > terms.r_reg.order
+
+    def named(self, cfg: HOIRewardConfig, dt: float) -> dict:
+        """Every input a term may take: the fields, ``c`` (contacts, force > ``contact_force_threshold``),
+        ``f_h_total`` (the summed hand force), ``dt`` (policy step, s), ``as_printed`` and
+        ``contact_force_threshold`` (the shared settings of hoi.reward)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d.update(c=H.contacts(self.f_h, cfg.contact_force_threshold), f_h_total=self.f_h.sum(-1), dt=dt,
+                 as_printed=cfg.kernel_as_printed, contact_force_threshold=cfg.contact_force_threshold)
+        return d
+
+
+def table_of(cfg: HOIRewardConfig) -> RewardTable:
+    """r_T's table as ``hoi.reward.terms`` configures it."""
+    return RewardTable(ENV, cfg.terms, WHERE)
 
 
 def weights_of(cfg: HOIRewardConfig) -> dict[str, float]:
-    """The weight of every term of ``TERMS`` (``hoi.reward.weights``); fails on a missing one."""
-    w = dataclasses.asdict(cfg.weights) if dataclasses.is_dataclass(cfg.weights) else dict(cfg.weights)
-    missing = [t for t in TERMS if t not in w]
-    extra = [k for k in w if k not in TERMS]
-    if missing or extra:
-        raise ValueError(f"hoi.reward.weights: missing {missing}, unknown {extra}; give one weight per term of "
-                         f"{list(TERMS)} in configs/base.yaml (0 drops a term)")
-    return {t: float(w[t]) for t in TERMS}
+    """{term: weight} of ``hoi.reward.terms``."""
+    return table_of(cfg).weights
 
 
-def term_values(inp: HOIRewardInputs, cfg: HOIRewardConfig, dt: float) -> dict[str, torch.Tensor]:
-    """Every (unweighted) term of ``TERMS``, per world (N,); ``dt`` is the policy step (s)."""
-    c = H.contacts(inp.f_h, cfg.contact_force_threshold)
-    return {
-        "r_x": H.r_x(inp.x_bar, inp.x, cfg.beta_x, cfg.r_x_w_all, cfg.r_x_alpha_all, cfg.r_x_alpha_wrist,
-                     cfg.kernel_as_printed),
-        "r_theta": H.r_theta(inp.q_bar, inp.q, cfg.beta_theta, cfg.r_theta_alpha, cfg.kernel_as_printed),
-        "r_c_mask": H.r_c_mask(inp.c_bar, c, inp.c_prev, cfg.c_mask_alpha),
-        "r_c_force": H.r_c_force(inp.f_h, inp.c_bar, c, inp.m_o, cfg.beta_c, cfg.force_alpha),
-        "r_c_tab": H.r_c_tab(inp.f_h.sum(-1), inp.f_tab, cfg.contact_force_threshold),
-        "r_xi": H.r_xi(inp.t_b_target, inp.t_b, inp.t_h_target, inp.t_h, inp.n_success, beta_b=cfg.beta_b,
-                       beta_h=cfg.beta_h, alpha_b=cfg.alpha_b, alpha_h=cfg.alpha_h, alpha_s=cfg.alpha_s,
-                       as_printed=cfg.kernel_as_printed),
-        "r_reg": H.r_reg(inp.v_o, inp.t_h_history, dt, cfg.hand_fd_order),
-    }
-
-
-def weighted_sum(terms: dict[str, torch.Tensor], weights: dict[str, float]):
-    """(sum_k w_k term_k, {k: w_k term_k}) over ``TERMS``: the one place terms are combined."""
-    weighted, total = {}, None
-    for name in TERMS:
-        weighted[name] = weights[name] * terms[name]
-        total = weighted[name] if total is None else total + weighted[name]
-    return total, weighted
-
-
-def task_reward_terms(inp: HOIRewardInputs, cfg: HOIRewardConfig, dt: float) -> dict[str, torch.Tensor]:
-    """Every raw term, ``r_c`` (= r_c,mask + r_c,force + r_c,tab, unweighted), ``weighted/<term>`` and
-    their weighted sum under ``r_T``."""
-    terms = term_values(inp, cfg, dt)
-    r_T, weighted = weighted_sum(terms, weights_of(cfg))
-    out = dict(terms)
-    out["r_c"] = terms["r_c_mask"] + terms["r_c_force"] + terms["r_c_tab"]
+def task_reward_terms(inp: HOIRewardInputs, cfg: HOIRewardConfig, dt: float,
+                      table: Optional[RewardTable] = None) -> dict[str, torch.Tensor]:
+    """Every raw term, ``r_c`` (unweighted r_c,mask + r_c,force + r_c,tab), ``weighted/<term>`` and their
+    weighted sum ``r_T``, per world (N,); ``table`` (default: ``table_of(cfg)``) built once by the env."""
+    table = table or table_of(cfg)
+    r_T, raw, weighted = table.compute(inp.named(cfg, dt), torch.zeros_like(inp.m_o))
+    out = dict(raw)
+    if all(k in raw for k in ("r_c_mask", "r_c_force", "r_c_tab")):
+        out["r_c"] = raw["r_c_mask"] + raw["r_c_force"] + raw["r_c_tab"]
     out.update({f"weighted/{k}": v for k, v in weighted.items()})
     out["r_T"] = r_T
     return out

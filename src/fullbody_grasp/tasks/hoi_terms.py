@@ -2,7 +2,7 @@
 
 Shapes: N worlds, J hand joints (wrist first, index 0), T trajectory targets. Every reward term
 is per world (N,). Printed constants of the formulas (0.5, 1.25, 1.5, 2.5, 1.6, 0.25) are passed
-in from ``configs/base.yaml`` (hoi.reward), never written here.
+in from ``configs/base.yaml`` (each term's block of hoi.reward.terms), never written here.
 
 Choices where the supplementary is silent (cited in the config):
 - r_c,force: the printed exp(0.25 min(|f_h|, beta_c m_o)) I[c_bar = c = 1] multiplies a scalar by a
@@ -107,12 +107,12 @@ def r_c_force(f_h: torch.Tensor, c_bar: torch.Tensor, c: torch.Tensor, m_o: torc
     return torch.where(n_target > 0, per_joint.sum(-1) / n_target.clamp_min(1.0), torch.zeros_like(n_target))
 
 
-def r_c_tab(f_h_total: torch.Tensor, f_tab: torch.Tensor, threshold: float) -> torch.Tensor:
+def r_c_tab(f_h_total: torch.Tensor, f_tab: torch.Tensor, contact_force_threshold: float) -> torch.Tensor:
     """r_c,tab = I[f_h > 0] I[f_tab = 0]: hand touches the object and nothing presses on the table.
 
-    ``threshold`` (N) is the force treated as zero (paper: exactly 0).
+    ``contact_force_threshold`` (N) is the force treated as zero (paper: exactly 0).
     """
-    return ((f_h_total > threshold) & (f_tab <= threshold)).to(f_h_total.dtype)
+    return ((f_h_total > contact_force_threshold) & (f_tab <= contact_force_threshold)).to(f_h_total.dtype)
 
 
 def r_c(c_bar, c, c_prev, f_h, m_o, f_tab, *, alpha_mask: float, beta_c: float, alpha_force: float,

@@ -56,6 +56,8 @@ class TaskEnv(VecEnv):
     ``episode_length_buf`` and ``terminated_key``."""
 
     terminated_key = "terminated"
+    episode_sums = None      # tasks.terms.EpisodeSums of the reward table (``<log_prefix>episode/<term>``)
+    log_prefix = ""
 
     def _scene_actions(self, a: torch.Tensor) -> torch.Tensor:
         return a
@@ -79,6 +81,8 @@ class TaskEnv(VecEnv):
         time_out = self.episode_length_buf >= self.max_episode_length
         dones = terminated | time_out
         extras["time_outs"] = time_out & ~terminated
+        if self.episode_sums is not None:
+            log.update(self.episode_sums.end(dones, self.log_prefix))
         log[self.terminated_key] = terminated.float().mean()
         extras["log"] = log
         if self.device.type == "cuda" or bool(dones.any()):
@@ -88,14 +92,32 @@ class TaskEnv(VecEnv):
 
 
 class PriorEnv(TaskEnv):
-    """Subclasses define ``features(pos, quat, prev_pos, prev_quat) -> (phi, phi_D)``,
-    ``_scene_actions(a)``, ``_task(pos, quat, prev_pos, prev_quat) -> (reward, terminated, log)``,
-    ``_observe(phi, pos, quat) -> obs``, and optionally ``_on_reset(mask, frames)`` / ``enc_cond()``."""
+    """Subclasses define ``feature_pieces(pos, quat, prev_pos, prev_quat) -> ({piece: phi_*}, phi_D)``,
+    ``_scene_actions(a)``, ``_task_inputs(pos, quat, prev_pos, prev_quat) -> {input: value}`` (the reward and
+    termination terms' inputs beyond the body poses and dt), ``OBS_PIECES`` (the policy group's pieces: the
+    feature pieces and ``_observe_pieces``'), and optionally ``_observe_pieces(pos, quat) -> {piece: ...}``,
+    ``_on_reset(mask, frames)``, ``enc_cond()``, ``_extra_log(pos, inputs) -> log``.
+
+    Task reward and terminations: the term table of ``TERMS_ENV`` (``tasks.terms``; the reward blocks at
+    ``REWARD_SECTION``.terms of the config), logged under ``LOG_PREFIX``."""
 
     enc_cond_dim = 0
+    TERMS_ENV = ""
+    REWARD_SECTION = ""
+    LOG_PREFIX = ""
+    OBS_PIECES: tuple = ()
 
     def __init__(self, cfg, scene, motion: MotionLib, num_actions: int, name: str):
+        from ..terms import EpisodeSums, ObsGroup, RewardTable, TerminationTable
+
         self.cfg_full, self.scene, self.motion, self.name = cfg, scene, motion, name
+        self.reward_table = RewardTable(self.TERMS_ENV, getattr(cfg, self.REWARD_SECTION).terms,
+                                        f"{self.REWARD_SECTION}.terms")
+        self.termination_table = TerminationTable(self.TERMS_ENV)
+        self.obs_group = ObsGroup("policy", tuple(self.OBS_PIECES))
+        self.log_prefix = self.LOG_PREFIX
+        self.episode_sums = EpisodeSums(self.reward_table.names, scene.W, scene.device)
+        self.LOG_KEYS = self.log_keys(self.reward_table.names)
         self.num_envs = scene.W
         self.num_actions = int(num_actions)
         self.device = scene.device
@@ -111,6 +133,8 @@ class PriorEnv(TaskEnv):
         self.prev_quat[..., 3] = 1.0
         self.ref_frame = torch.zeros(W, dtype=torch.long, device=dev)
         self._all = torch.ones(W, dtype=torch.bool, device=dev)
+        self._zero = torch.zeros(W, device=dev)
+        self._false = torch.zeros(W, dtype=torch.bool, device=dev)
         park = torch.tensor(list(cfg.prior_env.park_position), dtype=torch.float32, device=dev)
         top = cfg.sim.table_height
         self._park_table = torch.cat([park + torch.tensor([0.0, 0.0, top], device=dev),
@@ -122,11 +146,11 @@ class PriorEnv(TaskEnv):
         scene.set_object_pinned(True)
         self._reset_worlds(self._all)
         s = scene.state()
-        phi, phi_D = self.features(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
+        pieces, phi_D = self.feature_pieces(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
         self.disc_feat_dim = phi_D.shape[-1]
         self.disc_obs_dim = 2 * self.disc_feat_dim
         self.disc_cur = phi_D.clone()
-        self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"]).clone()
+        self.obs_buf = self._observe(pieces, s["body_pos"], s["body_quat"]).clone()
         self.prev_pos.copy_(s["body_pos"])
         self.prev_quat.copy_(s["body_quat"])
 
@@ -162,6 +186,53 @@ class PriorEnv(TaskEnv):
     def enc_cond(self):
         return None
 
+    # ---- features, observation, task (the term tables) -----------------------------------------
+    @classmethod
+    def log_keys(cls, names) -> tuple:
+        """The exact ``extras["log"]`` keys with reward terms ``names`` (``base.step`` adds the episode sums
+        and the termination key)."""
+        from ..terms import log_keys, termination_names
+
+        raw, weighted, episode = log_keys(cls.LOG_PREFIX, names)
+        terms = tuple(f"{cls.LOG_PREFIX}{n}" for n in termination_names(cls.TERMS_ENV))
+        return raw + weighted + terms + tuple(cls.EXTRA_LOG_KEYS) + episode + ("/" + cls.ENV_NAME + "/terminated",)
+
+    EXTRA_LOG_KEYS: tuple = ()
+    ENV_NAME = ""
+
+    def features(self, pos, quat, prev_pos, prev_quat):
+        """(phi (N, D): the feature pieces concatenated, phi^D (N, D_D))."""
+        pieces, phi_D = self.feature_pieces(pos, quat, prev_pos, prev_quat)
+        parts = list(pieces.values())
+        return (parts[0] if len(parts) == 1 else torch.cat(parts, -1)), phi_D
+
+    def _observe_pieces(self, pos, quat) -> dict:
+        return {}
+
+    def _observe(self, pieces: dict, pos, quat):
+        return self.obs_group.assemble({**pieces, **self._observe_pieces(pos, quat)})
+
+    def obs_layout(self) -> dict:
+        """{piece: slice} of the policy observation."""
+        return self.obs_group.layout()
+
+    def _task_inputs(self, pos, quat, prev_pos, prev_quat) -> dict:
+        return {}
+
+    def _extra_log(self, pos, inputs) -> dict:
+        return {}
+
+    def _task(self, pos, quat, prev_pos, prev_quat):
+        inputs = {"body_pos": pos, "body_quat": quat, "prev_body_pos": prev_pos, "prev_body_quat": prev_quat,
+                  "dt": self.dt, **self._task_inputs(pos, quat, prev_pos, prev_quat)}
+        reward, raw, weighted = self.reward_table.compute(inputs, self._zero)
+        terminated, ends = self.termination_table.compute(inputs, self._false)
+        self.episode_sums.add(weighted)
+        log = self.reward_table.log(self.log_prefix, raw, weighted)
+        log.update(self.termination_table.log(self.log_prefix, ends))
+        log.update(self._extra_log(pos, inputs))
+        return reward, terminated, log
+
     # ---- VecEnv ------------------------------------------------------------------------
     def get_observations(self) -> TensorDict:
         return TensorDict({"policy": self.obs_buf}, batch_size=[self.num_envs], device=self.device)
@@ -179,6 +250,7 @@ class PriorEnv(TaskEnv):
     def terminated_key(self) -> str:
         return "/" + self.name + "/terminated"
 
+
     def _after_physics(self, s: dict):
         pos, quat = s["body_pos"], s["body_quat"]
         self.ref_frame.copy_(self.motion.offset(self.ref_frame, 1))
@@ -192,7 +264,7 @@ class PriorEnv(TaskEnv):
 
     def _observe_state(self, s: dict) -> None:
         # prev_* still hold s (reset worlds: the reference frame f-1, their predecessor)
-        phi, self.disc_cur = self.features(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
-        self.obs_buf = self._observe(phi, s["body_pos"], s["body_quat"])
+        pieces, self.disc_cur = self.feature_pieces(s["body_pos"], s["body_quat"], self.prev_pos, self.prev_quat)
+        self.obs_buf = self._observe(pieces, s["body_pos"], s["body_quat"])
         self.prev_pos.copy_(s["body_pos"])
         self.prev_quat.copy_(s["body_quat"])

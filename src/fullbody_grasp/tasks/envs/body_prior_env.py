@@ -21,10 +21,11 @@ Targets (``prior_env.target_source``, world frame for the reward):
   (one frame per policy step); its targets are the reference root and right-wrist positions
   ``prior_env.target_lookahead_s`` ahead (clamped at the segment's end).
 
-Task reward: r_xi^b(t_b^i, t_b, t_h^i, t_h) + r_reg^b(v_wrist) with ``body_prior_reward``'s
-constants, against the targets the policy observed when it acted; v_wrist = the wrist's
-displacement over the policy step / dt. Termination: the root (pelvis) below
-``prior_env.fall_height_m`` (a fall), the NaN guard; time-out after ``prior_env.episode_seconds``.
+Task reward: the term table of ``tasks.body_prior`` (``tasks.terms``), r_xi^b(t_b^i, t_b, t_h^i, t_h) +
+r_reg^b(v_wrist) with their blocks of ``body_prior_reward.terms``, against the targets the policy
+observed when it acted; v_wrist = the wrist's displacement over the policy step / dt. Termination
+(``body_prior.fell``): the root (pelvis) below ``prior_env.fall_height_m``, the NaN guard; time-out after
+``prior_env.episode_seconds``. Observation pieces (``OBS_PIECES``): phi_b, (phi_h,) targets.
 
 ``FullbodyPriorEnv`` (no-decoupling ablation, Tab. 3 row 1): the same task with one policy over
 body *and* hand DoF; observation (phi_b, phi_h, targets), discriminator (phi_b^D, phi_h^D).
@@ -33,7 +34,7 @@ from __future__ import annotations
 
 import torch
 
-from ..body_prior import r_reg_b, r_xi_b
+from .. import body_prior
 from ..rotations import heading_quat, quat_rotate, quat_rotate_inverse
 from .base import PriorEnv
 from .observations import BodySpec, HandSpec, body_features, goals_local, hand_features
@@ -45,9 +46,12 @@ TARGET_SOURCES = ("random", "reference")
 class BodyPriorEnv(PriorEnv):
     enc_cond_dim = 6
     include_hand = False
-    # the exact extras["log"] keys (base.step adds the termination); curve tags are built from them
-    LOG_KEYS = ("/body/r_xi", "/body/r_reg", "/body/root_target_dist", "/body/wrist_target_dist",
-                "/body/fall_rate", "/body_prior/terminated")
+    TERMS_ENV = body_prior.ENV
+    REWARD_SECTION = "body_prior_reward"
+    LOG_PREFIX = "/body/"
+    ENV_NAME = "body_prior"
+    OBS_PIECES = ("phi_b", "targets")      # targets: (t_b, t_h) root-relative, heading frame (goals_local)
+    EXTRA_LOG_KEYS = ("/body/root_target_dist", "/body/wrist_target_dist")
 
     def __init__(self, cfg, scene, motion, parent_of):
         if scene.hand_only:
@@ -95,12 +99,12 @@ class BodyPriorEnv(PriorEnv):
         super().__init__(cfg, scene, motion, self.act_idx.numel(),
                          "fullbody_prior" if self.include_hand else "body_prior")
 
-    def features(self, pos, quat, prev_pos, prev_quat):
+    def feature_pieces(self, pos, quat, prev_pos, prev_quat):
         phi, phi_D = body_features(pos, quat, prev_pos, prev_quat, self.bspec, self.dt)
         if self.hspec is None:
-            return phi, phi_D
+            return {"phi_b": phi}, phi_D
         h, h_D = hand_features(pos, quat, prev_pos, prev_quat, self.hspec, self.dt)
-        return torch.cat([phi, h], -1), torch.cat([phi_D, h_D], -1)
+        return {"phi_b": phi, "phi_h": h}, torch.cat([phi_D, h_D], -1)
 
     def _on_reset(self, mask, frames):
         self.hold_q.copy_(torch.where(mask[:, None], self.motion.joint_q[frames], self.hold_q))
@@ -142,19 +146,17 @@ class BodyPriorEnv(PriorEnv):
         self._full_a[:, self.act_idx] = a
         return self._full_a
 
-    def _task(self, pos, quat, prev_pos, prev_quat):
-        b, w, rw = self.bspec.root, self.bspec.wrist, self.rw
-        r_xi = r_xi_b(self.target_root, pos[:, b], self.target_wrist, pos[:, w],
-                      rw.beta_b, rw.beta_h, rw.alpha_b, rw.alpha_h, rw.kernel_as_printed)
-        r_reg = r_reg_b((pos[:, w] - prev_pos[:, w]) / self.dt, rw.v_wrist_ref, rw.r_reg_cap)
-        fell = pos[:, b, 2] < self.fall_height
-        log = {"/body/r_xi": r_xi.mean(), "/body/r_reg": r_reg.mean(),
-               "/body/root_target_dist": (self.target_root - pos[:, b]).norm(dim=-1).mean(),
-               "/body/wrist_target_dist": (self.target_wrist - pos[:, w]).norm(dim=-1).mean(),
-               "/body/fall_rate": fell.float().mean()}
-        return r_xi + r_reg, fell, log
+    def _task_inputs(self, pos, quat, prev_pos, prev_quat):
+        b, w = self.bspec.root, self.bspec.wrist
+        return {"t_b_target": self.target_root, "t_b": pos[:, b], "t_h_target": self.target_wrist, "t_h": pos[:, w],
+                "v_wrist": (pos[:, w] - prev_pos[:, w]) / self.dt, "as_printed": self.rw.kernel_as_printed,
+                "root_z": pos[:, b, 2], "fall_height": self.fall_height}
 
-    def _observe(self, phi, pos, quat):
+    def _extra_log(self, pos, inputs):
+        return {"/body/root_target_dist": (self.target_root - inputs["t_b"]).norm(dim=-1).mean(),
+                "/body/wrist_target_dist": (self.target_wrist - inputs["t_h"]).norm(dim=-1).mean()}
+
+    def _observe_pieces(self, pos, quat):
         b = self.bspec.root
         if self.target_source == "reference":
             tgt = self.motion.offset(self.ref_frame, self.lookahead)
@@ -165,12 +167,19 @@ class BodyPriorEnv(PriorEnv):
             self.sample_targets(self.target_timer <= 0, pos[:, b], quat[:, b])
             self.target_timer.sub_(1)
         self.goal_buf.copy_(goals_local(self.target_root, self.target_wrist, pos[:, b], quat[:, b]))
-        return torch.cat([phi, self.goal_buf], -1)
+        return {"targets": self.goal_buf}
 
     def enc_cond(self):
         return self.goal_buf
 
 
+BodyPriorEnv.LOG_KEYS = BodyPriorEnv.log_keys(body_prior.TERMS)   # the shipped terms (an instance: its table's)
+
+
 class FullbodyPriorEnv(BodyPriorEnv):
     include_hand = True
-    LOG_KEYS = BodyPriorEnv.LOG_KEYS[:-1] + ("/fullbody_prior/terminated",)
+    ENV_NAME = "fullbody_prior"
+    OBS_PIECES = ("phi_b", "phi_h", "targets")
+
+
+FullbodyPriorEnv.LOG_KEYS = FullbodyPriorEnv.log_keys(body_prior.TERMS)

@@ -32,8 +32,8 @@ simulator has no fingertip bodies, so the fingertip points of the reference are 
 Layout (the seams of mjlab / Isaac Lab manager-based envs, without a manager framework):
 ``hoi_refs`` (per-clip references, built once), ``hoi_commands.HOICommands`` (per-world clip,
 hand pose reference, targets, start poses; public ``resample(mask, clip=None, noise=True)``),
-``hoi_observations`` (groups, phase), ``hoi_reward_inputs`` + ``tasks.hoi_reward_table`` (the weighted term
-table, ``hoi.reward.weights``), ``hoi_terminations``, this thin env on ``base.TaskEnv``'s step
+``hoi_observations`` (groups of named pieces, phase), ``hoi_reward_inputs`` + ``tasks.hoi_reward_table`` (r_T's
+term table, ``hoi.reward.terms``, and the terminations; ``tasks.terms``), this thin env on ``base.TaskEnv``'s step
 skeleton (shared with the priors), and ``compose.hierarchical_hoi.build_hoi_env``.
 
 Task reward: ``hoi_reward_table.task_reward_terms`` on the state after the step against the targets the
@@ -69,13 +69,14 @@ import torch
 from tensordict import TensorDict
 
 from .. import hoi_terms as H
-from ..hoi_reward_table import TERMS
+from ..hoi_reward_table import ENV as TERMS_ENV
+from ..hoi_reward_table import TERMS, table_of
+from ..terms import EpisodeSums, TerminationTable, log_keys
 from .base import TaskEnv
 from .hoi_commands import HOICommands
 from .hoi_observations import HOIObservations, hand_in_object_frame, phase
 from .hoi_refs import HOIReferences, references_from_clips  # noqa: F401  (re-exported)
 from .hoi_reward_inputs import reward_terms as _reward_terms
-from .hoi_terminations import terminations
 from .kinematics import fingertip_offsets, points_in_frames
 from .observations import BodySpec, HandSpec
 
@@ -90,10 +91,18 @@ class HOIEnv(TaskEnv):
     ``reward_terms(state)``, ``set_pinned``, ``set_time_limit``, ``cmd`` (``HOICommands``),
     ``LOG_KEYS`` (exactly the keys of ``extras["log"]``)."""
 
-    LOG_KEYS = tuple(f"HOI/{t}" for t in TERMS) + ("HOI/r_c",) + tuple(f"HOI/weighted/{t}" for t in TERMS) + (
-        "HOI/r_T", "HOI/contact_ratio", "HOI/hand_object_contact", "HOI/wrist_object_dist", "HOI/eta",
-        "HOI/held_raised", "HOI/targets_reached", "HOI/targets_active", "HOI/tpose_start", "HOI/fell", "HOI/dropped",
-        "HOI/terminated")
+    log_prefix = "HOI/"
+    EXTRA_LOG_KEYS = ("HOI/r_c", "HOI/r_T", "HOI/contact_ratio", "HOI/hand_object_contact", "HOI/wrist_object_dist",
+                      "HOI/eta", "HOI/held_raised", "HOI/targets_reached", "HOI/targets_active", "HOI/tpose_start")
+
+    @classmethod
+    def log_keys(cls, names) -> tuple:
+        """The exact ``extras["log"]`` keys with r_T's terms ``names``: raw, weighted, terminations, the
+        env's own, the episode sums, ``HOI/terminated``."""
+        raw, weighted, episode = log_keys(cls.log_prefix, names)
+        ends = tuple(f"{cls.log_prefix}{n}" for n in TerminationTable(TERMS_ENV).names)
+        return raw + weighted + ends + cls.EXTRA_LOG_KEYS + episode + ("HOI/terminated",)
+
     terminated_key = "HOI/terminated"
 
     def __init__(self, cfg, scene, refs: HOIReferences, parent_of, action_cols: torch.Tensor, *, pinned: bool,
@@ -103,6 +112,10 @@ class HOIEnv(TaskEnv):
         pe, h, dev = cfg.prior_env, cfg.hoi, scene.device
         self.cfg_full, self.scene, self.refs, self.decoupled = cfg, scene, refs, decoupled
         self.rw = h.reward
+        self.reward_table = table_of(self.rw)                 # hoi.reward.terms (tasks.terms)
+        self.termination_table = TerminationTable(TERMS_ENV)
+        self.LOG_KEYS = self.log_keys(self.reward_table.names)
+        self.episode_sums = EpisodeSums(self.reward_table.names, scene.W, dev)
         self.num_envs = W = scene.W
         self.device = dev
         self.dt = 1.0 / cfg.sim.policy_hz
@@ -155,11 +168,12 @@ class HOIEnv(TaskEnv):
         self.grasped = torch.zeros(W, dtype=torch.bool, device=dev)
         self.c_prev = z(W, J)
         self.obj_start_z = z(W)
-        self.hist = z(W, self.rw.hand_fd_order + 1, 3)
+        self.hist = z(W, int(self.rw.terms.get("r_reg", {}).get("order", 1)) + 1, 3)   # r_reg's D^order t_h
         self.prev_pos, self.prev_quat = z(W, B, 3), z(W, B, 4)
         self._full_a = z(W, scene.num_actions)
         self._zero_vel = z(W, 6)
         self._all = torch.ones(W, dtype=torch.bool, device=dev)
+        self._false = torch.zeros(W, dtype=torch.bool, device=dev)
         self._groups: dict = {}
         scene.set_object_pinned(bool(pinned))
         self.pinned = bool(pinned)
@@ -294,6 +308,10 @@ class HOIEnv(TaskEnv):
         self.prev_pos.copy_(s["body_pos"])
         self.prev_quat.copy_(s["body_quat"])
 
+    def obs_layout(self, group: str = "policy") -> dict:
+        """{piece: slice} of observation group ``group`` (``hoi_observations.observation_groups``)."""
+        return self.obs.groups[group].layout()
+
     def get_observations(self) -> TensorDict:
         return TensorDict({k: self._groups[k] for k in _OBS_GROUPS}, batch_size=[self.num_envs], device=self.device)
 
@@ -303,7 +321,7 @@ class HOIEnv(TaskEnv):
         weighted terms (``weighted/<term>``) and r_T."""
         t = _reward_terms(s, self.cmd, root=self.bspec.root, wrist=self.bspec.wrist, hand_rows=self.hand_rows,
                           hand_cols=self.hand_cols, c_prev=self.c_prev, hist=self.hist, m_o=self.m_o, rw=self.rw,
-                          dt=self.dt, tips=self._tips(s))
+                          dt=self.dt, tips=self._tips(s), table=self.reward_table)
         t.pop("_hist"), t.pop("_f_h")
         return t
 
@@ -326,8 +344,10 @@ class HOIEnv(TaskEnv):
         b, w = self.bspec.root, self.bspec.wrist
         terms = _reward_terms(s, self.cmd, root=b, wrist=w, hand_rows=self.hand_rows, hand_cols=self.hand_cols,
                               c_prev=self.c_prev, hist=self.hist, m_o=self.m_o, rw=self.rw, dt=self.dt,
-                              tips=self._tips(s))
+                              tips=self._tips(s), table=self.reward_table)
         hist, f_h = terms.pop("_hist"), terms.pop("_f_h")
+        names = self.reward_table.names
+        self.episode_sums.add({n: terms[f"weighted/{n}"] for n in names})
         c = H.contacts(f_h, self.rw.contact_force_threshold)
         # discriminator pairs (s, s') before any reset
         nb, nh = self.obs.disc_features(pos, s["body_quat"], self.prev_pos, self.prev_quat)
@@ -339,17 +359,25 @@ class HOIEnv(TaskEnv):
         n = self.rw.eta_states - 1
         eta_state = phase(s, pos[:, w], c, self.obj_start_z, self.pinned, self.rw) * n
         self.cmd.advance(pos[:, w], eta_state > H.ETA_CONTACT_STATE - 0.5, self.rw.reach_radius, self.window_steps)
-        t = terminations(pos[:, b, 2], s["object_pos"][:, 2], self.obj_start_z, fall_height=self.fall_height,
-                         drop_height=self.drop_height, pinned=self.pinned)
-        terminated = t["fell"] | t["dropped"]
+        terminated, ends = self.termination_table.compute(
+            {"root_z": pos[:, b, 2], "fall_height": self.fall_height, "object_z": s["object_pos"][:, 2],
+             "object_start_z": self.obj_start_z, "drop_height": self.drop_height, "pinned": self.pinned},
+            self._false)
         n_tc = self.cmd.c_bar.sum(-1).clamp_min(1.0)
-        log = {f"HOI/{k}": v.mean() for k, v in terms.items()}
+        log = self.reward_table.log(self.log_prefix, {n: terms[n] for n in names},
+                                    {n: terms[f"weighted/{n}"] for n in names})
+        log.update(self.termination_table.log(self.log_prefix, ends))
+        if "r_c" in terms:
+            log["HOI/r_c"] = terms["r_c"].mean()
+        log["HOI/r_T"] = terms["r_T"].mean()
         log.update({"HOI/contact_ratio": ((self.cmd.c_bar * c).sum(-1) / n_tc).mean(),
                     "HOI/hand_object_contact": (c.amax(-1) > 0).float().mean(),
                     "HOI/wrist_object_dist": (pos[:, w] - s["object_pos"]).norm(dim=-1).mean(),
                     "HOI/eta": eta_state.mean() / n, "HOI/held_raised": (eta_state > n - 0.5).float().mean(),
                     "HOI/targets_reached": self.cmd.n_reached.float().mean(),
                     "HOI/targets_active": self.cmd.tgt_started.float().mean(),
-                    "HOI/tpose_start": self.tpose.float().mean(),
-                    "HOI/fell": t["fell"].float().mean(), "HOI/dropped": t["dropped"].float().mean()})
+                    "HOI/tpose_start": self.tpose.float().mean()})
         return terms["r_T"], terminated, extras, log
+
+
+HOIEnv.LOG_KEYS = HOIEnv.log_keys(TERMS)   # the shipped terms (an instance: its table's, ``hoi.reward.terms``)

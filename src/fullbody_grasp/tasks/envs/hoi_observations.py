@@ -7,7 +7,22 @@ import torch
 
 from .. import hoi_terms as H
 from ..rotations import heading_quat, quat_conj, quat_mul, quat_rotate, quat_rotate_inverse
+from ..terms import ObsGroup
 from .observations import body_features, goals_local, hand_features
+
+# the observation groups as named pieces (``tasks.terms.ObsGroup``; ``HOIEnv.obs_layout`` gives the slices):
+# phi_ho = (T_o (pose 9 + velocity 6), g_x, g_theta, g_c, g_xi, f, x_tab, eta), Sec. 4.2 / supp. A.3
+PHI_HO = ("T_o", "g_x", "g_theta", "g_c", "g_xi", "f", "x_tab", "eta")
+
+
+def observation_groups(decoupled: bool) -> dict:
+    """{group: ObsGroup} of ``HOIEnv`` (policy (phi_b, phi_h, phi_ho), prior_body, prior_hand, targets_gt,
+    tguid_active)."""
+    return {"policy": ObsGroup("policy", ("phi_b", "phi_h") + PHI_HO),
+            "prior_body": ObsGroup("prior_body", ("phi_b",) if decoupled else ("phi_b", "phi_h")),
+            "prior_hand": ObsGroup("prior_hand", ("phi_h",)),
+            "targets_gt": ObsGroup("targets_gt", ("targets",)),
+            "tguid_active": ObsGroup("tguid_active", ("tguid_active",))}
 
 
 def hand_in_object_frame(s: dict, hand_rows: torch.Tensor, hand_cols: torch.Tensor):
@@ -39,6 +54,7 @@ class HOIObservations:
     def __init__(self, bspec, hspec, hand_rows, hand_cols, decoupled: bool, dt: float, rw):
         self.bspec, self.hspec, self.hand_rows, self.hand_cols = bspec, hspec, hand_rows, hand_cols
         self.decoupled, self.dt, self.rw = decoupled, dt, rw
+        self.groups = observation_groups(decoupled)
 
     def disc_features(self, pos, quat, prev_pos, prev_quat):
         """(phi_b^D or (phi_b^D, phi_h^D) without decoupling, phi_h^D) of the transition prev -> now."""
@@ -73,12 +89,13 @@ class HOIObservations:
         f = quat_rotate_inverse(hq.unsqueeze(1).expand(-1, forces.shape[1], 4), forces)
         x_tab = H.point_box_distance(wp, cmd.table_centre, cmd.table_quat, cmd.table_half)
         eta_ = phase(s, wp, c, obj_start_z, pinned, self.rw)
-        T_o = H.object_pose_features(op, oq, s["object_lin_vel"], s["object_ang_vel"], rp, rq)
-        phi_ho = H.phi_ho(T_o, g_x, g_th, H.g_c(cmd.c_bar, c), g_xi, f, x_tab, eta_)
+        pieces = {"phi_b": phi_b, "phi_h": phi_h,
+                  "T_o": H.object_pose_features(op, oq, s["object_lin_vel"], s["object_ang_vel"], rp, rq),
+                  "g_x": g_x, "g_theta": g_th, "g_c": H.g_c(cmd.c_bar, c), "g_xi": g_xi, "f": f, "x_tab": x_tab,
+                  "eta": eta_, "targets": goals_local(tb, tw, rp, rq),
+                  "tguid_active": (guided & cmd.tgt_started).float().unsqueeze(-1)}
+        out = {k: g.assemble(pieces) for k, g in self.groups.items()}
         grasped_now = grasped | (c.amax(-1) > 0)
-        return {"policy": torch.cat([phi_b, phi_h, phi_ho], -1),
-                "prior_body": phi_b if self.decoupled else torch.cat([phi_b, phi_h], -1),
-                "prior_hand": phi_h, "targets_gt": goals_local(tb, tw, rp, rq),
-                "tguid_active": (guided & cmd.tgt_started).float().unsqueeze(-1),
-                "disc_b": d_b if self.decoupled else torch.cat([d_b, d_h], -1), "disc_h": d_h,
-                "eta": eta_, "grasped": grasped_now}
+        out.update({"disc_b": d_b if self.decoupled else torch.cat([d_b, d_h], -1), "disc_h": d_h,
+                    "eta": eta_, "grasped": grasped_now})
+        return out

@@ -1,5 +1,5 @@
-"""The reward side of the HOI env: the per-step inputs of the weighted term table
-(``tasks.hoi_reward_table``) from a state, the commands and the contact/wrist history."""
+"""The reward side of the HOI env: the per-step inputs of r_T's term table (``tasks.hoi_reward_table``,
+``tasks.terms``) from a state, the commands and the contact/wrist history."""
 from __future__ import annotations
 
 import torch
@@ -10,7 +10,7 @@ from .hoi_observations import hand_in_object_frame
 
 
 def reward_terms(s: dict, cmd, *, root: int, wrist: int, hand_rows, hand_cols, c_prev, hist, m_o, rw, dt,
-                 tips=None) -> dict:
+                 tips=None, table=None) -> dict:
     """Every r_T term of state ``s`` against the commands' references/targets (per world), the
     weighted ones and r_T; plus ``_hist`` (the wrist history with this step) and ``_f_h``.
     ``tips`` (W, T, 3) the simulated fingertip points (world): they join the hand joints in r_x's
@@ -30,6 +30,6 @@ def reward_terms(s: dict, cmd, *, root: int, wrist: int, hand_rows, hand_cols, c
                           c_prev=c_prev, m_o=m_o, f_tab=s["contact_table"].norm(dim=-1), t_b_target=tb, t_b=rp,
                           t_h_target=tw - tb, t_h=t_h, n_success=cmd.n_reached.float(), v_o=s["object_lin_vel"],
                           t_h_history=h)
-    terms = task_reward_terms(inp, rw, dt)
+    terms = task_reward_terms(inp, rw, dt, table)
     terms["_hist"], terms["_f_h"] = h, f_h
     return terms
