@@ -1,6 +1,7 @@
 """The typed config: every profile x variant validates; typos and wrong types fail early and clearly."""
 import dataclasses
 import itertools
+import re
 import typing
 import subprocess
 import sys
@@ -44,11 +45,26 @@ def test_paper_constants():
     assert cfg.hand_prior.ppo.learning_rate == 2e-5 and cfg.hoi.ppo.gamma == 0.99
     assert (cfg.hand_prior.num_envs, cfg.hoi.num_envs) == (8192, 2048)
     assert (cfg.body_prior.max_iterations, cfg.hoi.max_iterations) == (40000, 190000)
-    r = cfg.body_prior_reward
-    assert (r.beta_b, r.beta_h, r.alpha_b, r.alpha_h) == (0.2, 0.005, 2.0, 3.0)
-    h = cfg.hoi.reward
-    assert (h.beta_b, h.beta_h, h.alpha_b, h.alpha_h, h.alpha_s) == (0.01, 0.01, 1.25, 3.0, 0.008)
-    assert (h.beta_x, h.beta_theta, h.beta_c) == (0.01, 0.1, 15.0)
+    r = cfg.body_prior_reward.terms
+    assert r["r_xi"] == {"weight": 1.0, "beta_b": 0.2, "beta_h": 0.005, "alpha_b": 2.0, "alpha_h": 3.0}
+    assert r["r_reg"] == {"weight": 1.0, "v_ref": 0.8, "cap": 10.0}
+    h = cfg.hoi.reward.terms
+    assert h["r_xi"] == {"weight": 1.0, "beta_b": 0.01, "beta_h": 0.01, "alpha_b": 1.25, "alpha_h": 3.0, "alpha_s": 0.008}
+    assert (h["r_x"]["beta_x"], h["r_theta"]["beta_theta"], h["r_c_force"]["beta_c"]) == (0.01, 0.1, 15.0)
+    assert (h["r_x"]["w_all"], h["r_x"]["alpha_all"], h["r_x"]["alpha_wrist"], h["r_theta"]["alpha"]) == (0.5, 1.25, 1.5, 2.5)
+    assert (h["r_c_mask"]["alpha"], h["r_c_force"]["alpha"], h["r_reg"]["order"]) == (1.6, 0.25, 2)
+    assert all(b["weight"] == 1.0 for b in h.values()) and cfg.hand_prior_reward.terms == {}
+
+
+@pytest.mark.parametrize("override,new", [("hoi.reward.r_x_alpha_all=2", "hoi.reward.terms.r_x.alpha_all"),
+                                          ("hoi.reward.weights.r_reg=0", "hoi.reward.terms.r_reg.weight"),
+                                          ("body_prior_reward.v_wrist_ref=1", "body_prior_reward.terms.r_reg.v_ref"),
+                                          ("hoi.reward.hand_fd_order=3", "hoi.reward.terms.r_reg.order")])
+def test_an_old_reward_key_names_its_new_place(override, new):
+    """Issue 26 moved each reward term's constants and weight into its own block: an old key fails naming
+    the new one (command line here; base.yaml, profiles and ablation files go through the same check)."""
+    with pytest.raises(ConfigError, match=re.escape(new)):
+        load_config("smoke", overrides=[override])
 
 
 def _leaf_paths(obj, prefix=""):

@@ -11,7 +11,7 @@ from fullbody_grasp.report import markdown, tables
 
 NO_REG = ("# r_T without its regularisation term\n"
           "variant: {decoupling: true, two_stage: true, target_guidance: true}\n"
-          "hoi: {reward: {weights: {r_reg: 0.0}}}\n")
+          "hoi: {reward: {terms: {r_reg: {weight: 0.0}}}}\n")
 
 
 def _configs(tmp_path, extra: dict) -> "Path":
@@ -33,12 +33,13 @@ def test_the_repository_table_is_the_papers():
 def test_a_reward_ablation_is_one_yaml_file(tmp_path):
     d = _configs(tmp_path, {"no_reg": NO_REG})
     cfg = load_config("smoke", "no_reg", config_dir=d)
-    w = cfg.hoi.reward.weights
-    assert w.r_reg == 0.0 and w.r_x == 1.0 and cfg.variant.name == "no_reg" and cfg.variant.target_guidance
+    w = cfg.hoi.reward.terms
+    assert w["r_reg"]["weight"] == 0.0 and w["r_x"]["weight"] == 1.0 and cfg.variant.name == "no_reg"
+    assert w["r_reg"]["order"] == 2 and cfg.variant.target_guidance      # the rest of the block stays
     ab = ablation_table(config_dir=d)
-    assert ab.columns[-1] == "hoi.reward.weights.r_reg" and ab.labels()[-1] == "r_reg"
-    assert ab.flag("no_reg", "hoi.reward.weights.r_reg") is False
-    assert all(ab.flag(v, "hoi.reward.weights.r_reg") for v in ("none", "decoupling", "no_tguid", "full"))
+    assert ab.columns[-1] == "hoi.reward.terms.r_reg.weight" and ab.labels()[-1] == "r_reg"
+    assert ab.flag("no_reg", "hoi.reward.terms.r_reg.weight") is False
+    assert all(ab.flag(v, "hoi.reward.terms.r_reg.weight") for v in ("none", "decoupling", "no_tguid", "full"))
     assert set(ab.variants) == {"none", "decoupling", "no_tguid", "full", "no_reg"}
 
 
@@ -64,10 +65,11 @@ def test_a_key_off_the_whitelist_is_rejected(tmp_path, text, key):
     with pytest.raises(ConfigError) as e:
         load_config("smoke", "bad", config_dir=d)
     msg = str(e.value)
-    assert "bad.yaml" in msg and key in msg and "hoi.reward.weights.*" in msg
+    assert "bad.yaml" in msg and key in msg and "hoi.reward.terms.*.weight" in msg
 
 
 def test_whitelist_matches_whole_segments():
-    assert allowed("hoi.reward.weights.r_x") and allowed("variant.decoupling") and allowed("hoi.reward.w_style")
-    assert not allowed("hoi.reward.weights") and not allowed("hoi.reward.weights.r_x.y") and not allowed("variant.name")
-    assert "hoi.reward.weights.*" in ABLATION_KEYS
+    assert allowed("hoi.reward.terms.r_x.weight") and allowed("variant.decoupling") and allowed("hoi.reward.w_style")
+    assert not allowed("hoi.reward.terms.r_x") and not allowed("hoi.reward.terms.r_x.alpha_all")
+    assert not allowed("hoi.reward.terms.r_x.weight.y") and not allowed("variant.name")
+    assert "hoi.reward.terms.*.weight" in ABLATION_KEYS

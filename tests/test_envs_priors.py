@@ -279,3 +279,32 @@ def test_step_outputs_match_the_golden_file(which, assets):
     env = env_from_segments(which, cfg, sc, mjcf, sine_segments(sc.num_actions, frames=30, amplitude=amp, seed=seed))
     logged = ("/body/r_xi", "/body/r_reg") if which != "hand" else ()
     check_golden(f"prior_{which}", step_record(env, logged=logged))
+
+
+@pytest.mark.parametrize("which,terms_env,section,prefix", [("hand", "hand_prior", "hand_prior_reward", "/hand/"),
+                                                            ("body", "body_prior", "body_prior_reward", "/body/"),
+                                                            ("fullbody", "body_prior", "body_prior_reward", "/body/")])
+def test_a_new_reward_term_is_one_function_and_one_block(which, terms_env, section, prefix, assets):
+    """Issue 26: registering a function (tasks.terms.reward_term) and adding its block to
+    <section>.terms puts it in the env's reward; its raw/weighted/episode values are logged and the
+    reward grows by exactly weight x value (term_probe.check_added_term)."""
+    from fullbody_grasp.sim import Scene
+    from term_probe import check_added_term
+
+    _, d, hand, stick = assets
+    mjcf = hand if which == "hand" else stick
+
+    def make(cfg):
+        sc = Scene(cfg, mjcf.parent, d / "objects" / "box", W, "cpu", hand_only=which == "hand")
+        return env_from_segments(which, cfg, sc, mjcf, sine_segments(sc.num_actions, frames=30, amplitude=0.1, seed=2))
+
+    check_added_term(make, terms_env, section, prefix, "body_pos")
+
+
+def test_prior_observations_are_named_pieces(body_env, hand_env):
+    """The policy observation of a prior is its list of named pieces (tasks.terms.ObsGroup): the layout's
+    slices cover the vector in order and hold the pieces the env computes."""
+    lay = body_env.obs_layout()
+    assert list(lay) == ["phi_b", "targets"] and lay["targets"] == slice(body_env.obs_buf.shape[1] - 6, body_env.obs_buf.shape[1])
+    assert torch.equal(body_env.obs_buf[:, lay["targets"]], body_env.goal_buf)
+    assert list(hand_env.obs_layout()) == ["phi_h"] and hand_env.obs_layout()["phi_h"].stop == hand_env.obs_buf.shape[1]

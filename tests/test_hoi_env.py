@@ -266,8 +266,8 @@ def H_r_x(e, x, x_bar):
     """r_x from the config's constants over the hand joints (the stick refs have no fingertips)."""
     from fullbody_grasp.tasks import hoi_terms as H
 
-    r = e.rw
-    return H.r_x(x_bar, x, r.beta_x, r.r_x_w_all, r.r_x_alpha_all, r.r_x_alpha_wrist, r.kernel_as_printed)
+    r = e.rw.terms["r_x"]
+    return H.r_x(x_bar, x, r["beta_x"], r["w_all"], r["alpha_all"], r["alpha_wrist"], e.rw.kernel_as_printed)
 
 
 def test_hand_reference_noise_is_uniform_30mm_per_axis_relative_to_the_object(env):
@@ -738,3 +738,39 @@ def test_step_outputs_match_the_golden_file(assets, pinned):
               n_clips=2)
     logged = [f"HOI/{t}" for t in TERMS] + [f"HOI/weighted/{t}" for t in TERMS] + ["HOI/r_T", "HOI/r_c"]
     check_golden(f"hoi_{'pinned' if pinned else 'free'}", step_record(e, steps=8, logged=logged))
+
+
+def test_a_new_reward_term_is_one_function_and_one_block(assets):
+    """Issue 26: a function registered for the hoi env (tasks.terms.reward_term) plus its block in
+    hoi.reward.terms joins r_T: logged raw/weighted/per episode, r_T larger by exactly weight x value."""
+    from term_probe import check_added_term
+
+    def make(cfg):
+        return _make(assets, _replace_hoi(cfg))
+
+    check_added_term(make, "hoi", "hoi.reward", "HOI/", "x")
+
+
+def _replace_hoi(cfg):
+    """``_cfg``'s noise-free settings on a given config."""
+    cfg.hoi = cfg_replace(cfg.hoi, reference_noise_m=0.0, target_noise_m=0.0, object_pos_noise_m=0.0,
+                          object_yaw_noise_rad=0.0, tpose_start_share=0.0)
+    return cfg
+
+
+def test_observation_groups_are_named_pieces(env):
+    """Every observation group is a list of named pieces (hoi_observations.observation_groups): the policy
+    group's layout is (phi_b, phi_h, T_o, g_x, g_theta, g_c, g_xi, f, x_tab, eta) with the paper's sizes,
+    and its slices hold what the other groups hold."""
+    obs = env.get_observations()
+    lay = env.obs_layout("policy")
+    J = env.J
+    assert list(lay) == ["phi_b", "phi_h", "T_o", "g_x", "g_theta", "g_c", "g_xi", "f", "x_tab", "eta"]
+    sizes = {k: s.stop - s.start for k, s in lay.items()}
+    assert sizes == {"phi_b": env.bspec.joints.numel() * 18 + 4, "phi_h": 16 * 15, "T_o": 15, "g_x": 3 * J,
+                     "g_theta": 6 * J, "g_c": 2 * J, "g_xi": 6, "f": 3 * (J + 2), "x_tab": 1, "eta": 1}
+    assert lay["eta"].stop == obs["policy"].shape[1]
+    assert torch.equal(obs["policy"][:, lay["phi_b"]], obs["prior_body"])
+    assert torch.equal(obs["policy"][:, lay["phi_h"]], obs["prior_hand"])
+    assert torch.equal(obs["policy"][:, lay["eta"]].squeeze(-1), env.eta_buf)
+    assert list(env.obs_layout("targets_gt")) == ["targets"]

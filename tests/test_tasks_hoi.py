@@ -167,11 +167,11 @@ def test_weighted_term_table_drops_a_term_by_weight_zero():
     ``weighted/<term>`` is what entered the sum. Weights come from configs/base.yaml (all 1.0)."""
     import dataclasses
 
-    from fullbody_grasp.config import ConfigError, load_config
+    from fullbody_grasp.config import load_config
     from fullbody_grasp.tasks.hoi_reward_table import TERMS, HOIRewardInputs, task_reward_terms, weights_of
 
     cfg = load_config("smoke").hoi.reward
-    assert weights_of(cfg) == {t: 1.0 for t in TERMS}
+    assert weights_of(cfg) == {t: 1.0 for t in TERMS} and TERMS == tuple(cfg.terms)
     n, j = 3, 4
     g = torch.Generator().manual_seed(1)
     q = torch.nn.functional.normalize(torch.randn(n, j, 4, generator=g), dim=-1)
@@ -184,15 +184,18 @@ def test_weighted_term_table_drops_a_term_by_weight_zero():
         t_h_history=torch.rand(n, 3, 3, generator=g))
     full = task_reward_terms(inp, cfg, 1 / 30)
     assert torch.allclose(full["r_T"], sum(full[t] for t in TERMS))
-    w = dataclasses.replace(cfg.weights, r_x=0.0, r_xi=2.0)
-    part = task_reward_terms(inp, dataclasses.replace(cfg, weights=w), 1 / 30)
+    w = {**cfg.terms, "r_x": {**cfg.terms["r_x"], "weight": 0.0}, "r_xi": {**cfg.terms["r_xi"], "weight": 2.0}}
+    part = task_reward_terms(inp, dataclasses.replace(cfg, terms=w), 1 / 30)
     assert torch.all(full["r_x"] > 0) and torch.equal(part["weighted/r_x"], torch.zeros(n))
     assert torch.allclose(part["r_T"], full["r_T"] - full["r_x"] + full["r_xi"])
     assert torch.allclose(part["r_T"], sum(part[f"weighted/{t}"] for t in TERMS))
     # from the command line, one term at a time; a typo names the valid keys
-    assert load_config("smoke", overrides=["hoi.reward.weights.r_reg=0"]).hoi.reward.weights.r_reg == 0.0
-    with pytest.raises(ConfigError, match="r_theta"):
-        load_config("smoke", overrides=["hoi.reward.weights.r_thetaa=0"])
+    assert load_config("smoke", overrides=["hoi.reward.terms.r_reg.weight=0"]).hoi.reward.terms["r_reg"]["weight"] == 0.0
+    bad = load_config("smoke", overrides=["hoi.reward.terms.r_thetaa.weight=0"]).hoi.reward
+    with pytest.raises(ValueError, match="r_thetaa.*r_theta"):       # a typo names the registered terms
+        weights_of(bad)
+    with pytest.raises(ValueError, match="unknown.*'alpha_al'.*alpha_all"):
+        weights_of(load_config("smoke", overrides=["hoi.reward.terms.r_x.alpha_al=1"]).hoi.reward)
 
 
 def test_point_box_distance_and_phi_ho():

@@ -66,7 +66,7 @@ def resolved(cfg: Any, dotted: str) -> Any:
     """The value of ``dotted`` in a loaded ``Config``."""
     obj = cfg
     for part in dotted.split("."):
-        obj = getattr(obj, part)
+        obj = obj[part] if isinstance(obj, dict) else getattr(obj, part)   # a term table is a dict
     return obj
 
 

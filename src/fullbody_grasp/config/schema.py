@@ -310,20 +310,18 @@ class PriorEnvConfig:
     target_resample_max_s: float = const("")
 
 
-TERMS_HELP = ("term -> {weight, the constants of its function}: the env's reward term table (tasks/terms.py); "
-              "a term registered with tasks.terms.reward_term joins with its block; weight 0 drops one")
-
-
 @dataclass
 class BodyPriorRewardConfig:
     kernel_as_printed: bool = const("distance kernel min(d,beta)-beta as printed (flat outside beta); default "
                                     "clamp(d-beta,0) (SPEC decision 8)")
-    terms: dict = const(TERMS_HELP)
+    terms: dict = const("term -> {weight, the constants of its function}: the body priors' reward term table "
+                        "(tasks/terms.py); a term registered with tasks.terms.reward_term joins with its block")
 
 
 @dataclass
 class HandPriorRewardConfig:
-    terms: dict = const(TERMS_HELP + " (the paper's hand prior has none: ASE rewards only)")
+    terms: dict = const("term -> {weight, the constants of its function}: the hand prior's reward term table "
+                        "(tasks/terms.py; the paper's has none: ASE rewards only)")
 
 
 @dataclass
@@ -339,7 +337,8 @@ class HOIRewardConfig:
     style_eps: float = const("-log(max(1 - D, eps)) (ASE)")
     kernel_as_printed: bool = const("distance kernel min(d,beta)-beta as printed (flat outside beta); default "
                                     "clamp(d-beta,0) (SPEC decision 8)")
-    terms: dict = const(TERMS_HELP + "; r_T = sum of weight x term (supp. B)")
+    terms: dict = const("term -> {weight, the constants of its function}: r_T = sum of weight x term (supp. B; "
+                        "tasks/terms.py); weight 0 drops a term")
 
 
 @dataclass

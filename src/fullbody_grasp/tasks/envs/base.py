@@ -30,6 +30,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from ..terms import EpisodeSums, ObsGroup, RewardTable, TerminationTable, log_keys, termination_names
 from .motion_lib import MotionLib
 
 
@@ -108,8 +109,6 @@ class PriorEnv(TaskEnv):
     OBS_PIECES: tuple = ()
 
     def __init__(self, cfg, scene, motion: MotionLib, num_actions: int, name: str):
-        from ..terms import EpisodeSums, ObsGroup, RewardTable, TerminationTable
-
         self.cfg_full, self.scene, self.motion, self.name = cfg, scene, motion, name
         self.reward_table = RewardTable(self.TERMS_ENV, getattr(cfg, self.REWARD_SECTION).terms,
                                         f"{self.REWARD_SECTION}.terms")
@@ -191,8 +190,6 @@ class PriorEnv(TaskEnv):
     def log_keys(cls, names) -> tuple:
         """The exact ``extras["log"]`` keys with reward terms ``names`` (``base.step`` adds the episode sums
         and the termination key)."""
-        from ..terms import log_keys, termination_names
-
         raw, weighted, episode = log_keys(cls.LOG_PREFIX, names)
         terms = tuple(f"{cls.LOG_PREFIX}{n}" for n in termination_names(cls.TERMS_ENV))
         return raw + weighted + terms + tuple(cls.EXTRA_LOG_KEYS) + episode + ("/" + cls.ENV_NAME + "/terminated",)
