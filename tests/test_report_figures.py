@@ -94,6 +94,11 @@ def test_every_declared_curve_tag_has_a_readable_name_and_unit():
     assert curve_label("HOI/weighted/r_x") == ("weighted r_x: hand joint positions", "reward per step")
     assert curve_label("HOI/wrist_object_dist")[1] == "m"
     assert curve_label("Episode//body/root_target_dist") == ("Root-target distance [body]", "m")
+    # the term table's names (tasks.terms): raw, weighted and per-episode values of one term, a termination
+    assert curve_label("/body/episode/r_xi") == ("weighted r_ξ: root and wrist targets, summed over the last "
+                                                 "episode [body]", "reward per episode")
+    assert curve_label("/body/weighted/r_reg") == ("weighted r_reg: smoothness [body]", "reward per step")
+    assert curve_label("/body/fell") == ("Humanoid fell [body]", "fraction of worlds")
 
 
 def test_training_figure_puts_return_and_episode_length_first(tmp_path):

@@ -202,6 +202,7 @@ class HOIHierarchicalEnv(HierarchicalVecEnv):
     def __init__(self, base: "HOIEnv", body, hand, disc_body, disc_hand, w_task: float, w_style: float,
                  eps: float):
         super().__init__(base, body, hand, body_takes_targets=True)
+        self.LOG_KEYS = base.LOG_KEYS + type(self).LOG_KEYS[len(HOIEnv.LOG_KEYS):]   # with the base's table
         self.disc_body, self.disc_hand = disc_body, disc_hand
         self.w_task, self.w_style, self.eps = float(w_task), float(w_style), float(eps)
 

@@ -202,24 +202,27 @@ CURVE_LABELS = {
 FIRST_CURVES = ("Train/mean_reward", "Train/mean_episode_length")   # always plotted first when logged
 
 
-def _curve_key(tag: str) -> tuple[str, bool]:
-    """(the CURVE_LABELS key of ``tag``, whether it is a weighted term)."""
+def _curve_key(tag: str) -> tuple[str, Optional[str]]:
+    """(the CURVE_LABELS key of ``tag``, its term-table kind: None, 'weighted' or 'episode' (tasks.terms's
+    ``<prefix>weighted/<term>``, ``<prefix>episode/<term>``))."""
     if tag in CURVE_LABELS:
-        return tag, False
+        return tag, None
     parts = [p for p in tag.split("/") if p and p != "Episode"]
-    weighted = "weighted" in parts
-    return (parts[-1] if parts else tag), weighted
+    kind = next((k for k in ("weighted", "episode") if k in parts[:-1]), None)
+    return (parts[-1] if parts else tag), kind
 
 
 def curve_label(tag: str) -> Optional[tuple[str, str]]:
     """(readable title, y-axis label) of a curve tag; None when the tag has no entry in CURVE_LABELS."""
-    key, weighted = _curve_key(tag)
+    key, kind = _curve_key(tag)
     if key not in CURVE_LABELS:
         return None
     title, unit = CURVE_LABELS[key]
-    group = [p for p in tag.split("/") if p and p not in ("Episode", "weighted", key)]
+    group = [p for p in tag.split("/") if p and p not in ("Episode", "weighted", "episode", key)]
     where = f" [{group[0]}]" if group and group[0] not in ("HOI", "Train", "Loss") else ""
-    return (f"weighted {title}" if weighted else title) + where, unit
+    if kind == "episode":
+        return f"weighted {title}, summed over the last episode" + where, "reward per episode"
+    return (f"weighted {title}" if kind else title) + where, unit
 
 
 def curve_order(scalars: dict, tags: Optional[list]) -> list:

@@ -8,7 +8,7 @@
 Rows: Tab. 1 (``tab_evaluation``) by their key in paper_reported.yaml (``approaching/ours``,
 ``manipulation_s10/imos``, ...; ``report.tables.EVAL_ROWS``); Tab. 3 (``tab_ablation``) by variant name.
 Columns: the metric keys (success, gd, fs, iv, id, ttr, cr); Tab. 3 also its switch columns (the dotted key,
-its last segment or its label, e.g. ``decoupling``, ``hoi.reward.weights.r_reg``).
+its last segment or its label, e.g. ``decoupling``, ``hoi.reward.terms.r_reg.weight``).
 """
 from __future__ import annotations
 

@@ -14,7 +14,8 @@ A **reward term** is a pure function, the names of its inputs, and its own param
     r_still: {weight: 0.5, alpha: 2.0}     # <its source>
 
 ``inputs`` name the per-step tensors (and shared settings) the env provides (``RewardTable.compute``
-lists them when one is missing); every other parameter of the function is a key of its block. The
+lists them when one is missing); every other argument of the function without a default is a key of its
+block (an argument with a default that is not an input keeps its default). The
 table is the env's ``terms`` section, in its order: a term with a block and no function, or a block
 whose keys are not the function's parameters, fails naming the key. ``weight: 0`` drops a term.
 
