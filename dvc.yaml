@@ -1,5 +1,5 @@
 # GENERATED from src/fullbody_grasp/pipeline/registry.py by `fbg dvc-gen`; do not edit.
-# tests/test_pipeline.py fails when this file is stale.
+# tests/pipeline/test_pipeline.py fails when this file is stale.
 stages:
   prepare_body_model:
     cmd: python stages/prepare_body_model.py --profile smoke

@@ -161,7 +161,7 @@ humanoid:
   limit_stat: minmax       # the data's min/max hinge angles (+ margin) over the whole dataset; 'percentile' uses pose_stats' 1/99 %
   limits_include_anatomical: true   # join the data's limits with default_limits_deg: a few clips never clip a human range (issue 18; chosen)
   pd_gain_mode: gravity    # k_p, k_d not given (SPEC d.3): kp = max(I w^2, M g r / pd_sag_rad), kd = 2 zeta sqrt(kp I) (humanoid/gains.py; issue 18: inertia-only gains let the arm sag 8-28 cm)
-  pd_sag_rad: 0.005        # rad, static sag of a hinge under its subtree's weight (chosen: the reaching wrist holds within 2 cm, tests/test_humanoid_hold.py)
+  pd_sag_rad: 0.005        # rad, static sag of a hinge under its subtree's weight (chosen: the reaching wrist holds within 2 cm, tests/humanoid/test_humanoid_hold.py)
   pd_omega_body: 25.0      # rad/s; natural_frequency rule, and the floor of the gravity rule (chosen)
   pd_omega_hand: 40.0      # rad/s, fingers: kp ~1.6 N m/rad, a 0.1 rad closing offset presses ~4 N at 4 cm, enough for a 0.5 kg pinch at mu = 1 (chosen; 25 gave 0.63)
   pd_zeta: 1.0             # critical damping (chosen)
@@ -190,8 +190,8 @@ sim:
   tolerance: 1.0e-8        # MuJoCo solver tolerance (MuJoCo default); the solver loop runs until every world converges or hits solver_iterations
   ls_tolerance: 0.01       # MuJoCo line-search tolerance (MuJoCo default)
   body_self_collision: true   # collisions between non-adjacent humanoid body parts (outside the right hand); false = one negative group
-  cone: elliptic           # MuJoCo friction cone: elliptic (true Coulomb cone); needed for impratio > 1 (MuJoCo XML reference, option/impratio: high impratio not recommended with pyramidal). Newton default pyramidal let a grasped cylinder creep out of the hand (tests/test_sim_grasp.py)
-  impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/test_sim_grasp.py)
+  cone: elliptic           # MuJoCo friction cone: elliptic (true Coulomb cone); needed for impratio > 1 (MuJoCo XML reference, option/impratio: high impratio not recommended with pyramidal). Newton default pyramidal let a grasped cylinder creep out of the hand (tests/sim/test_sim_grasp.py)
+  impratio: 10.0           # MuJoCo frictional-to-normal impedance ratio (default 1): > 1 makes friction 'harder' and prevents slip without raising mu (MuJoCo XML reference, option/impratio); 10 chosen: at 1 a cylinder held by the PD-closed hand crept 2-5 cm in 2 s, at 10 < 1 cm (tests/sim/test_sim_grasp.py)
   finger_solref: [0.02, 2.0]   # MuJoCo [timeconst s, dampratio] of the right hand's geoms: over-damped (MuJoCo default [0.02, 1]); chosen by the issue-24 sweep, reports/bench/finger_contacts_cpu.json, docs/decisions.md "Finger contacts"
   finger_solimp: [0.95, 0.99, 0.001, 0.5, 2.0]  # MuJoCo [dmin, dmax, width m, midpoint, power] of the hand's geoms: harder than MuJoCo's default [0.9, 0.95, ...] (issue-24 sweep)
   finger_solmix: 10.0      # weight of the hand's solref/solimp when mixed with the object's (MuJoCo default 1 = average; 10: the finger's dominate, issue-24 sweep)

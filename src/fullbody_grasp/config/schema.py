@@ -12,7 +12,7 @@ says only its type, whether a scale profile may change it, and what it means:
 Fields marked ``scale()`` are the only ones a scale profile (``configs/profiles/*.yaml``) may
 change; ablation variants (``configs/ablations/*.yaml``) may change only the method keys of ``config.ablations.ABLATION_KEYS``.
 An old-style field that still carries a value (``const(0.5, "help")``) loads (base.yaml's value is
-the one used) but fails ``tests/test_config.py``: ``python scripts/schema_values_to_yaml.py``
+the one used) but fails ``tests/config/test_config.py``: ``python scripts/schema_values_to_yaml.py``
 moves it to the new style after checking that base.yaml holds the same value.
 """
 from __future__ import annotations

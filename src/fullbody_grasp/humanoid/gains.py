@@ -13,7 +13,7 @@ Three rules (``humanoid.pd_gain_mode``):
   ratio zeta for that kp) and w = ``pd_omega_body`` / ``pd_omega_hand`` a floor for light
   distal joints (the fingers: their grip, not their weight, sets the gain). A chain of n joints
   under the worst-case load then sags by at most sag x (sum of the levers to the point); with
-  sag = 0.005 rad the reaching wrist stays within ~1 cm (tests/test_humanoid_hold.py).
+  sag = 0.005 rad the reaching wrist stays within ~1 cm (tests/humanoid/test_humanoid_hold.py).
 * ``natural_frequency``: kp = I w^2, kd = 2 zeta I w: the same response time everywhere; this
   ignores the gravity load and is far too soft for a human arm (NOTES.md: shoulder 8 N m/rad
   against ~9 N m of gravity torque, the wrist sags 8-28 cm in 0.5 s).

@@ -28,7 +28,7 @@ from .registry import DVC_PROFILE, concrete_stages, dvc_cache
 from .remote import NoRemote, check_remote, dvc_remotes, workflow_root  # noqa: F401  (NoRemote, dvc_remotes: re-exported)
 
 HEADER = ("# GENERATED from src/fullbody_grasp/pipeline/registry.py by `fbg dvc-gen`; do not edit.\n"
-          "# tests/test_pipeline.py fails when this file is stale.\n")
+          "# tests/pipeline/test_pipeline.py fails when this file is stale.\n")
 
 
 def _path(p: str) -> str:

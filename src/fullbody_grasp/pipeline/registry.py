@@ -7,12 +7,12 @@ variants/splits expands into one concrete stage per combination.
 
 To add a stage: write ``stages/<name>.py`` (a thin command: read config, call the library, write
 outputs), append a ``Stage`` to ``STAGES`` below, run ``fbg dvc-gen`` and commit ``dvc.yaml``.
-``tests/test_pipeline.py`` fails while ``dvc.yaml`` is stale.
+``tests/pipeline/test_pipeline.py`` fails while ``dvc.yaml`` is stale.
 
 To add an ablation variant: write ``configs/ablations/<name>.yaml`` (its ``variant`` switches and any
 other key of ``config.ablations.ABLATION_KEYS``), run
 ``fbg dvc-gen``: the variants, their prior dependencies (``variant.decoupling``), the DAG, dvc.yaml,
-the tables and the report all derive from the variant files (``tests/test_pipeline_variants.py``).
+the tables and the report all derive from the variant files (``tests/pipeline/test_pipeline_variants.py``).
 """
 from __future__ import annotations
 

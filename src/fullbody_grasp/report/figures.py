@@ -151,7 +151,7 @@ def _read_csv(path: Path) -> dict:
 
 
 # readable names and units of the curve tags (rsl-rl's Train/ and Loss/ tags, the envs' LOG_KEYS; the
-# group prefix (HOI/, Episode//body/, ...) is stripped first). tests/test_report_figures.py checks that every
+# group prefix (HOI/, Episode//body/, ...) is stripped first). tests/report/test_report_figures.py checks that every
 # tag an env declares has an entry here.
 REWARD = "reward per step"
 FRACTION = "fraction of worlds"

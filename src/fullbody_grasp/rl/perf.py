@@ -10,13 +10,13 @@
   0.05-0.1 a bf16 mean moves a 64-dimensional Gaussian's log-probability enough that the ratio of an
   *unchanged* policy is far from 1 (mean |ratio - 1| 0.05 on a random [256, 256] net, 0.5 with its
   weights x3; PPO clips at 0.2); with both in bf16 it is 0 there, and 0.001 vs 0.029 on the 2-D toy
-  of tests/test_rl_perf.py. Evaluation still runs the networks in fp32.
+  of tests/rl/test_rl_perf.py. Evaluation still runs the networks in fp32.
 - ``defer_loss_reads`` (``<section>.ppo.defer_loss_reads``): rsl-rl 5.5.1's ``PPO.update`` reads
   its value / surrogate / entropy losses with ``.item()`` after every minibatch, a host
   synchronisation each. It has no hook for this (checked: ``rsl_rl/algorithms/ppo.py``, 5.5.1), so
   ``DeferredPPO.update`` runs the stock update while ``Tensor.item`` called *from that function's
   frame* returns a lazy scalar that keeps the sum on the device; the loss dictionary is read in one
-  transfer at the end. Same numbers (tests/test_rl_perf.py); not for multi-GPU runs (rsl-rl reads
+  transfer at the end. Same numbers (tests/rl/test_rl_perf.py); not for multi-GPU runs (rsl-rl reads
   the broadcast learning rate with ``.item()`` in the same frame), where it stays off.
 - ``batched_frozen_nets`` (``hoi.batched_frozen_nets``): the two frozen priors (body, hand) in one
   batched matrix product per layer instead of two MLP calls, and the two frozen discriminators

@@ -1,6 +1,6 @@
 """The cylinder-in-the-hand rig: the built humanoid's right hand closed by PD around a cylinder
 (hand-only scene, object pinned 0.5 s, then freed for 2 s under gravity). Two worlds: fingers
-closed (must hold) and open (control: must drop). Used by tests/test_sim_grasp.py and by
+closed (must hold) and open (control: must drop). Used by tests/sim/test_sim_grasp.py and by
 ``stages/bench_contacts.py --grasp`` (the same rig under other contact settings).
 
 The cylinder's placement comes from the hand MJCF: the palm normal is the palm box's thin axis,

@@ -33,7 +33,7 @@ Physics choices:
   ``nan_guard.replay_incident``.
 * On CUDA the substep loop (+ sensor update) is captured once as a CUDA graph and replayed.
 * Friction: elliptic cone with ``cfg.sim.impratio`` > 1 (friction constraints stiffer than the
-  normal ones), so a grasped object does not creep out of a PD-closed hand (tests/test_sim_grasp.py).
+  normal ones), so a grasped object does not creep out of a PD-closed hand (tests/sim/test_sim_grasp.py).
 * Contact buffers: ``nconmax`` per world from the config, ``njmax`` at least ``sim.njmax_rows_per_contact`` (4) rows per contact
   (a pyramidal cone with condim 3 needs 4, the elliptic one 3) plus one limit row per DoF (0: njmax as given);
   MuJoCo's per-world overflow bitmask is accumulated on the device, and ``check_overflow()``

@@ -4,7 +4,7 @@ Cause found: hinges of gram-light phalanges (2-10 g, joint-space inertia ~1e-6 k
 position gain with no armature: h sqrt(kp / I) at 120 Hz is ~40 for kp = 20, far beyond the
 explicit stability bound of the position term; on contact the finger overshoots into the object
 and the solver pushes it out with the excess, which launched a 0.5 kg box at 86 m/s on the stick
-rig of tests/test_hoi_env.py (MJCF without actuators: fixed gains, sim.armature 0). Fix: every
+rig of tests/tasks/test_hoi_env.py (MJCF without actuators: fixed gains, sim.armature 0). Fix: every
 actuated DoF gets the humanoid's armature (``humanoid.armature_hand/body``; the built humanoid's
 MJCF already carries it). Contact settings (cone, impratio, solver iterations) are unchanged.
 

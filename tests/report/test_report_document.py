@@ -11,7 +11,7 @@ from conftest import load_stage
 from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
-FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
+FIXTURE = Path(__file__).parents[1] / "golden" / "metrics_fixture" / "eval"
 
 
 def _rollouts(path: Path, n=2, T=12):
@@ -55,7 +55,7 @@ def stage(tmp_path, monkeypatch):
                                                                   "data_source": "synthetic"}))
     figs = tmp_path / "reports" / "smoke" / "figures"
     figs.mkdir(parents=True)
-    shutil.copy(Path(__file__).parent / "golden" / "tables" / "tab_evaluation.tex", figs / "not_a_figure.tex")
+    shutil.copy(Path(__file__).parents[1] / "golden" / "tables" / "tab_evaluation.tex", figs / "not_a_figure.tex")
     from fullbody_grasp.report.figures import plot_training_curves
     plot_training_curves({"loss": ([0, 1, 2], [3.0, 2.0, 1.5])}, figs / "train_hand_prior.png")
     monkeypatch.setattr(mod, "REPO_ROOT", tmp_path)

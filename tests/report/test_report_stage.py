@@ -9,7 +9,7 @@ import pytest
 from conftest import load_stage
 from fullbody_grasp.config.loader import REPO_ROOT
 
-FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
+FIXTURE = Path(__file__).parents[1] / "golden" / "metrics_fixture" / "eval"
 
 
 def _stage(tmp_path, monkeypatch):
@@ -42,5 +42,5 @@ def test_renders_fixture_with_allow_missing(tmp_path, monkeypatch):
         mod.main(["--profile", "smoke"])
     mod.main(["--profile", "smoke", "--allow-missing"])
     out = tmp_path / "paper_tables" / "smoke"
-    assert (out / "tab_evaluation.tex").read_text() == (Path(__file__).parent / "golden/tables/tab_evaluation.tex").read_text()
+    assert (out / "tab_evaluation.tex").read_text() == (Path(__file__).parents[1] / "golden/tables/tab_evaluation.tex").read_text()
     assert (out / "provenance.json").is_file()

@@ -7,7 +7,7 @@ import pytest
 
 from fullbody_grasp.config import load_config
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "stages"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "stages"))
 
 
 def test_issue25_rows_are_known_settings_and_apply():

@@ -525,7 +525,7 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
 
     cfg = load_config("smoke", "full")              # the paper's / config's noise, variant full
     # the reference-frame starts (the approach phase); the T-pose share of training's resets needs the body
-    # model's T-pose, which this stick rig has not: tests/test_hoi_learning.py starts from it
+    # model's T-pose, which this stick rig has not: tests/tasks/test_hoi_learning.py starts from it
     cfg.hoi = dataclasses.replace(cfg.hoi, episode_seconds=1.0, tpose_start_share=0.0)
     d, stick, _ = assets
     from fullbody_grasp.sim import Scene

@@ -1,6 +1,6 @@
 """Golden-file tests: every table regenerated from a fixed metrics fixture, byte for byte.
 
-To accept an intended change: FBG_UPDATE_GOLDEN=1 pytest tests/test_report_tables.py, then
+To accept an intended change: FBG_UPDATE_GOLDEN=1 pytest tests/report/test_report_tables.py, then
 review the diff of tests/golden/tables/ before committing it.
 """
 import os
@@ -15,7 +15,7 @@ from fullbody_grasp.config.loader import REPO_ROOT
 from fullbody_grasp.report import tables as T
 from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
-GOLDEN = Path(__file__).parent / "golden"
+GOLDEN = Path(__file__).parents[1] / "golden"
 FIXTURE = GOLDEN / "metrics_fixture" / "eval"
 CFG = load_config("smoke", None)
 

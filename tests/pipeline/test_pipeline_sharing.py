@@ -115,7 +115,7 @@ def test_cli_help_names_the_sharing_commands():
 # training job of two ablation variants: "decoupling" and "no_tguid", first HOI stage each, over the
 # body and hand priors they share.
 PROFILE = "share"
-SHARE_PROFILE = """# test profile (tests/test_pipeline_sharing.py): smoke's data, two iterations per training stage
+SHARE_PROFILE = """# test profile (tests/pipeline/test_pipeline_sharing.py): smoke's data, two iterations per training stage
 run: {device: cpu}
 data:
   synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, workers: 2}

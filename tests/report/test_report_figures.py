@@ -10,7 +10,7 @@ from fullbody_grasp.report import figures as F
 from fullbody_grasp.report import tables as T
 from fullbody_grasp.pipeline.registry import ABLATIONS, TEST_SPLITS
 
-FIXTURE = Path(__file__).parent / "golden" / "metrics_fixture" / "eval"
+FIXTURE = Path(__file__).parents[1] / "golden" / "metrics_fixture" / "eval"
 CFG = load_config("smoke", None)
 
 
