@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Learning curve of the hand-object policy on the learning-evidence rig of tests/test_hoi_learning.py
+"""Learning curve of the hand-object policy on the learning-evidence rig of tests/tasks/test_hoi_learning.py
 (issue 24): HOI stage 1 with base.yaml's HOI PPO settings (lr 2e-5, fixed schedule, gamma 0.99,
 [1024, 512, 256], ...), only the world count, iteration count and episode length scaled; from the
 evaluation's start (T-pose at rest). After every ``--chunk`` iterations: the deterministic policy's
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "src"), str(ROOT / "tests")]
+sys.path[:0] = [str(ROOT / "src"), str(ROOT / "tests"), str(ROOT / "tests" / "tasks")]
 
 
 def plot(doc: dict, png: Path) -> None:
@@ -64,7 +64,7 @@ def main(argv=None) -> None:
     worlds = a.worlds or T.WORLDS
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    doc = {"what": "tests/test_hoi_learning.py rig: HOI stage 1 (object pinned), the humanoid built from the "
+    doc = {"what": "tests/tasks/test_hoi_learning.py rig: HOI stage 1 (object pinned), the humanoid built from the "
                    "synthetic SMPL-X model with its pelvis welded, T-pose start at rest, test priors (z_b's "
                    "first latent drives right_shoulder_z); distance = deterministic policy's wrist to the grasp "
                    "reference's wrist, mean over the last third of an episode and every world",
