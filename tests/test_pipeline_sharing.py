@@ -103,6 +103,16 @@ def test_finished_stages_need_their_upstream(tmp_path):
     assert [cs.rule for cs in dvcgen.finished_stages("smoke", tmp_path)] == ["prepare_body_model", "prepare_dataset"]
 
 
+def test_a_whole_pipeline_goes_to_dvc_as_one_target(tmp_path):
+    """DVC rewrites dvc.lock once per target: every stage of the file -> the file itself (one rewrite);
+    a part of it -> one ``file:rule`` per stage (issue 27: `fbg align` spent 160 CPU-s on 33 rewrites)."""
+    rules = [cs.rule for cs in concrete_stages("smoke")]
+    assert dvcgen._targets("smoke", rules, tmp_path) == ["dvc.yaml"]
+    assert dvcgen._targets("smoke", rules[:2], tmp_path) == [f"dvc.yaml:{r}" for r in rules[:2]]
+    gpu = [cs.rule for cs in concrete_stages("gpu")]
+    assert dvcgen._targets("gpu", gpu, tmp_path) == ["pipelines/gpu/dvc.yaml"]
+
+
 def test_cli_help_names_the_sharing_commands():
     r = subprocess.run([sys.executable, "-m", "fullbody_grasp.cli", "pull", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "--models" in r.stdout and "--remote" in r.stdout

@@ -170,6 +170,16 @@ def _stage_addr(profile: str, rule: str, root: Path) -> str:
     return f"{pipeline_file(profile, root).relative_to(root)}:{rule}"
 
 
+def _targets(profile: str, rules: list[str], root: Path) -> list[str]:
+    """DVC targets for ``rules``: the pipeline file itself when they are all its stages, else one
+    ``file:rule`` per stage. DVC handles each target on its own and rewrites the whole dvc.lock after
+    each (a parse and a dump of ~300 kB of YAML, ~4 CPU-s): one target per stage made `fbg align`
+    of the smoke job 160 CPU-s, the file as one target 22 (issue 27); dvc.lock comes out the same."""
+    if set(rules) == {cs.rule for cs in concrete_stages(profile)}:
+        return [str(pipeline_file(profile, root).relative_to(root))]
+    return [_stage_addr(profile, r, root) for r in rules]
+
+
 def ensure_pipeline_file(profile: str, root: Path) -> Path:
     """The profile's pipeline file, (re)generated when it is missing or stale (other profiles than
     the default job's: their file is written on first use; ./dvc.yaml is committed and tested)."""
@@ -206,7 +216,7 @@ def align(profile: str = DVC_PROFILE, targets: list[str] | None = None, root: Pa
     t0 = time.monotonic()
     print_plan("fbg align: hashing and caching (dvc commit)", done, root)
     # no --quiet: on a terminal DVC draws its own per-file progress bars
-    _dvc(["commit", "--force"] + [_stage_addr(profile, cs.rule, root) for cs in done], root)
+    _dvc(["commit", "--force"] + _targets(profile, [cs.rule for cs in done], root), root)
     outs = sorted({_path(o) for cs in done for o in cs.outs + cs.metrics + cs.plots})
     _say(f"fbg align: hashed in {time.monotonic() - t0:.0f} s; marking {len(outs)} outputs current for Snakemake "
          "(snakemake --touch)")
@@ -224,7 +234,7 @@ def _dvc_changed(profile: str, rules: list[str], root: Path) -> set[str]:
 
     dvc = Path(sys.executable).with_name("dvc")
     r = subprocess.run([str(dvc) if dvc.is_file() else "dvc", "status", "--json"]
-                       + [_stage_addr(profile, x, root) for x in rules], cwd=root, check=True,
+                       + _targets(profile, rules, root), cwd=root, check=True,
                        capture_output=True, text=True)
     return {k.split(":")[-1] for k in json.loads(r.stdout or "{}")}
 
@@ -302,7 +312,7 @@ def push(profile: str = DVC_PROFILE, remote: str | None = None, root: Path | Non
     if done:
         by = {cs.rule: cs for cs in concrete_stages(profile)}
         print_plan(f"fbg push: sending to DVC remote '{used}' (only what it lacks travels)", [by[r] for r in done], root)
-        _dvc(["push"] + (["-r", remote] if remote else []) + [_stage_addr(profile, r, root) for r in done], root)
+        _dvc(["push"] + (["-r", remote] if remote else []) + _targets(profile, done, root), root)
     return done
 
 
@@ -333,7 +343,7 @@ def pull(profile: str = DVC_PROFILE, remote: str | None = None, models_only: boo
     # --allow-missing: a lock entry whose files the remote lacks (a stage run but never pushed) is
     # reported below instead of failing the whole pull
     _dvc(["pull", "--allow-missing"] + (["-r", remote] if remote else []) + (["--with-deps"] if models_only else [])
-         + [_stage_addr(profile, r, root) for r in rules], root)
+         + _targets(profile, rules, root), root)
     done, stale = align_pulled(profile, root)
     missing = [r for r in rules if r not in set(done) | set(stale)]
     if missing:
