@@ -30,8 +30,10 @@ run: $(STAMP)
 	$(BIN)/snakemake all --cores $(CORES)
 	$(BIN)/fbg align
 
+# -n: pytest-xdist workers (one per core; --dist loadfile keeps a file's tests, and so its module
+# fixtures, on one worker). Most tests use one core, so two workers fill the 2-core CI machine.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(CORES) --dist loadfile --durations=30
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
