@@ -101,6 +101,7 @@ preprocess:
   align_joint: 54                 # SMPL-X right_thumb3: object+table shifted by the thumb-joint offset (supp.; which thumb joint: chosen, the distal one)
   test_approach_seconds: 2.0      # a test clip starts 2 s before first contact (chosen; GRAB approaches take ~1-2 s)
   pose_stats_percentiles: [1.0, 99.0]   # robust per-joint angle range for data-driven joint limits (chosen)
+  workers: 1                    # scale; processes preprocessing the sequences, one sequence a job (files do not depend on it)
 
 humanoid:
   density: 1000.0          # kg/m^3, hull volume x density (supp. Simulation environment)

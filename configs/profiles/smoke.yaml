@@ -2,7 +2,7 @@
 run: {device: cpu}
 data:
   synthetic: {n_subjects: 3, sequences_per_object: 1, max_objects_per_subject: 4, test_subject_sequences_per_object: 2, workers: 2}   # test splits: 8 goal_test, 8 s10_test clips (issue 23: >= 8); workers: the 2-core CI machine
-preprocess: {refine_iterations: 20, refine_surface_points: 1000}
+preprocess: {refine_iterations: 20, refine_surface_points: 1000, workers: 2}   # workers: the 2-core CI machine
 hand_prior: &prior {num_envs: 8, max_iterations: 4, ppo: {num_mini_batches: 2, save_interval: 2}}
 body_prior: *prior
 fullbody_prior: *prior

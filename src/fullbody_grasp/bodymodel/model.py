@@ -45,11 +45,20 @@ def model_file(model_dir: Path | str) -> Path:
     return p / MODEL_FILE
 
 
+_VALIDATED: set = set()   # (path, size, mtime_ns) of files that passed, in this process
+
+
 def validate_model_file(path: Path | str) -> Path:
-    """Check an SMPL-X npz; returns its path or raises FileNotFoundError/ValueError saying what to fix."""
+    """Check an SMPL-X npz; returns its path or raises FileNotFoundError/ValueError saying what to fix.
+    A file that passed is not read again in this process while its size and mtime stay (the check
+    reads all 45 MB: preprocessing builds one body model per subject from the same file)."""
     path = model_file(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: SMPL-X model file not found; {FIX}")
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key in _VALIDATED:
+        return path
     try:
         with np.load(path, allow_pickle=True) as npz:
             keys = set(npz.files)
@@ -73,6 +82,7 @@ def validate_model_file(path: Path | str) -> Path:
     except (zipfile.BadZipFile, EOFError, OSError) as e:
         raise ValueError(f"{path}: not a readable .npz (corrupt or truncated: {e}); "
                          f"download it again, or {FIX}") from e
+    _VALIDATED.add(key)
     return path
 
 

@@ -153,6 +153,7 @@ class PreprocessConfig:
     align_joint: int = const("SMPL-X joint for the object/table offset: 54 = right_thumb3 (supp.: 'thumb joints')")
     test_approach_seconds: float = const("a test clip starts this long before the first contact (chosen)")
     pose_stats_percentiles: list = const("robust joint-angle range written to pose_stats.npz")
+    workers: int = scale("processes preprocessing the sequences, one sequence a job (files do not depend on it)")
 
 
 @dataclass

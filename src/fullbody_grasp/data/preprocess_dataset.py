@@ -8,6 +8,7 @@ GOAL/SAGA) leaves out, so their absence is expected, not a failure.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..log import get_logger, progress
+from ..parallel import map_ordered
 from .grab import read_sequence, resolve_model_file
 from .preprocess import NoContact, clip_windows, preprocess_sequence, targets
 from .preprocess_align import SmplxPoser
@@ -41,6 +43,30 @@ def subject_model_file(model_file: Path, gender: str, subject_model: str) -> Pat
     return f
 
 
+_POSERS: dict = {}
+
+
+def _poser(model_file: Path, v_template=None) -> SmplxPoser:
+    """One SmplxPoser per (model file, template) and process: the neutral body and one per subject
+    (a GRAB subject's sequences share its template mesh, so this is the serial loop's per-subject poser)."""
+    key = (str(model_file), None if v_template is None else
+           hashlib.sha1(np.ascontiguousarray(v_template, np.float32).tobytes()).hexdigest())
+    if key not in _POSERS:
+        _POSERS[key] = SmplxPoser(model_file, v_template=v_template)
+    return _POSERS[key]
+
+
+def _preprocess_one(path: str, grab_root: str, model_file: str, subject_model: str, pc, seed: int):
+    """One sequence (a pure function of its arguments: a worker job): its SequenceResult, or the
+    NoContact error when the right hand never touches the object."""
+    seq = read_sequence(Path(path), grab_root, model_path=Path(model_file))
+    subject = _poser(subject_model_file(Path(model_file), seq.gender, subject_model), seq.vtemp)
+    try:
+        return preprocess_sequence(seq, subject, _poser(Path(model_file)), pc, seed=seed)
+    except NoContact as e:
+        return e
+
+
 def preprocess_dataset(entries: list, grab_root, model_file, cfg, out_dir: Path, data_source: str,
                        subject_model: str = "neutral", excluded: int = 0) -> dict:
     """``entries``: (npz path, list of splits). Writes ``{split}.npz``, ``index.json`` and
@@ -48,19 +74,15 @@ def preprocess_dataset(entries: list, grab_root, model_file, cfg, out_dir: Path,
     many manifest sequences the dataset stage already left out (not right-handed), reported."""
     pc = cfg.preprocess
     t0 = time.time()
-    neutral = SmplxPoser(model_file)
-    subjects: dict = {}
     results, skipped = [], []
     by_split = {s: [] for s in SPLITS}
-    for path, splits in progress(entries, desc="preprocess"):
-        seq = read_sequence(path, grab_root, model_path=model_file)
-        if seq.subject not in subjects:
-            subjects[seq.subject] = SmplxPoser(subject_model_file(model_file, seq.gender, subject_model),
-                                               v_template=seq.vtemp)
-        try:
-            res = preprocess_sequence(seq, subjects[seq.subject], neutral, pc, seed=cfg.run.seed)
-        except NoContact as e:
-            log.warning("%s", e)
+    jobs = [(str(path), str(grab_root), str(model_file), subject_model, pc, cfg.run.seed) for path, _ in entries]
+    # one sequence per job, in pc.workers processes; the results come back in input order, and a job
+    # computes exactly what the serial loop did (same posers, same seed), so the files do not depend on it
+    outcomes = map_ordered(_preprocess_one, jobs, pc.workers, progress=progress, desc="preprocess")
+    for (path, splits), res in zip(entries, outcomes):
+        if isinstance(res, NoContact):
+            log.warning("%s", res)
             skipped.append(str(path))
             continue
         i = len(results)
