@@ -34,6 +34,30 @@ rule all:
     input: [p.rstrip("/") for cs in STAGES for p in cs.outs + cs.metrics + cs.plots]
 
 
+def _depths(stages):
+    """Each rule's count of jobs on its longest path to the end of the DAG. As Snakemake's priority,
+    a free core takes the job that starts the longest remaining chain (a training chain before a
+    ground-truth evaluation that nothing waits for), so the 2-core run ends without one core idle
+    behind a late chain (issue 27). Order only: no output depends on it."""
+    producer = {o.rstrip("/"): cs.rule for cs in stages for o in list(cs.outs) + list(cs.metrics) + list(cs.plots)}
+    below = {cs.rule: set() for cs in stages}
+    for cs in stages:
+        for d in cs.deps:
+            if d.rstrip("/") in producer:
+                below[producer[d.rstrip("/")]].add(cs.rule)
+    depth = {}
+
+    def walk(rule):
+        if rule not in depth:
+            depth[rule] = 1 + max((walk(r) for r in below[rule]), default=0)
+        return depth[rule]
+
+    return {cs.rule: walk(cs.rule) for cs in stages}
+
+
+PRIORITY = _depths(STAGES)
+
+
 def _make_rule(cs):
     # a factory, so each rule keeps its own command (snakemake#2832: shell built in a loop)
     rule:
@@ -46,6 +70,7 @@ def _make_rule(cs):
             mem_mb=cs.resources.mem_mb,
             runtime=cs.resources.runtime_min,
         threads: cs.resources.threads
+        priority: PRIORITY[cs.rule]
         log: f"results/{PROFILE}/logs/{cs.rule}.log"
         # `times`: the job's CPU seconds (its children's user and sys) for scripts/bench_make_run.py
         shell: "{params.cmd} 2>&1 | tee {log}; rc=${{PIPESTATUS[0]}}; times > {log}.times; exit $rc"
