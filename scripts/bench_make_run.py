@@ -4,7 +4,7 @@ included, stage by stage, and (``--tests``) `make test` with pytest's slowest du
 
     python scripts/bench_make_run.py                        # fresh clone of HEAD into a temp dir, fresh venv
     python scripts/bench_make_run.py --venv /path/.venv     # reuse an installed venv (install not measured)
-    python scripts/bench_make_run.py --tests                # then `make test` in the same clone (--durations=40)
+    python scripts/bench_make_run.py --tests                # then `make test` in the same clone (its --durations)
     python scripts/bench_make_run.py --parse-only CLONE     # re-read a finished clone's Snakemake log
 
 Writes (appends one entry to) ``reports/bench_make_run.json``: per step (install, snakemake,
@@ -125,7 +125,7 @@ def append(entry: dict, out: Path = OUT) -> None:
         "runs": []}
     doc["runs"].append(entry)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=2) + "\n")
+    out.write_text(json.dumps(doc, indent=1) + "\n")   # the committed file's indent (one-line diffs)
     print(f"[bench] wrote {out}")
 
 
@@ -135,7 +135,7 @@ def main(argv=None) -> None:
     p.add_argument("--workdir", default=None, help="where to clone (default: a new temp dir, kept)")
     p.add_argument("--venv", default=None, help="an installed venv to reuse (VENV=...); default: fresh install, timed")
     p.add_argument("--cores", type=int, default=2)
-    p.add_argument("--tests", action="store_true", help="also run `make test` (pytest -q --durations=40)")
+    p.add_argument("--tests", action="store_true", help="also run `make test` (the Makefile's pytest line, with its --durations)")
     p.add_argument("--no-run", action="store_true", help="skip make run (with --tests: time the tests only)")
     p.add_argument("--parse-only", metavar="CLONE", default=None, help="only parse CLONE's Snakemake log")
     p.add_argument("--label", default="", help="free text stored with the entry (e.g. 'before', 'after')")
@@ -178,8 +178,8 @@ def main(argv=None) -> None:
         entry["jobs"] = snakemake_jobs(clone)
     if a.tests:
         tl = work / "tests.log"
-        steps.append(timed("tests", [str(bindir / "python"), "-m", "pytest", "-q", "--durations=40"], clone, venv_env,
-                           tl))
+        # the Makefile's test line itself (pytest-xdist workers, --durations), so the benchmark times what CI runs
+        steps.append(timed("tests", make + ["test"], clone, venv_env, tl))
         entry["tests"] = pytest_durations(tl)
     entry["total_wall_s"] = round(sum(s["wall_s"] for s in steps if s["step"] != "tests"), 1)
     entry["total_cpu_s"] = round(sum(s["cpu_s"] for s in steps if s["step"] != "tests"), 1)
