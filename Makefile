@@ -7,6 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 CORES ?= 2
+UV_VERSION ?= 0.13.15
 export PATH := $(abspath $(BIN)):$(PATH)
 export GIT_PYTHON_REFRESH := quiet
 export PYTHONHASHSEED := 0
@@ -18,7 +19,11 @@ help:
 $(STAMP): environment.lock pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=python3.x)"; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --require-hashes --no-deps -r environment.lock
+	@# uv installs the lock (hash-checked, byte-compiled) in ~45 s where pip takes ~120 (reports/bench_make_run.json);
+	@# pip does it when uv cannot be had or fails (for example an index only pip's config knows)
+	{ $(BIN)/python -m pip install -q uv==$(UV_VERSION) && $(BIN)/uv pip install -q --python $(BIN)/python \
+	    --require-hashes --no-deps --compile-bytecode -r environment.lock; } \
+	  || $(BIN)/python -m pip install -q --require-hashes --no-deps -r environment.lock
 	$(BIN)/python -m pip install -q --no-deps torch==2.13.0
 	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
 	$(BIN)/python -m pip check
@@ -39,7 +44,7 @@ test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
 lock:
-	$(BIN)/python -m pip install -q uv
+	$(BIN)/python -m pip install -q uv==$(UV_VERSION)
 	$(BIN)/python -m pip freeze --all | grep -viE '^(-e |torch==|uv==|pip==|fullbody)' > /tmp/fbg-reqs.in
 	$(BIN)/python -m uv pip compile /tmp/fbg-reqs.in --no-deps --generate-hashes --python-version 3.11 \
 	  --python-platform x86_64-manylinux_2_28 --no-header --no-annotate -o /tmp/fbg.lock
