@@ -49,7 +49,10 @@ def test_grasp_probe_separates_closing_from_open(cfg, tmp_path):
     from fullbody_grasp.sim import Scene
 
     primitive_object(tmp_path / "objects" / "box", cfg, "box", size=(0.04, 0.04, 0.04), mass=0.2)
-    hand = hand_mjcf(tmp_path / "hand" / "humanoid.xml", n_fingers=5, root_z=1.0)
+    # the stand-in hand's fingers bounded like the humanoid's (humanoid.finger_effort_limit): unbounded, a full
+    # closure with the hard finger contacts (sim.finger_solimp) squeezes the box out to 2 finger contacts
+    hand = hand_mjcf(tmp_path / "hand" / "humanoid.xml", n_fingers=5, root_z=1.0,
+                     finger_effort_limit=cfg.humanoid.finger_effort_limit)
     sc = Scene(cfg, hand.parent, tmp_path / "objects" / "box", W, "cpu", hand_only=True)
     env = env_from_segments("hand", cfg, sc, hand, sine_segments(sc.num_actions, frames=30, amplitude=0.3, seed=1))
     # the box 4 cm off the palm, between the finger bases and tips (wrist frame)

@@ -16,8 +16,10 @@ FINGERS = ["index", "middle", "pinky", "ring", "thumb"]
 
 
 def hand_mjcf(path: Path, n_fingers: int = 3, n_seg: int = 3, root_z: float = 1.0, free: bool = True,
-              finger_range=(-0.3, 1.6), kp=None, kv=None) -> Path:
-    """Write the stand-in hand MJCF; returns its path. ``kp``/``kv``: optional position actuators."""
+              finger_range=(-0.3, 1.6), kp=None, kv=None, finger_effort_limit: float | None = None) -> Path:
+    """Write the stand-in hand MJCF; returns its path. ``kp``/``kv``: optional position actuators.
+    ``finger_effort_limit`` (N m): every finger hinge's actuator effort bound, as the humanoid's
+    (``humanoid.finger_effort_limit``, written the same way by humanoid/build.py); None: unbounded."""
     L = ['<mujoco model="testhand">', '<compiler angle="radian"/>', "<worldbody>",
          f'<body name="pelvis" pos="0 0 {root_z}">']
     if free:
@@ -37,7 +39,8 @@ def hand_mjcf(path: Path, n_fingers: int = 3, n_seg: int = 3, root_z: float = 1.
             L.append(f'<body name="right_{fn}{s}" pos="{pos}">')
             for ax, a in axes:
                 lo, hi = finger_range if ax == "y" else (-0.2, 0.2)
-                L.append(f'<joint name="right_{fn}{s}_{ax}" type="hinge" axis="{a}" range="{lo} {hi}"/>')
+                frc = f' actuatorfrcrange="{-finger_effort_limit} {finger_effort_limit}"' if finger_effort_limit else ""
+                L.append(f'<joint name="right_{fn}{s}_{ax}" type="hinge" axis="{a}" range="{lo} {hi}"{frc}/>')
                 joints.append(f"right_{fn}{s}_{ax}")
             L.append(f'<geom name="right_{fn}{s}_g" type="capsule" fromto="0 0 0 0.026 0 0" size="0.009" '
                      'density="1000"/>')
