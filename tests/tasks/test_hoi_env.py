@@ -111,6 +111,18 @@ def _weld_root(sc) -> None:
     sc.solver.notify_model_changed(newton.ModelFlags.BODY_PROPERTIES)
 
 
+def rig_inputs(sc, cfg, mjcf, make_refs):
+    """(refs, fk, action columns) of a welded-root rig: the clip ``make_refs(sc, mjcf, hand_names)``
+    builds (hand names: the wrist first), the chain FK, and the action columns (body, then hand)."""
+
+    wrist = cfg.sim.hand_root_body
+    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
+    refs = make_refs(sc, mjcf, hand_names)
+    fk = ChainFK(mjcf, sc.dof_names, sc.body_names)
+    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+    return refs, fk, cols
+
+
 def _rig_class():
     from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
 
@@ -413,40 +425,12 @@ def _test_priors(base, latent=4, gain=0.15, seed=0, side=0.3, flat_style=False):
     reference pose plus, linear in z_b, latent 0 lowering the right arm (shoulder x hinge, ``gain``
     rad per unit) and the other latents moving it sideways a little; hand prior: 0 (fingers keep
     their pose); random discriminators."""
-    from fullbody_grasp.rl.hierarchical import FrozenDiscriminator, FrozenPrior
+    from wired_priors import shoulder_latents, wired_priors
 
     sc = base.scene
-    g = torch.Generator().manual_seed(seed)
-    ob, oh = base.obs_prior_body.shape[-1] + 6, base.obs_prior_hand.shape[-1]
-    body_dofs = base.action_cols[: int((~sc.is_hand).sum())]
-    hand_dofs = base.action_cols[body_dofs.numel():]
-    names = [sc.dof_names[i] for i in body_dofs.tolist()]
-    A = torch.zeros(len(names), latent)
-    for r, n in enumerate(names):
-        if n.startswith("right_shoulder"):
-            A[r, 1:] = side * gain * (2 * torch.rand(latent - 1, generator=g) - 1)
-            if n.endswith(":0"):
-                A[r, 0] = gain / float(sc.k_s[body_dofs[r]])
-    body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
+    A = shoulder_latents(base, latent, gain, side, seed, ":0", side_per_k=False)
     hold = (base.refs.motion.joint_q[0] - sc.limit_centre) / sc.k_s
-    eye = torch.eye(latent)
-    with torch.no_grad():
-        for p in body.parameters():
-            p.zero_()
-        body.actor.mlp[0].weight[:, ob:] = torch.cat([eye, -eye])
-        body.actor.mlp[2].weight.copy_(torch.cat([A, -A], 1))
-        body.actor.mlp[2].bias.copy_(hold[body_dofs])
-    hand = FrozenPrior(oh, latent, hand_dofs.numel(), [2], "relu", False)
-    with torch.no_grad():
-        for p in hand.parameters():
-            p.zero_()
-    db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
-    dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
-    if flat_style:                        # discriminators that judge every motion alike (D = 0.5)
-        with torch.no_grad():
-            for p in list(db.parameters()) + list(dh.parameters()):
-                p.zero_()
-    return body, hand, db, dh
+    return wired_priors(base, A, hold, latent, flat_style)
 
 
 def _reach_refs(scene, mjcf, hand_names, delta=0.3, frames=45, first_contact=30):
@@ -532,11 +516,7 @@ def test_stage1_full_learns_to_reach_and_touch_from_the_approach_start(assets, t
 
     sc = Scene(cfg, stick.parent, d / "objects" / "box", 16, "cpu")
     _weld_root(sc)
-    wrist = cfg.sim.hand_root_body
-    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
-    refs = _reach_refs(sc, stick, hand_names)
-    fk = ChainFK(stick, sc.dof_names, sc.body_names)
-    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+    refs, fk, cols = rig_inputs(sc, cfg, stick, _reach_refs)
     from fullbody_grasp.compose.hierarchical_hoi import object_pinned
 
     base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)

@@ -88,40 +88,12 @@ def _refs(sc, mjcf, hand_names, frames=45, first_contact=30):
 def _priors(base, latent=4, gain=0.8, side=0.15, seed=0):
     """Body prior: hold the T-pose + latent 0 drives right_shoulder_z by ``gain`` rad per unit
     (other latents: a little of the shoulder's x and y); hand prior holds; flat discriminators."""
-    from fullbody_grasp.rl.hierarchical import FrozenDiscriminator, FrozenPrior
+    from wired_priors import shoulder_latents, wired_priors
 
     sc = base.scene
-    g = torch.Generator().manual_seed(seed)
-    ob, oh = base.obs_prior_body.shape[-1] + 6, base.obs_prior_hand.shape[-1]
-    body_dofs = base.action_cols[: int((~sc.is_hand).sum())]
-    hand_dofs = base.action_cols[body_dofs.numel():]
-    names = [sc.dof_names[i] for i in body_dofs.tolist()]
-    A = torch.zeros(len(names), latent)
-    for r, n in enumerate(names):
-        if n.startswith("right_shoulder"):
-            k = float(sc.k_s[body_dofs[r]])
-            A[r, 1:] = side * gain * (2 * torch.rand(latent - 1, generator=g) - 1) / k
-            if n.endswith(":2"):
-                A[r, 0] = gain / k
-    body = FrozenPrior(ob, latent, body_dofs.numel(), [2 * latent], "relu", False)
+    A = shoulder_latents(base, latent, gain, side, seed, ":2", side_per_k=True)
     hold = (torch.zeros(sc.num_actions) - sc.limit_centre) / sc.k_s
-    eye = torch.eye(latent)
-    with torch.no_grad():
-        for p in body.parameters():
-            p.zero_()
-        body.actor.mlp[0].weight[:, ob:] = torch.cat([eye, -eye])
-        body.actor.mlp[2].weight.copy_(torch.cat([A, -A], 1))
-        body.actor.mlp[2].bias.copy_(hold[body_dofs])
-    hand = FrozenPrior(oh, latent, hand_dofs.numel(), [2], "relu", False)
-    with torch.no_grad():
-        for p in hand.parameters():
-            p.zero_()
-    db = FrozenDiscriminator(base.disc_b_dim, [16], latent, 6, False)
-    dh = FrozenDiscriminator(base.disc_h_dim, [16], latent, 0, False)
-    with torch.no_grad():
-        for p in list(db.parameters()) + list(dh.parameters()):
-            p.zero_()
-    return body, hand, db, dh
+    return wired_priors(base, A, hold, latent, flat_style=True)
 
 
 def _wrist_to_reference(env, policy, steps, seed=123):
@@ -164,10 +136,8 @@ def build_env(rig_dir, seed, worlds=WORLDS, episode_s=EPISODE_S, learning_rate=N
     from fullbody_grasp.sim import Scene
     from fullbody_grasp.sim.builder import find_mjcf
     from fullbody_grasp.compose.hierarchical_hoi import object_pinned
-    from fullbody_grasp.tasks.envs.hoi_env import HOIEnv
     from fullbody_grasp.compose.hierarchical_hoi import HOIHierarchicalEnv
-    from fullbody_grasp.tasks.envs.kinematics import ChainFK
-    from test_hoi_env import _weld_root
+    from test_hoi_env import _rig_class, _weld_root, rig_inputs
 
     base_cfg = load_config("smoke", "full")          # base.yaml's PPO settings: lr 2e-5, gamma 0.99, [1024, 512, 256]
     cfg = dataclasses.replace(base_cfg)
@@ -176,21 +146,9 @@ def build_env(rig_dir, seed, worlds=WORLDS, episode_s=EPISODE_S, learning_rate=N
         cfg.hoi = dataclasses.replace(cfg.hoi, ppo=dataclasses.replace(cfg.hoi.ppo, learning_rate=learning_rate))
     sc = Scene(cfg, rig_dir / "humanoid", rig_dir / "objects" / "box", worlds, "cpu")
     _weld_root(sc)
-    mjcf = find_mjcf(rig_dir / "humanoid")
-    wrist = cfg.sim.hand_root_body
-    hand_names = [wrist] + [b for b in sc.hand_body_names if b != wrist]
-    refs = _refs(sc, mjcf, hand_names)
-    fk = ChainFK(mjcf, sc.dof_names, sc.body_names)
-    cols = torch.cat([(~sc.is_hand).nonzero().squeeze(-1), sc.is_hand.nonzero().squeeze(-1)])
+    refs, fk, cols = rig_inputs(sc, cfg, find_mjcf(rig_dir / "humanoid"), _refs)
 
-    class _Rig(HOIEnv):
-        def step(self, actions):
-            s = self.scene
-            s.jq[:, s.root_q:s.root_q + 7] = s.snap_q[:, s.root_q:s.root_q + 7]
-            s.jqd[:, :6] = 0.0
-            return super().step(actions)
-
-    base = _Rig(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
+    base = _rig_class()(cfg, sc, refs, fk.parent_name, cols, pinned=object_pinned(cfg.variant, 1), seed=seed)
     r = cfg.hoi.reward
     env = HOIHierarchicalEnv(base, *_priors(base), r.w_task, r.w_style, r.style_eps)
     return env, cfg
