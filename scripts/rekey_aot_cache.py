@@ -24,15 +24,6 @@ import shutil
 import sys
 from pathlib import Path
 
-import warp as wp
-
-wp.init()
-DEFAULT_FLAGS = wp.config.cpu_compiler_flags     # before configure_warp pins them
-
-from warp._src import context as C  # noqa: E402
-
-from fullbody_grasp.pipeline.campaign import train  # noqa: E402
-from fullbody_grasp.pipeline.kernel_cache import loaded_modules  # noqa: E402
 
 
 def main() -> None:
@@ -41,6 +32,15 @@ def main() -> None:
     ap.add_argument("out", type=Path, help="where the re-keyed 1.19.0/<module id>/ and remap.json go")
     ap.add_argument("--tmp", type=Path, default=Path("/tmp/rekey_aot"), help="store/out folders of the tiny CPU run")
     a = ap.parse_args()
+    import warp as wp   # after the arguments: --help needs no warp
+
+    wp.init()
+    default_flags = wp.config.cpu_compiler_flags     # before configure_warp (inside train) pins them
+    from warp._src import context as C
+
+    from fullbody_grasp.pipeline.campaign import train
+    from fullbody_grasp.pipeline.kernel_cache import loaded_modules
+
     tiny = ["run.device=cpu", "prior_eval.num_envs=2", "prior_eval.body_seconds=0.2", "prior_eval.style_steps=2",
             "prior_eval.grasp_seconds=0.1"]
     for st in ("hand", "body"):
@@ -49,7 +49,7 @@ def main() -> None:
                                  out=str(a.tmp / f"out_{st}"), no_eval=False, store_in_place=False,
                                  overrides=tiny + [f"{sec}.num_envs=2", f"{sec}.ppo.num_mini_batches=1",
                                                    f"{sec}.max_iterations=1"]))
-    old_flags = C._resolve_cpu_compiler_flags(None, DEFAULT_FLAGS)
+    old_flags = C._resolve_cpu_compiler_flags(None, default_flags)
     arch = {p.name: p for p in (a.old / "1.19.0").iterdir() if p.is_dir()}
     res = {"old_flags": old_flags, "current_flags": wp.config.cpu_compiler_flags, "same": [], "remapped": [],
            "compiled_here": [], "unmatched": []}
