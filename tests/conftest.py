@@ -56,3 +56,24 @@ def stage_loader():
 def dry_run():
     """``snakemake_dry_run``."""
     return snakemake_dry_run
+
+
+# ---- scheduling on pytest-xdist workers (make test: -n 2 --dist loadfile) --------------------------
+# The longest test files start first, one per worker, instead of last: xdist's loadfile queue orders
+# files by their number of tests, which put the one-test e2e DAG run (~17 min of a 30 min suite) at the
+# end (fresh clone, 2 cores: reports/bench_make_run.json). Order only: a file's tests stay together and
+# in their own order, and no test depends on another file's.
+LONGEST_FIRST = ("pipeline/test_e2e_smoke.py", "pipeline/test_pipeline_sharing.py", "tasks/test_hoi_env.py")
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):    # pytest-xdist loaded: keep the order below
+        config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        path = item.nodeid.split("::")[0]
+        return next((i for i, f in enumerate(LONGEST_FIRST) if path.endswith(f)), len(LONGEST_FIRST))
+
+    items.sort(key=rank)   # stable: the rest keep the collection order
