@@ -155,6 +155,10 @@ class RewardTable:
         self.names = tuple(t.name for t, _, _ in self.rows)
         self.weights = {t.name: w for t, w, _ in self.rows}
 
+    def params(self, name: str) -> dict:
+        """The configured parameters of term ``name`` ({} when the table does not hold it)."""
+        return next((dict(p) for t, _, p in self.rows if t.name == name), {})
+
     def compute(self, inputs: Mapping, zeros: torch.Tensor):
         """(total, {term: raw}, {term: weight x raw}) per world; ``zeros`` (W,) is the total of an empty table."""
         raw, weighted, total = {}, {}, None

@@ -49,16 +49,32 @@ class TaskEnv(VecEnv):
     2. ``reward, terminated, extras, log = self._after_physics(s')`` (reward, task terminations and
        the (s, s') pairs, computed before any reset);
     3. the NaN guard's worlds terminate too; ``episode_length_buf`` += 1; time-outs; dones;
-       ``extras["time_outs"]``, ``extras["log"]`` (+ ``terminated_key``);
+       ``extras["time_outs"]``, ``extras["log"]`` (+ ``terminated_log_key()``);
     4. ``self._reset_worlds(dones)`` (always on CUDA: no host synchronisation);
     5. ``self._observe_state(s)`` on the (possibly reset) states: observation buffers and the
        predecessor poses for the next step.
     Subclasses set ``scene``, ``num_envs``, ``device``, ``max_episode_length``,
-    ``episode_length_buf`` and ``terminated_key``."""
+    ``episode_length_buf``, and the class attributes ``ENV_NAME``, ``TERMS_ENV``, ``LOG_PREFIX``,
+    ``EXTRA_LOG_KEYS``."""
 
-    terminated_key = "terminated"
-    episode_sums = None      # tasks.terms.EpisodeSums of the reward table (``<log_prefix>episode/<term>``)
-    log_prefix = ""
+    ENV_NAME = ""            # the env's name (``cfg["env"]``)
+    TERMS_ENV = ""           # its term tables' env (``tasks.terms``)
+    LOG_PREFIX = ""          # of its reward/termination log keys
+    EXTRA_LOG_KEYS: tuple = ()   # the env's own log keys (``_after_physics``)
+    episode_sums = None      # tasks.terms.EpisodeSums of the reward table (``<LOG_PREFIX>episode/<term>``)
+
+    @classmethod
+    def terminated_log_key(cls) -> str:
+        """The log key of the share of worlds terminated this step."""
+        return f"{cls.LOG_PREFIX}terminated"
+
+    @classmethod
+    def log_keys(cls, names) -> tuple:
+        """The exact ``extras["log"]`` keys with reward terms ``names``: raw, weighted, the terminations,
+        the env's own (``EXTRA_LOG_KEYS``), the episode sums and ``terminated_log_key()``."""
+        raw, weighted, episode = log_keys(cls.LOG_PREFIX, names)
+        ends = tuple(f"{cls.LOG_PREFIX}{n}" for n in termination_names(cls.TERMS_ENV))
+        return raw + weighted + ends + tuple(cls.EXTRA_LOG_KEYS) + episode + (cls.terminated_log_key(),)
 
     def _scene_actions(self, a: torch.Tensor) -> torch.Tensor:
         return a
@@ -83,8 +99,8 @@ class TaskEnv(VecEnv):
         dones = terminated | time_out
         extras["time_outs"] = time_out & ~terminated
         if self.episode_sums is not None:
-            log.update(self.episode_sums.end(dones, self.log_prefix))
-        log[self.terminated_key] = terminated.float().mean()
+            log.update(self.episode_sums.end(dones, self.LOG_PREFIX))
+        log[self.terminated_log_key()] = terminated.float().mean()
         extras["log"] = log
         if self.device.type == "cuda" or bool(dones.any()):
             self._reset_worlds(dones)
@@ -103,18 +119,15 @@ class PriorEnv(TaskEnv):
     ``REWARD_SECTION``.terms of the config), logged under ``LOG_PREFIX``."""
 
     enc_cond_dim = 0
-    TERMS_ENV = ""
     REWARD_SECTION = ""
-    LOG_PREFIX = ""
     OBS_PIECES: tuple = ()
 
-    def __init__(self, cfg, scene, motion: MotionLib, num_actions: int, name: str):
-        self.cfg_full, self.scene, self.motion, self.name = cfg, scene, motion, name
+    def __init__(self, cfg, scene, motion: MotionLib, num_actions: int):
+        self.cfg_full, self.scene, self.motion = cfg, scene, motion
         self.reward_table = RewardTable(self.TERMS_ENV, getattr(cfg, self.REWARD_SECTION).terms,
                                         f"{self.REWARD_SECTION}.terms")
         self.termination_table = TerminationTable(self.TERMS_ENV)
         self.obs_group = ObsGroup("policy", tuple(self.OBS_PIECES))
-        self.log_prefix = self.LOG_PREFIX
         self.episode_sums = EpisodeSums(self.reward_table.names, scene.W, scene.device)
         self.LOG_KEYS = self.log_keys(self.reward_table.names)
         self.num_envs = scene.W
@@ -122,7 +135,7 @@ class PriorEnv(TaskEnv):
         self.device = scene.device
         self.dt = 1.0 / cfg.sim.policy_hz
         self.max_episode_length = int(math.ceil(cfg.prior_env.episode_seconds * cfg.sim.policy_hz))
-        self.cfg = {"env": name, "num_envs": self.num_envs, "num_actions": self.num_actions,
+        self.cfg = {"env": self.ENV_NAME, "num_envs": self.num_envs, "num_actions": self.num_actions,
                     "max_episode_length": self.max_episode_length}
         W, dev = self.num_envs, self.device
         B = len(scene.body_names)
@@ -186,17 +199,6 @@ class PriorEnv(TaskEnv):
         return None
 
     # ---- features, observation, task (the term tables) -----------------------------------------
-    @classmethod
-    def log_keys(cls, names) -> tuple:
-        """The exact ``extras["log"]`` keys with reward terms ``names`` (``base.step`` adds the episode sums
-        and the termination key)."""
-        raw, weighted, episode = log_keys(cls.LOG_PREFIX, names)
-        terms = tuple(f"{cls.LOG_PREFIX}{n}" for n in termination_names(cls.TERMS_ENV))
-        return raw + weighted + terms + tuple(cls.EXTRA_LOG_KEYS) + episode + ("/" + cls.ENV_NAME + "/terminated",)
-
-    EXTRA_LOG_KEYS: tuple = ()
-    ENV_NAME = ""
-
     def features(self, pos, quat, prev_pos, prev_quat):
         """(phi (N, D): the feature pieces concatenated, phi^D (N, D_D))."""
         pieces, phi_D = self.feature_pieces(pos, quat, prev_pos, prev_quat)
@@ -225,8 +227,8 @@ class PriorEnv(TaskEnv):
         reward, raw, weighted = self.reward_table.compute(inputs, self._zero)
         terminated, ends = self.termination_table.compute(inputs, self._false)
         self.episode_sums.add(weighted)
-        log = self.reward_table.log(self.log_prefix, raw, weighted)
-        log.update(self.termination_table.log(self.log_prefix, ends))
+        log = self.reward_table.log(self.LOG_PREFIX, raw, weighted)
+        log.update(self.termination_table.log(self.LOG_PREFIX, ends))
         log.update(self._extra_log(pos, inputs))
         return reward, terminated, log
 
@@ -243,9 +245,9 @@ class PriorEnv(TaskEnv):
         return torch.cat([d0, d1], -1)
 
     # ---- the step skeleton's hooks (``TaskEnv.step``) -----------------------------------------
-    @property
-    def terminated_key(self) -> str:
-        return "/" + self.name + "/terminated"
+    @classmethod
+    def terminated_log_key(cls) -> str:
+        return f"/{cls.ENV_NAME}/terminated"
 
 
     def _after_physics(self, s: dict):

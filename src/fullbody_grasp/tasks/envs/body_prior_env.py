@@ -96,8 +96,7 @@ class BodyPriorEnv(PriorEnv):
         self.stand_height = torch.zeros(W, device=dev)                      # root height of the start frame
         self.shoulder_offset = torch.zeros(W, 3, device=dev)                 # start frame, root heading frame
         self._full_a = torch.zeros(W, scene.num_actions, device=dev)
-        super().__init__(cfg, scene, motion, self.act_idx.numel(),
-                         "fullbody_prior" if self.include_hand else "body_prior")
+        super().__init__(cfg, scene, motion, self.act_idx.numel())
 
     def feature_pieces(self, pos, quat, prev_pos, prev_quat):
         phi, phi_D = body_features(pos, quat, prev_pos, prev_quat, self.bspec, self.dt)

@@ -32,7 +32,7 @@ class HandPriorEnv(PriorEnv):
             raise ValueError("HandPriorEnv needs Scene(..., hand_only=True): the detached, fixed hand")
         self.spec = HandSpec.build(scene.body_names, scene.hand_body_names, parent_of, cfg.sim.hand_root_body,
                                    list(cfg.prior_env.hand_tip_bodies), scene.device)
-        super().__init__(cfg, scene, motion, scene.num_actions, "hand_prior")
+        super().__init__(cfg, scene, motion, scene.num_actions)
 
     def feature_pieces(self, pos, quat, prev_pos, prev_quat):
         phi, phi_D = hand_features(pos, quat, prev_pos, prev_quat, self.spec, self.dt)

@@ -71,7 +71,7 @@ from tensordict import TensorDict
 from .. import hoi_terms as H
 from ..hoi_reward_table import ENV as TERMS_ENV
 from ..hoi_reward_table import TERMS, table_of
-from ..terms import EpisodeSums, TerminationTable, log_keys
+from ..terms import EpisodeSums, TerminationTable
 from .base import TaskEnv
 from .hoi_commands import HOICommands
 from .hoi_observations import HOIObservations, hand_in_object_frame, phase
@@ -91,19 +91,11 @@ class HOIEnv(TaskEnv):
     ``reward_terms(state)``, ``set_pinned``, ``set_time_limit``, ``cmd`` (``HOICommands``),
     ``LOG_KEYS`` (exactly the keys of ``extras["log"]``)."""
 
-    log_prefix = "HOI/"
+    ENV_NAME = "hoi"
+    TERMS_ENV = TERMS_ENV
+    LOG_PREFIX = "HOI/"      # the terminated key: HOI/terminated
     EXTRA_LOG_KEYS = ("HOI/r_c", "HOI/r_T", "HOI/contact_ratio", "HOI/hand_object_contact", "HOI/wrist_object_dist",
                       "HOI/eta", "HOI/held_raised", "HOI/targets_reached", "HOI/targets_active", "HOI/tpose_start")
-
-    @classmethod
-    def log_keys(cls, names) -> tuple:
-        """The exact ``extras["log"]`` keys with r_T's terms ``names``: raw, weighted, terminations, the
-        env's own, the episode sums, ``HOI/terminated``."""
-        raw, weighted, episode = log_keys(cls.log_prefix, names)
-        ends = tuple(f"{cls.log_prefix}{n}" for n in TerminationTable(TERMS_ENV).names)
-        return raw + weighted + ends + cls.EXTRA_LOG_KEYS + episode + ("HOI/terminated",)
-
-    terminated_key = "HOI/terminated"
 
     def __init__(self, cfg, scene, refs: HOIReferences, parent_of, action_cols: torch.Tensor, *, pinned: bool,
                  decoupled: bool = True, seed: int = 0):
@@ -125,7 +117,7 @@ class HOIEnv(TaskEnv):
         if self.num_actions != scene.num_actions or torch.unique(self.action_cols).numel() != scene.num_actions:
             raise ValueError(f"the priors' DoF ({self.num_actions}) must cover each of the scene's "
                              f"{scene.num_actions} DoF exactly once (prior env.json dof_names vs the humanoid)")
-        self.cfg = {"env": "hoi", "num_envs": W, "num_actions": self.num_actions,
+        self.cfg = {"env": self.ENV_NAME, "num_envs": W, "num_actions": self.num_actions,
                     "max_episode_length": self.max_episode_length, "pinned": pinned}
         names = scene.body_names
         self.bspec = BodySpec.build(names, scene.hand_body_names, parent_of, pe.root_body, cfg.sim.hand_root_body,
@@ -168,7 +160,7 @@ class HOIEnv(TaskEnv):
         self.grasped = torch.zeros(W, dtype=torch.bool, device=dev)
         self.c_prev = z(W, J)
         self.obj_start_z = z(W)
-        self.hist = z(W, int(self.rw.terms.get("r_reg", {}).get("order", 1)) + 1, 3)   # r_reg's D^order t_h
+        self.hist = z(W, int(self.reward_table.params("r_reg").get("order", 1)) + 1, 3)   # r_reg's D^order t_h
         self.prev_pos, self.prev_quat = z(W, B, 3), z(W, B, 4)
         self._full_a = z(W, scene.num_actions)
         self._zero_vel = z(W, 6)
@@ -347,7 +339,8 @@ class HOIEnv(TaskEnv):
                               tips=self._tips(s), table=self.reward_table)
         hist, f_h = terms.pop("_hist"), terms.pop("_f_h")
         names = self.reward_table.names
-        self.episode_sums.add({n: terms[f"weighted/{n}"] for n in names})
+        raw, weighted = {n: terms[n] for n in names}, {n: terms[f"weighted/{n}"] for n in names}
+        self.episode_sums.add(weighted)
         c = H.contacts(f_h, self.rw.contact_force_threshold)
         # discriminator pairs (s, s') before any reset
         nb, nh = self.obs.disc_features(pos, s["body_quat"], self.prev_pos, self.prev_quat)
@@ -364,9 +357,8 @@ class HOIEnv(TaskEnv):
              "object_start_z": self.obj_start_z, "drop_height": self.drop_height, "pinned": self.pinned},
             self._false)
         n_tc = self.cmd.c_bar.sum(-1).clamp_min(1.0)
-        log = self.reward_table.log(self.log_prefix, {n: terms[n] for n in names},
-                                    {n: terms[f"weighted/{n}"] for n in names})
-        log.update(self.termination_table.log(self.log_prefix, ends))
+        log = self.reward_table.log(self.LOG_PREFIX, raw, weighted)
+        log.update(self.termination_table.log(self.LOG_PREFIX, ends))
         if "r_c" in terms:
             log["HOI/r_c"] = terms["r_c"].mean()
         log["HOI/r_T"] = terms["r_T"].mean()
