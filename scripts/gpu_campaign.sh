@@ -8,7 +8,9 @@
 #
 # STAGE: hand | body | fullbody | hoi1 | hoi2. Before training it
 #   * unpacks carry/data.tar.xz into results/gpu/ when results/gpu holds no data yet (the data stages'
-#     outputs built on a CPU; their DATA_NOTE.txt travels inside) and regenerates the body model
+#     outputs built on a CPU, packed by `python -m fullbody_grasp.pipeline.data_pack pack`; their
+#     DATA_NOTE.txt and DATA_MANIFEST.json travel inside, and `campaign train` stops when the manifest is
+#     not what this tree builds) and regenerates the body model
 #     (seeded, prepare_body_model) for the HOI stages;
 #   * unpacks models/gpu/warpcache*.tar.xz (committed) and carry/warpcache*.tar.xz into the warp kernel cache ($WARP_CACHE_PATH), so that
 #     kernels compiled ahead (pipeline.kernel_cache aot) or by an earlier GPU call are loaded, not built.

@@ -35,6 +35,8 @@ from pathlib import Path
 from typing import Optional
 
 from ..config.loader import REPO_ROOT
+from .data_pack import NOTE
+from .data_pack import check as check_pack
 
 STORE = REPO_ROOT / "models" / "gpu"
 REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
@@ -139,6 +141,9 @@ def train(args) -> dict:
     log = get_logger("campaign")
     cfg = load_config(args.profile, args.variant, args.overrides)
     res = results_dir(cfg)
+    if (res / NOTE).is_file():    # carried data (data_pack): stop unless the current tree builds exactly it
+        man = check_pack(res)
+        log.info("carried data in %s is current (packed at %s)", res, man["git_commit"][:12])
     store = Path(args.store)
     name = store_name(args.stage, cfg.variant.name)
     work, final = stage_folders(cfg, args.stage)
