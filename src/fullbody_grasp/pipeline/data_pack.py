@@ -45,6 +45,7 @@ def _json(x):
 
 def _stages(profile: str) -> list:
     """The concrete stages that write the carried folders and every stage upstream of them (by results deps)."""
+    # lazy: the registry resolves every ablation variant's config at import; the ledger commands need none
     from .registry import concrete_stages
 
     res = f"results/{profile}/"
