@@ -163,7 +163,9 @@ def main(argv=None) -> None:
     entry["clone"] = str(clone)
     env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
     env["PATH"] = ":".join(x for x in env.get("PATH", "").split(":") if "/.venv/" not in x)
-    make = ["make", f"CORES={a.cores}"] + ([f"VENV={a.venv}"] if a.venv else [])
+    # a reused venv is not re-installed (``-o`` its stamp): the clone's newer lock would otherwise make the
+    # Makefile re-install the package editable from the clone, leaving the venv pointing at a temp dir
+    make = ["make", f"CORES={a.cores}"] + ([f"VENV={a.venv}", "-o", f"{a.venv}/.installed"] if a.venv else [])
     entry["venv"] = a.venv or "fresh (.venv in the clone)"
     steps = entry["steps"]
     if not a.venv:
