@@ -15,7 +15,7 @@ def _fake_results(root, commit="0" * 40, drop=None):
     (folder, section, key) the provenance lacks, as in a folder built before that key existed)."""
     cfg = json.loads(json.dumps(to_dict(load_config("smoke", None))))
     for s in D._stages("smoke"):
-        name = s.outs[0].rstrip("/").split("/")[-1]
+        name = D._folder_name(s)
         f = root / name
         f.mkdir(parents=True)
         c = json.loads(json.dumps(cfg))

@@ -64,6 +64,11 @@ def _stages(profile: str) -> list:
     return sorted(out, key=lambda s: s.rule)
 
 
+def _folder_name(stage) -> str:
+    """The results folder a data stage writes (its first output), e.g. ``humanoid``."""
+    return stage.outs[0].rstrip("/").split("/")[-1]
+
+
 def _code_deps(stage) -> list[str]:
     return [d for d in stage.deps if not d.startswith(("results/", "configs/"))]
 
@@ -133,15 +138,11 @@ def check(data_dir: Path, root: Path = REPO_ROOT, overrides: Optional[list] = No
     return man
 
 
-def _git(*a: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(["git", *a], cwd=cwd, capture_output=True, text=True)
-
-
 def _code_changed_since(commit: str, paths: list[str], root: Path) -> list[str]:
     """The code paths (of ``paths``) that differ between ``commit`` and the working tree at ``root``."""
     if not commit or commit.endswith("-dirty") or commit == "unknown":
         return [f"(built at {commit or 'an unknown commit'}: code not identifiable)"]
-    r = _git("diff", "--name-only", commit, "--", *paths, cwd=root)
+    r = subprocess.run(["git", "diff", "--name-only", commit, "--", *paths], cwd=root, capture_output=True, text=True)
     if r.returncode != 0:
         return [f"(git diff {commit}: {r.stderr.strip() or 'failed'})"]
     return [line for line in r.stdout.splitlines() if line]
@@ -152,7 +153,7 @@ def stale(results: Path, profile: str, root: Path = REPO_ROOT) -> list[str]:
     cfg = _json(to_dict(load_config(profile, None)))
     out = []
     for s in _stages(profile):
-        folder = Path(results) / s.outs[0].rstrip("/").split("/")[-1]
+        folder = Path(results) / _folder_name(s)
         prov = folder / "provenance.json"
         if not prov.is_file():
             out.append(f"{folder}: no provenance.json")
@@ -174,11 +175,13 @@ def pack(results: Path, profile: str, out: Path, root: Path = REPO_ROOT) -> dict
     if why:
         raise SystemExit(f"{results}: not what this tree builds, not packed:\n  " + "\n  ".join(why) + "\n"
                          f"rebuild them: snakemake {' '.join(f'results/{profile}/{n}' for n in CARRIED)} --cores 2")
-    commit = _git("rev-parse", "HEAD", cwd=root).stdout.strip() or "unknown"
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no", cwd=root).stdout.strip())
+    # lazy: pipeline.stage imports the registry (every ablation variant's config); the ledger commands need none
+    from .stage import git_commit
+
+    commit = git_commit()          # the code version every output names ("-dirty" when code differs from it)
     built = sorted({json.loads((Path(results) / n / "provenance.json").read_text()).get("git_commit", "?")
                     for n in CARRIED})
-    man = {"profile": profile, "git_commit": commit + ("-dirty" if dirty else ""), "built_at": built,
+    man = {"profile": profile, "git_commit": commit, "built_at": built,
            "folders": list(CARRIED), "stages": fingerprint(profile, root)}
     note = (f"results/gpu data = results/{profile}'s {', '.join(CARRIED)} (the {profile} profile's data stages, "
             f"built at {', '.join(c[:7] for c in built)} on a CPU machine, packed at {commit[:7]} by "
