@@ -7,7 +7,7 @@
 #   OUT=/tmp/out bash scripts/gpu_campaign.sh STAGE BUDGET_S [--set k=v ...]
 #
 # STAGE: hand | body | fullbody | hoi1 | hoi2. Before training it
-#   * unpacks carry/data.tar.xz into results/gpu/ when results/gpu holds no data yet (the data stages'
+#   * unpacks carry/data.tar.xz (or $FBG_CARRY_DIR/data.tar.xz, where scripts/gpu_stage.py stages it) into results/gpu/ when results/gpu holds no data yet (the data stages'
 #     outputs built on a CPU, packed by `python -m fullbody_grasp.pipeline.data_pack pack`; their
 #     DATA_NOTE.txt and DATA_MANIFEST.json travel inside, and `campaign train` stops when the manifest is
 #     not what this tree builds) and regenerates the body model
@@ -28,14 +28,16 @@ export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$HOME/.cache/fbg-warp}
 mkdir -p "$WARP_CACHE_PATH"
 stamp() { echo "=== $(date +%T) +$(python3 -c "import time,os;print(f'{time.time()-float(os.environ[\"FBG_CALL_T0\"]):.1f}')")s $*"; }
 stamp "start: $STAGE, budget ${BUDGET}s, $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo 'no nvidia-smi')"
-for a in models/gpu/warpcache*.tar.xz carry/warpcache*.tar.xz; do
+# carried files: carry/ in the checkout, or ~/gd/carry where scripts/gpu_stage.py's staging put them
+CARRY=carry; [[ ! -f carry/data.tar.xz && -n "${FBG_CARRY_DIR:-}" && -d $FBG_CARRY_DIR ]] && CARRY=$FBG_CARRY_DIR
+for a in models/gpu/warpcache*.tar.xz "$CARRY"/warpcache*.tar.xz; do
   [[ -f $a ]] && tar -xJf "$a" -C "$WARP_CACHE_PATH" && stamp "kernel cache unpacked: $a"
 done
 echo "kernel binaries in the cache: $(find "$WARP_CACHE_PATH" -name '*.cubin' -o -name '*.ptx' | wc -l)"
 T0F=$(mktemp); touch "$T0F"   # cache files newer than this were compiled by this call
 if [[ ! -d results/gpu/humanoid ]]; then
-  [[ -f carry/data.tar.xz ]] || { echo "results/gpu has no data and carry/data.tar.xz is missing: build the data stages (snakemake results/gpu/humanoid) or carry them" >&2; exit 3; }
-  mkdir -p results/gpu && tar -xJf carry/data.tar.xz -C results/gpu && stamp "data unpacked"
+  [[ -f $CARRY/data.tar.xz ]] || { echo "results/gpu has no data and $CARRY/data.tar.xz is missing: build the data stages (snakemake results/gpu/humanoid) or carry them" >&2; exit 3; }
+  mkdir -p results/gpu && tar -xJf "$CARRY/data.tar.xz" -C results/gpu && stamp "data unpacked: $CARRY/data.tar.xz"
 fi
 if [[ $STAGE == hoi* && ! -d results/gpu/body_model ]]; then   # the priors do not read it
   python3 stages/prepare_body_model.py --profile gpu >/tmp/body_model.log 2>&1 || { tail /tmp/body_model.log; exit 4; }
