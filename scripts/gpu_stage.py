@@ -206,8 +206,8 @@ def main(argv=None) -> int:
             f.write("/.gpu/\n")
     print("send, back to back:")
     for k in range(1, n + 1):
-        print(f"  call {k}: carry [\".gpu/{k}\"], command 'bash .gpu/{k}/stage.sh'"
-              + (" && source ~/gd/env.sh && YOUR COMMAND'" if k == n else ""))
+        print(f"  call {k}: carry [\".gpu/{k}\"], command: bash .gpu/{k}/stage.sh"
+              + (" && source ~/gd/env.sh && YOUR COMMAND" if k == n else ""))
     print(json.dumps({"calls": n, "part_bytes": per, "checkout_bytes": tree, "bundle_bytes": total}))
     return 0
 
