@@ -32,8 +32,7 @@ import torch
 from ..log import get_logger
 from ..rl.ase_losses import sample_latents
 from ..humanoid.mapping import PoseMapping
-from ..sim import Scene
-from ..sim.builder import find_mjcf
+from ..sim.builder import build_template, find_mjcf
 from ..tasks.rotations import quat_conj, quat_mul, quat_rotate
 from ..data.preprocess_io import load_clips
 
@@ -125,11 +124,15 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
     from ..tasks.envs.kinematics import ChainFK
 
     hum = Path(humanoid_dir)
-    full = Scene(cfg, hum, object_dir, 1, "cpu")
-    fk = ChainFK(find_mjcf(hum), full.dof_names, full.body_names)
+    # the full humanoid's names from its template world (no finalized model, no solver: no warp kernel runs,
+    # so a GPU machine compiles no CPU modules for it)
+    _, info = build_template(cfg, hum, object_dir, hand_only=False)
+    dof_names, body_names = list(info.act_dof_names), list(info.body_names)
+    fk = ChainFK(find_mjcf(hum), dof_names, body_names)
     wrist = cfg.sim.hand_root_body
-    hand = [wrist] + [n for n in full.hand_body_names if n != wrist]
-    refs = references_from_clips(clips, PoseMapping.from_summary(hum), fk, full.dof_names, hand, [0.0, 0.0, 0.0],
+    hand_names = [body_names[info.humanoid_bodies.index(b)] for b in info.hand_bodies]
+    hand = [wrist] + [n for n in hand_names if n != wrist]
+    refs = references_from_clips(clips, PoseMapping.from_summary(hum), fk, dof_names, hand, [0.0, 0.0, 0.0],
                                  cfg.sim.policy_hz, "cpu", cfg.run.seed)
     out = []
     for c in range(refs.num_clips):
@@ -137,7 +140,6 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
             xw, qw = refs.ref_x[c, r, 0], refs.ref_q[c, r, 0]       # wrist in the object frame
             q_ow = quat_conj(qw)                                    # object in the wrist frame
             out.append(torch.cat([-quat_rotate(q_ow, xw), q_ow]))
-    del full
     return torch.stack(out).to(device)
 
 
