@@ -13,7 +13,7 @@ checkout, each under `.gpu/<k>/` with a `stage.sh` that parks its part and, once
 the packages into ~/gd/site and the carried files into ~/gd/carry (`source ~/gd/env.sh` then sets
 FBG_CARRY_DIR, which scripts/gpu_campaign.sh reads beside `carry/`).
 
-    python3 scripts/gpu_stage.py [--carry carry/data.tar.xz ...] [--no-clang] [--dry-run]
+    python3 scripts/gpu_stage.py [--recompress] [--carry carry/data.tar.xz ...] [--no-clang] [--dry-run]
 
 Run it again whenever the checkout grows (a committed checkpoint, a new warp cache). It prints the calls
 to send back to back (an idle lent machine is kept 30 s). `--no-clang` leaves warp's CPU compiler out
@@ -123,6 +123,33 @@ def packed_segments(gpu: Path) -> dict[str, Path]:
     return {n: seg / n for n in PACKAGE_SEGMENTS}
 
 
+def recompress(segs: dict[str, Path]) -> None:
+    """Recompress pack.sh's segments (xz -6) with xz's x86 branch filter at preset 9e, once: 116.8 MB
+    instead of 126.9 with the data (warp.so 81.2 -> 74.3 MB, warp-clang.so 19.5 -> 17.6, site 16.5 -> 15.2),
+    about 8 minutes on 2 cores; `xz -dc` on the lent machine reads either."""
+    seg = next(iter(segs.values())).parent
+    stamp = seg / "recompressed.json"
+    done = json.loads(stamp.read_text()) if stamp.is_file() else {}
+    for name, p in segs.items():
+        if done.get(name) == p.stat().st_size:
+            continue
+        tmp = p.with_suffix(".tmp")
+        print(f"recompressing {name} ({p.stat().st_size / 1e6:.1f} MB)...", flush=True)
+        with open(tmp, "wb") as out:
+            dec = subprocess.Popen(["xz", "-dc", str(p)], stdout=subprocess.PIPE)
+            subprocess.run(["xz", "-T0", "--x86", "--lzma2=preset=9e", "-c"], stdin=dec.stdout, stdout=out,
+                           check=True)
+            if dec.wait():
+                raise SystemExit(f"{p}: xz could not read it; re-run pack.sh")
+        if tmp.stat().st_size < p.stat().st_size:
+            tmp.replace(p)
+        else:
+            tmp.unlink()
+        done[name] = p.stat().st_size
+        print(f"  -> {done[name] / 1e6:.1f} MB", flush=True)
+    stamp.write_text(json.dumps(done, indent=1))
+
+
 def plan(total: int, tree: int, margin: int, limit: int = LIMIT) -> tuple[int, int]:
     """(number of parts, bytes per part) so that each part + the checkout stays under the call limit."""
     room = limit - tree - margin
@@ -143,11 +170,15 @@ def main(argv=None) -> int:
     ap.add_argument("--no-clang", action="store_true", help="leave warp-clang.so out (no CPU device in warp)")
     ap.add_argument("--margin-mib", type=float, default=1.0, help="room kept free per call (default 1 MiB)")
     ap.add_argument("--limit-mib", type=float, default=LIMIT / MIB, help="what one call may carry (default 64)")
+    ap.add_argument("--recompress", action="store_true",
+                    help="recompress the package segments with xz --x86 -9e first (once; ~8 min on 2 cores)")
     ap.add_argument("--dry-run", action="store_true", help="print the plan, write nothing")
     a = ap.parse_args(argv)
 
     gpu = Path(a.gpu)
     segs = packed_segments(gpu)
+    if a.recompress:
+        recompress(segs)
     if a.no_clang:
         segs.pop("warp-clang.so.xz")
     carry = [Path(c) for c in (a.carry if a.carry is not None else [str(ROOT / "carry" / "data.tar.xz")])]
