@@ -150,3 +150,36 @@ def test_ledger_record_and_report(tmp_path):
     assert read_meta(store / "hand")["env"] == {"kind": "hand"}
     with pytest.raises(FileNotFoundError, match="row_"):
         main(["record", "--from", str(tmp_path / "nothing"), "--store", str(store), "--report-dir", str(rep)])
+
+
+def test_record_merges_the_kernels_each_call_compiled(tmp_path):
+    """A call returns only what it compiled (a warm call: nothing); the store keeps the union."""
+    import io
+    import tarfile
+
+    from fullbody_grasp.pipeline.campaign import GPU_CACHE, main, read_ledger
+
+    def arc(folder, files):
+        with tarfile.open(folder / "warpcache.tar.xz", "w:xz") as t:
+            for n, b in files.items():
+                i = tarfile.TarInfo(n)
+                i.size = len(b)
+                t.addfile(i, io.BytesIO(b))
+
+    store, rep = tmp_path / "store", tmp_path / "report"
+    a = _fake_call(tmp_path, 0, 5, 1000)
+    arc(a, {"./1.19.0/m_a/m_a.sm90.cubin": b"A1", "./1.19.0/m_b/m_b.sm90.cubin": b"B1"})
+    main(["record", "--from", str(a), "--store", str(store), "--report-dir", str(rep)])
+    b = _fake_call(tmp_path, 5, 4, 1800)
+    arc(b, {})                                                  # compiled nothing
+    main(["record", "--from", str(b), "--store", str(store), "--report-dir", str(rep)])
+    c = _fake_call(tmp_path, 9, 4, 1800)
+    arc(c, {"./1.19.0/m_b/m_b.sm90.cubin": b"B2", "./1.19.0/m_c/m_c.sm90.cubin": b"C"})
+    main(["record", "--from", str(c), "--store", str(store), "--report-dir", str(rep)])
+    with tarfile.open(store / GPU_CACHE) as t:
+        got = {m.name: t.extractfile(m).read() for m in t.getmembers()}
+    assert got == {"1.19.0/m_a/m_a.sm90.cubin": b"A1", "1.19.0/m_b/m_b.sm90.cubin": b"B2",
+                   "1.19.0/m_c/m_c.sm90.cubin": b"C"}
+    rows = read_ledger(store)["rows"]
+    assert [r["kernels"]["archive"]["returned"] for r in rows] == [2, 0, 2]
+    assert [r["kernels"]["archive"]["stored"] for r in rows] == [2, 2, 3]

@@ -13,7 +13,8 @@ The store (``models/gpu/`` by default, committed) holds one compact checkpoint p
     the new compact checkpoint to ``DIR/ckpt/<stage>/`` and the call's ledger row to ``DIR/row.json``.
     With ``--store-in-place`` (a user's own GPU) it also writes both into the store.
 ``record --from DIR --card C --device-s X --cold-start-s Y``  (at home, after a call)
-    moves ``DIR/ckpt/<stage>/`` into the store (overwriting), appends the row with the lease's
+    moves ``DIR/ckpt/<stage>/`` into the store (overwriting), folds ``DIR/warpcache.tar.xz`` (the kernels
+    the call compiled) into the store's ``warpcache_gpu.tar.xz`` (merged over calls), appends the row with the lease's
     numbers (device seconds, cold-start seconds: how they were measured goes in ``--cold-start-how``)
     and renders the report.
 ``report``
@@ -42,6 +43,8 @@ STORE = REPO_ROOT / "models" / "gpu"
 REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
 PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
 HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
+GPU_CACHE = "warpcache_gpu.tar.xz"   # the kernel binaries GPU calls compiled, merged over the calls
+MAX_CACHE_BYTES = 16 * 1024 * 1024   # one file a call can return, and what the store keeps of it
 CURVE_KEYS = ("mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
               "mean_episode_length", "value")
 
@@ -243,9 +246,49 @@ def train(args) -> dict:
     return row
 
 
+def merge_kernel_cache(new: Path, store: Path) -> dict:
+    """Fold the kernel binaries a call returned (``warpcache.tar.xz``: what it compiled) into the store's
+    ``warpcache_gpu.tar.xz``, which ``scripts/gpu_campaign.sh`` unpacks into the next call's kernel cache.
+    A call that compiled nothing returns an empty archive, so the store's is merged, not replaced; a member
+    the newer call returned wins. Returns counts for the ledger row."""
+    import io
+    import tarfile
+
+    store = Path(store)
+    old = store / GPU_CACHE
+    members: dict = {}
+    counts = {"returned": 0, "stored": 0, "bytes": 0}
+    for k, arc in (("stored", old), ("returned", Path(new))):
+        if not arc.is_file():
+            continue
+        with tarfile.open(arc, "r:*") as t:
+            for m in t.getmembers():
+                if m.isfile():
+                    members[m.name.removeprefix("./")] = t.extractfile(m).read()
+                    counts[k] += 1
+    if not members:
+        return counts
+    tmp = store / f".{GPU_CACHE}.new"
+    with tarfile.open(tmp, "w:xz") as t:
+        for n in sorted(members):
+            info = tarfile.TarInfo(n)
+            info.size, info.mtime = len(members[n]), 0
+            t.addfile(info, io.BytesIO(members[n]))
+    size = tmp.stat().st_size
+    if size > MAX_CACHE_BYTES:
+        tmp.unlink()
+        raise ValueError(f"{old}: merging {new} would make it {size / 2**20:.1f} MiB, more than one call returns "
+                         f"({MAX_CACHE_BYTES / 2**20:.0f} MiB); keep only the newest call's archive: "
+                         f"cp {new} {old}")
+    tmp.replace(old)
+    counts.update(stored=len(members), bytes=size)
+    return counts
+
+
 def record_row(src: Path, store: Path, report_dir: Path, lease: dict, name: Optional[str] = None) -> dict:
-    """Move ``src/ckpt/<name>/`` into ``store`` and append ``src/row_<name>.json`` (+ ``lease``) to the
-    ledger (``name``: the only row in ``src`` if not given)."""
+    """Move ``src/ckpt/<name>/`` into ``store``, fold ``src/warpcache.tar.xz`` into the store's GPU kernel
+    archive and append ``src/row_<name>.json`` (+ ``lease``) to the ledger (``name``: the only row in
+    ``src`` if not given)."""
     src, store = Path(src), Path(store)
     rows = sorted(src.glob("row_*.json"))
     if name is not None:
@@ -266,6 +309,8 @@ def record_row(src: Path, store: Path, report_dir: Path, lease: dict, name: Opti
     if (store / name).exists():
         shutil.rmtree(store / name)
     tmp.rename(store / name)
+    if (src / "warpcache.tar.xz").is_file():
+        row.setdefault("kernels", {})["archive"] = merge_kernel_cache(src / "warpcache.tar.xz", store)
     ledger = read_ledger(store)
     ledger["rows"].append(row)
     (store / "ledger.json").write_text(json.dumps(ledger, indent=1) + "\n")
