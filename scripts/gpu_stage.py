@@ -172,7 +172,7 @@ def main(argv=None) -> int:
     ap.add_argument("--limit-mib", type=float, default=LIMIT / MIB, help="what one call may carry (default 64)")
     ap.add_argument("--recompress", action="store_true",
                     help="recompress the package segments with xz --x86 -9e first (once; ~8 min on 2 cores)")
-    ap.add_argument("--dry-run", action="store_true", help="print the plan, write nothing")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan, write no parts")
     a = ap.parse_args(argv)
 
     gpu = Path(a.gpu)
@@ -204,35 +204,17 @@ def main(argv=None) -> int:
             shutil.rmtree(old)
     segments = " ".join(f"{k}:{s}" for k, s in sizes)
     plan_id = f"{n}x{per}-" + "-".join(str(s) for _, s in sizes)
-    written = 0
-    with_files = [open(p, "rb") for _, p in items]
-    try:
-        buf = b""
-        k = 0
-        srcs = iter(with_files)
-        cur = next(srcs, None)
-        while k < n:
-            while len(buf) < per and cur is not None:
-                chunk = cur.read(per - len(buf))
-                if chunk:
-                    buf += chunk
-                else:
-                    cur = next(srcs, None)
-            k += 1
-            d = gpu / str(k)
-            d.mkdir(parents=True)
-            (d / f"part.{k:02d}").write_bytes(buf)
-            written += len(buf)
-            text = (STAGE_SH.replace("@PART@", str(k)).replace("@NPARTS@", str(n))
-                    .replace("@PLAN@", plan_id).replace("@SEGMENTS@", segments))
-            (d / "stage.sh").write_text(text)
-            buf = b""
-    finally:
-        for f in with_files:
-            f.close()
-    assert written == total, (written, total)
+    bundle = b"".join(p.read_bytes() for _, p in items)     # ~120 MB: one read, sliced into the parts
+    assert len(bundle) == total, (len(bundle), total)
+    for k in range(1, n + 1):
+        d = gpu / str(k)
+        d.mkdir(parents=True)
+        (d / f"part.{k:02d}").write_bytes(bundle[(k - 1) * per:k * per])
+        text = (STAGE_SH.replace("@PART@", str(k)).replace("@NPARTS@", str(n))
+                .replace("@PLAN@", plan_id).replace("@SEGMENTS@", segments))
+        (d / "stage.sh").write_text(text)
     exclude = ROOT / ".git" / "info" / "exclude"
-    if exclude.parent.is_dir() and "/.gpu/" not in exclude.read_text().split():
+    if exclude.parent.is_dir() and "/.gpu/" not in (exclude.read_text() if exclude.is_file() else "").split():
         with exclude.open("a") as f:
             f.write("/.gpu/\n")
     print("send, back to back:")
