@@ -44,12 +44,13 @@ if [[ $STAGE == hoi* && ! -d results/gpu/body_model ]]; then   # the priors do n
   stamp "body model regenerated"
 fi
 extra=(); [[ -n "${STORE_IN_PLACE:-}" ]] && extra=(--store-in-place)
-python3 -m fullbody_grasp.pipeline.campaign train --stage "$STAGE" --budget-s "$BUDGET" --out "$OUT" "${extra[@]}" "$@"
+# FBG_KERNELS_SINCE: train packs the kernels compiled so far into $OUT before its skill evaluation too
+# (with the checkpoint and the row), so a call ended by the device's time limit mid-evaluation keeps them
+FBG_KERNELS_SINCE=$T0F python3 -m fullbody_grasp.pipeline.campaign train --stage "$STAGE" --budget-s "$BUDGET" --out "$OUT" "${extra[@]}" "$@"
 rc=$?
 stamp "campaign train exit $rc"
-# the CUDA binaries + metadata this call compiled (not the sources), for the next period (which also
+# the binaries + metadata this call compiled (not the sources), for the next period (which also
 # carries the archives this one unpacked)
-( cd "$WARP_CACHE_PATH" && find . -newer "$T0F" \( -name '*.cubin' -o -name '*.ptx' -o -name '*.o' -o -name '*.meta' \) -print0 \
-    | tar --null -T - -cf - | xz -T0 -6 > "$OUT/warpcache.tar.xz" ) && ls -la "$OUT/warpcache.tar.xz"
+python3 -m fullbody_grasp.pipeline.campaign pack-kernels --cache "$WARP_CACHE_PATH" --since "$T0F" --out "$OUT/warpcache.tar.xz"
 stamp "done"
 exit $rc

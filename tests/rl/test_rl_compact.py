@@ -183,3 +183,72 @@ def test_record_merges_the_kernels_each_call_compiled(tmp_path):
     rows = read_ledger(store)["rows"]
     assert [r["kernels"]["archive"]["returned"] for r in rows] == [2, 0, 2]
     assert [r["kernels"]["archive"]["stored"] for r in rows] == [2, 2, 3]
+
+
+def test_a_call_ended_during_the_skill_evaluation_still_returns_what_it_trained(tmp_path, monkeypatch):
+    """campaign.train writes the compact checkpoint, the row (skill "pending") and the kernels the call
+    compiled to --out before it evaluates the skill: the device's time limit may end a call there, and
+    what is under $OUT still comes back. The training and the evaluation are stand-ins (a toy run; an
+    evaluation interrupted like a killed call); the export, the row, the kernel pack and the record are
+    campaign's own."""
+    import os
+    import tarfile
+    import time as _time
+
+    from fullbody_grasp.pipeline import campaign, stage, training
+
+    monkeypatch.setattr(stage, "REPO_ROOT", tmp_path)          # results/smoke under tmp_path
+    cache = tmp_path / "kcache"
+    old = cache / "1.19.0" / "wp_old_abc" / "wp_old_abc.sm90.cubin"
+    old.parent.mkdir(parents=True)
+    old.write_bytes(b"from an earlier period")
+    marker = tmp_path / "t0"
+    marker.touch()
+    os.utime(old, (_time.time() - 60, _time.time() - 60))
+    monkeypatch.setattr(campaign, "warp_cache_dir", lambda: cache)
+    monkeypatch.setenv("FBG_KERNELS_SINCE", str(marker))
+
+    total = {"it": 2}
+
+    def fake_training(name, kind, argv):
+        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
+        t0 = _time.time()
+        torch.manual_seed(0)
+        start = training.start_iteration(work)
+        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
+        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
+        new = cache / "1.19.0" / "wp_new_def" / "wp_new_def.sm90.cubin"   # compiled by this call
+        new.parent.mkdir(parents=True, exist_ok=True)
+        new.write_bytes(b"compiled now")
+        (new.parent / "wp_new_def.cu").write_text("// source: not packed")
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt("the call's time limit")
+
+    monkeypatch.setattr(training, "run_prior_training", fake_training)
+    monkeypatch.setattr(campaign, "_skill", killed)
+    out, store, rep = tmp_path / "out", tmp_path / "store", tmp_path / "report"
+    args = ["train", "--stage", "hand", "--profile", "smoke", "--budget-s", "60", "--out", str(out),
+            "--store", str(store)]
+    with pytest.raises(KeyboardInterrupt):
+        campaign.main(args)
+    row = json.loads((out / "row_hand.json").read_text())
+    assert row["skill_status"] == "pending" and row["skill"] == {} and row["iterations_call"] == 2
+    assert read_meta(out / "ckpt" / "hand")["iteration"] == 1
+    with tarfile.open(out / "warpcache.tar.xz") as t:
+        assert [m.name for m in t.getmembers()] == ["1.19.0/wp_new_def/wp_new_def.sm90.cubin"]
+    campaign.main(["record", "--from", str(out), "--store", str(store), "--report-dir", str(rep), "--device-s", "600"])
+    assert "not measured (pending)" in (rep / "report.md").read_text()
+    assert (store / "warpcache_gpu.tar.xz").is_file() and read_meta(store / "hand")["iteration"] == 1
+
+    # the next call resumes from the store; its evaluation finishes: the row says measured
+    monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.5})
+    total["it"] = 4
+    out2 = tmp_path / "out2"
+    shutil_rm = __import__("shutil").rmtree
+    shutil_rm(tmp_path / "results" / "smoke" / "priors")           # a fresh machine
+    campaign.main(args[:-4] + ["--out", str(out2), "--store", str(store)])
+    row2 = json.loads((out2 / "row_hand.json").read_text())
+    assert row2["skill_status"] == "measured" and row2["skill"] == {"hand_closure_rate": 0.5}
+    assert row2["resumed_from_store_iteration"] == 1 and row2["eval_s"] is not None
+    assert (row2["iteration_start"], row2["iteration_end"]) == (2, 3)

@@ -124,6 +124,40 @@ def _skill(cfg, res: Path, stage: str, folder: Path, device: str) -> dict:
     return {}
 
 
+def _kernel_counts(cache: Optional[Path], before: set) -> dict:
+    after = _cubins(cache)
+    return {"cache": str(cache) if cache else None, "cached_before": len(before),
+            "compiled_this_call": len(after - before), "compiled": sorted(after - before)[:400]}
+
+
+KERNEL_SUFFIXES = (".cubin", ".ptx", ".o", ".meta")
+
+
+def pack_new_kernels(cache: Path, since: Path, dest: Path) -> dict:
+    """Pack the kernel binaries (+ their metadata, not the sources) that ``cache`` gained after ``since``
+    (a file whose mtime marks the call's start) into ``dest`` (tar.xz), for the next GPU period.
+    Written to a temporary name and renamed, so an interrupted pack leaves no truncated archive."""
+    import subprocess
+
+    cache, dest = Path(cache), Path(dest)
+    t0 = Path(since).stat().st_mtime
+    files = sorted(p.relative_to(cache).as_posix() for p in cache.rglob("*")
+                   if p.is_file() and p.suffix in KERNEL_SUFFIXES and p.stat().st_mtime > t0)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(dest.name + ".part")
+    with open(tmp, "wb") as fh:
+        tar = subprocess.Popen(["tar", "--null", "-T", "-", "-cf", "-"], cwd=cache, stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE)
+        xz = subprocess.Popen(["xz", "-T0", "-6"], stdin=tar.stdout, stdout=fh)
+        tar.stdout.close()
+        tar.communicate(b"\0".join(f.encode() for f in files) + (b"\0" if files else b""))
+        if xz.wait() != 0 or tar.returncode != 0:
+            raise RuntimeError(f"packing {len(files)} kernel files of {cache} into {dest} failed (tar/xz exit "
+                               f"{tar.returncode}/{xz.returncode})")
+    tmp.replace(dest)
+    return {"files": len(files), "bytes": dest.stat().st_size}
+
+
 def _curve(rows: list) -> list:
     return [[r["it"]] + [r.get(k) for k in CURVE_KEYS] for r in rows]
 
@@ -201,9 +235,6 @@ def train(args) -> dict:
     ckpt = latest_checkpoint(folder)
     if ckpt is None:
         raise FileNotFoundError(f"{folder}: no checkpoint after training (see the log above)")
-    t_eval = time.time()
-    skill = {} if args.no_eval else _skill(cfg, res, args.stage, folder, cfg.run.device)
-    eval_s = time.time() - t_eval
     cum = {"iterations": int(prog["next_iteration"]),
            "env_steps": int(prev.get("env_steps", 0)) + int(prog["env_steps_this_run"]),
            "train_s": float(prev.get("train_s", 0.0)) + float(prog["train_s"]),
@@ -212,10 +243,11 @@ def train(args) -> dict:
     env_info = json.loads((folder / "env.json").read_text()) if (folder / "env.json").is_file() else None
     note = data_note(res)
     out = Path(args.out)
+    # the checkpoint, the row and the kernels go to --out before the skill evaluation: a call that the
+    # device's time limit ends during the evaluation still returns what it trained (skill "pending")
     meta = export_compact(ckpt, out / "ckpt" / name, mode,
                           {"stage": args.stage, "store_name": name, "profile": cfg.profile, "variant": cfg.variant.name,
                            "config": resolved, "env": env_info, "cumulative": cum, "data_note": note})
-    after = _cubins(cache)
     it_rows = prog["iterations"]
     first, last = (it_rows[0], it_rows[-1]) if it_rows else ({}, {})
     row = {"date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "card": card_name(),
@@ -226,17 +258,29 @@ def train(args) -> dict:
            "env_steps_call": int(prog["env_steps_this_run"]), "env_steps_cumulative": cum["env_steps"],
            "env_steps_per_s": prog["env_steps_per_s"], "train_s": prog["train_s"],
            "in_call_to_first_iteration_s": (t_stage - t_call0) + (prog["setup_s"] or 0.0),
-           "stage_setup_s": prog["setup_s"], "first_iteration_s": prog["first_iteration_s"], "eval_s": eval_s,
+           "stage_setup_s": prog["setup_s"], "first_iteration_s": prog["first_iteration_s"], "eval_s": None,
            "stopped_by_budget": prog["stopped_by_budget"], "finished": finished, "budget_s": args.budget_s,
            "resumed_from_store_iteration": imported, "warm_restart_optimizer": imported is not None,
-           "config_changes": changed, "skill": skill,
+           "config_changes": changed, "skill": {}, "skill_status": "skipped (--no-eval)" if args.no_eval else "pending",
            "first": {k: first.get(k) for k in CURVE_KEYS}, "last": {k: last.get(k) for k in CURVE_KEYS},
            "curve_keys": ["it", *CURVE_KEYS], "curve": _curve(it_rows),
-           "kernels": {"cache": str(cache) if cache else None, "cached_before": len(before),
-                       "compiled_this_call": len(after - before), "compiled": sorted(after - before)[:400]},
+           "kernels": _kernel_counts(cache, before),
            "checkpoint": {"mode": mode, "iteration": meta["iteration"], "bytes": sum(meta["files"].values())},
            "data_note": note}
     write_json(out / f"row_{name}.json", row)
+    since = os.environ.get("FBG_KERNELS_SINCE")
+    if since and cache is not None and not args.no_eval:
+        pack_new_kernels(cache, Path(since), out / "warpcache.tar.xz")
+    if not args.no_eval:
+        log.info("campaign %s: checkpoint (iteration %d) and row in %s; evaluating the skill", name,
+                 meta["iteration"], out)
+        t_eval = time.time()
+        row["skill"] = _skill(cfg, res, args.stage, folder, cfg.run.device)
+        row["eval_s"] = time.time() - t_eval
+        row["skill_status"] = "measured"
+        row["kernels"] = _kernel_counts(cache, before)
+        write_json(out / f"row_{name}.json", row)
+    skill = row["skill"]
     log.info("campaign %s: iterations %d..%d (%d this call, %s env-steps/s), cumulative %d iterations / %d env-steps; "
              "skill %s; %d kernels compiled this call -> %s", name, row["iteration_start"], row["iteration_end"],
              row["iterations_call"], f"{row['env_steps_per_s']:.0f}" if row["env_steps_per_s"] else "-",
@@ -375,6 +419,8 @@ def render_report(store: Path, report_dir: Path) -> Path:
                   f"fall {_fmt(s.get('body_fall_rate'))}")
         else:
             sk = ", ".join(f"{k} {_fmt(v)}" for k, v in s.items()) or "-"
+        if r.get("skill_status", "measured") != "measured":   # rows before the field: measured or --no-eval
+            sk = f"not measured ({r['skill_status']})"
         L.append(f"| {i} | {r['date']} | {r['card']} | {r['store_name']} | {_fmt(r.get('device_s'), 0)} | "
                  f"{_fmt(r.get('cold_start_s'), 0)} | {r['iterations_call']} / {r['iterations_cumulative']} | "
                  f"{r['env_steps_cumulative']:,} | {_fmt(r.get('env_steps_per_s'), 0)} | "
@@ -473,6 +519,10 @@ def main(argv=None) -> None:
     f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
     f.add_argument("--name", required=True, help="store name, e.g. hand")
     f.add_argument("--store", default=str(STORE))
+    k = sub.add_parser("pack-kernels", help="pack the kernel binaries a cache gained since a marker file (tar.xz)")
+    k.add_argument("--cache", required=True, help="the warp kernel cache ($WARP_CACHE_PATH)")
+    k.add_argument("--since", required=True, help="a file whose modification time marks the call's start")
+    k.add_argument("--out", required=True, help="the archive to write, e.g. $OUT/warpcache.tar.xz")
     p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=str(REPORT))
@@ -494,6 +544,9 @@ def main(argv=None) -> None:
         Path(args.store).mkdir(parents=True, exist_ok=True)
         (Path(args.store) / "ledger.json").write_text(json.dumps(led, indent=1) + "\n")
         print(render_report(Path(args.store), Path(args.report_dir)))
+    elif args.cmd == "pack-kernels":
+        c = pack_new_kernels(Path(args.cache), Path(args.since), Path(args.out))
+        print(f"{args.out}: {c['files']} kernel files, {c['bytes']} bytes")
     elif args.cmd == "freeze":
         m = freeze(Path(args.store), args.name)
         print(f"{Path(args.store) / args.name}: frozen at iteration {m['iteration']} ({sum(m['files'].values())} bytes)")
