@@ -14,12 +14,14 @@ is recorded (``recording``): every launch's requested ``block_dim`` per module, 
 the MuJoCo-Warp kernel factories whose closures differ on a GPU run (``cuda_variants``): the N^2
 broadphase is specialised on the world count (the gpu profile's training and evaluation counts, not
 the tiny run's 2), the sparse JTDAJ update on its threads per group (1 on CPU, 32 on CUDA with the
-elliptic cone), and the fused sparse LD solve runs with ``block_dim`` 1 on CPU and 128 on CUDA.
-Each (module, block size) a GPU run would load is compiled for ``sm_<arch>``.
+elliptic cone), the fused sparse LD solve runs with ``block_dim`` 1 on CPU and 128 on CUDA, newton's
+FK is a level-parallel tile kernel on CUDA (a factory of the model's level width; recorded from the
+CPU run's ``eval_fk`` calls) and its MuJoCo contact conversion runs with 32 threads on CUDA when a
+scene's contact capacity is small. Each (module, block size) a GPU run would load is compiled for
+``sm_<arch>``.
 
-What it still cannot cover: kernels only a CUDA code path builds (newton's level-parallel FK
-kernel, newton's contact conversion with 32 threads when a scene's contact capacity is small).
-Those are compiled by the first GPU call; ``campaign train`` reports which (``kernels.compiled``)
+What it still cannot cover: code paths a CPU run never takes and this list does not name (a newer
+newton or MuJoCo-Warp may add some). Those are compiled by the first GPU call; ``campaign train`` reports which (``kernels.compiled``)
 and the call returns its cache (``scripts/gpu_campaign.sh``), so the next period loads them.
 """
 from __future__ import annotations
@@ -48,8 +50,10 @@ def loaded_modules() -> list:
 @contextmanager
 def recording():
     """Record what a CUDA run of the code inside would ask of the kernel cache beyond what the CPU
-    loads: ``rec["launch"][module]`` = the block sizes its launches request (None: none named), and
-    ``rec["factory"][name]`` = the argument tuples the FACTORIES were called with."""
+    loads: ``rec["launch"][module]`` = the block sizes its launches request (None: none named),
+    ``rec["factory"][name]`` = the argument tuples the FACTORIES were called with, and
+    ``rec["fk_tile"]`` = the (level width, write all, joint mask) of each ``newton.eval_fk`` call that
+    CUDA would run as the tile kernel."""
     import warp as wp
 
     rec = {"launch": defaultdict(set), "factory": defaultdict(set)}
@@ -64,6 +68,32 @@ def recording():
         return tiled(kernel, *a, **k)
 
     saved = []
+    # newton's FK: on CUDA a level-parallel tile kernel (a factory of the model's level width) where the
+    # CPU runs the serial one; record what a CUDA call would build
+    from newton._src.sim import articulation as art  # lazy: newton is only needed for this tool
+    from newton._src.sim.articulation_cuda import FK_TILE_MIN_LEVEL_WIDTH  # lazy: newton is only needed for this tool
+
+    import newton  # lazy: newton is only needed for this tool
+
+    from ..log import configure_warp  # lazy: the run's warp settings, before any module is named
+
+    # the solver module binds eval_fk by name: import it before patching, after configure_warp (a unique
+    # module's name hashes the module options, the CPU compiler flags included, when it is declared)
+    configure_warp()
+    assert newton.solvers.SolverMuJoCo
+    fk = art.eval_fk
+
+    def rec_fk(model, *a, body_flag_filter=art.BodyFlags.ALL, joint_mask=None, **k):
+        if model._fk_articulation_level_start is not None and model._fk_level_capacity >= FK_TILE_MIN_LEVEL_WIDTH:
+            rec["fk_tile"].add((int(model._fk_level_capacity), body_flag_filter == art.BodyFlags.ALL,
+                                joint_mask is not None))
+        return fk(model, *a, body_flag_filter=body_flag_filter, joint_mask=joint_mask, **k)
+
+    rec["fk_tile"] = set()
+    for mod in [m for name, m in list(sys.modules.items()) if name.startswith("newton") and m is not None]:
+        if getattr(mod, "eval_fk", None) is fk:
+            saved.append((mod, "eval_fk", fk))
+            setattr(mod, "eval_fk", rec_fk)
     for mod_name, fn in FACTORIES:
         mod = importlib.import_module(mod_name)
         orig = getattr(mod, fn)
@@ -93,6 +123,8 @@ def _cuda_block_dims(module, requested: set) -> set:
 
         bds.discard(1)
         bds.add(BlockDim.solve_LD_sparse_fused)
+    if any("convert_mjw_contacts_to_newton" in k for k in module.kernels):
+        bds.add(32)   # newton's SolverMuJoCo: 32 threads on CUDA when the contact capacity is small (an eval scene)
     return bds
 
 
@@ -104,7 +136,8 @@ def cuda_variants(rec: dict, tiny_worlds: int, world_counts: set) -> dict:
       is the world count (unbatched arrays have 1), so the factory is called again with each of
       ``world_counts``; the new modules get the block sizes their CPU counterpart was launched with;
     - ``_JTDACJ_sparse(compact, cone, max_condim, block_dim, ...)``: with the elliptic cone the CPU
-      passes ``block_dim`` 1, CUDA ``solver._JTDAJ_THREADS_PER_GROUP``.
+      passes ``block_dim`` 1, CUDA ``solver._JTDAJ_THREADS_PER_GROUP``;
+    - newton's FK tile kernel for each recorded ``eval_fk`` call, at its tile block size.
     """
     out = {m: _cuda_block_dims(m, req) for m, req in rec["launch"].items()}
     fac = {fn: getattr(importlib.import_module(mn), fn) for mn, fn in FACTORIES}
@@ -121,6 +154,11 @@ def cuda_variants(rec: dict, tiny_worlds: int, world_counts: set) -> dict:
         if args[1] == ConeType.ELLIPTIC and len(args) > 3 and args[3] == 1:
             m = fac["_JTDACJ_sparse"](*args[:3], solver._JTDAJ_THREADS_PER_GROUP, *args[4:]).module
             out.setdefault(m, set()).add(m.options["block_dim"])
+    from newton._src.sim.articulation_cuda import TILE_BLOCK_DIM, create_eval_articulation_fk_tile  # lazy: newton is only needed for this tool
+
+    for args in rec.get("fk_tile", ()):
+        m = create_eval_articulation_fk_tile(*args).module
+        out.setdefault(m, set()).update({TILE_BLOCK_DIM, m.options["block_dim"]})
     return out
 
 
