@@ -43,3 +43,19 @@ def test_warp_module_lines_only_with_debug(tmp_path, debug):
         assert loads and "initialized" in out, out[-2000:]
     else:
         assert not loads and "initialized" not in out, out[-2000:]
+
+
+def test_cuda_output_is_cubin_unless_overridden(monkeypatch):
+    """CUDA kernels as cubins for the device's arch (the sm_90 cubins compiled ahead on the CPU machine are
+    what a GPU run loads; warp's automatic choice is PTX when the driver is newer than its NVRTC)."""
+    import warp as wp
+
+    from fullbody_grasp.log import configure_warp
+
+    monkeypatch.setattr(wp.config, "cuda_output", wp.config.cuda_output)     # restored after the test
+    monkeypatch.delenv("FBG_WARP_CUDA_OUTPUT", raising=False)
+    configure_warp()
+    assert wp.config.cuda_output == "cubin"
+    monkeypatch.setenv("FBG_WARP_CUDA_OUTPUT", "auto")
+    configure_warp()
+    assert wp.config.cuda_output is None

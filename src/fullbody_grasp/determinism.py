@@ -16,7 +16,8 @@ are enough: training and the simulator are chaotic, so they grow into different 
 - ``NPY_DISABLE_CPU_FEATURES``: numpy's own AVX-512 dispatch targets.
 - warp: CPU kernels compiled for x86-64-v3 instead of ``-march=native``
   (``-target-cpu x86-64-v3``: warp-clang takes clang cc1 flags; ``WARP_CPU_FLAGS``, applied by
-  ``log.configure_warp``).
+  ``log.configure_warp``); CUDA kernels as cubins from warp's NVRTC for the device's arch, not PTX
+  JIT-compiled by whichever driver the machine has (``WARP_CUDA_OUTPUT``).
 Each is a default (``os.environ.setdefault``): a variable set by the user wins. They act only if
 set before the library loads: ``import fullbody_grasp`` sets them, so every stage script, the CLI,
 the Snakefile and tests/conftest.py import the package before numpy/torch. Thread counts are
@@ -40,6 +41,8 @@ PINNED = {
 # warp's CPU compiler flags: its default with -march=native replaced by a fixed target
 WARP_CPU_FLAGS = ("-target-cpu x86-64-v3 -mllvm=-inline-threshold=9000 -mllvm=-inline-cold-callsite-threshold=3000"
                   " -mllvm=-slp-recursion-max-depth=4")
+# warp's CUDA output: cubin for the device's arch from warp's own NVRTC (not PTX left to the driver's JIT)
+WARP_CUDA_OUTPUT = "cubin"
 
 
 def pin_numerics() -> list:

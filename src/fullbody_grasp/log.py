@@ -6,7 +6,7 @@ import os
 import platform
 import sys
 
-from .determinism import WARP_CPU_FLAGS
+from .determinism import WARP_CPU_FLAGS, WARP_CUDA_OUTPUT
 
 _FMT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
 
@@ -33,7 +33,8 @@ def configure_warp():
     """Warp's own log level: warnings and errors only, unless debug output is on ($FBG_DEBUG=1 or
     $FBG_LOG_LEVEL=DEBUG), when its init banner and per-module "Module ... load on device" lines
     come back. CPU kernels are compiled for a fixed x86-64-v3 target, not ``-march=native``
-    (``determinism.WARP_CPU_FLAGS``; ``$FBG_WARP_CPU_FLAGS`` overrides). Call before warp initialises (the first device query, kernel launch or model
+    (``determinism.WARP_CPU_FLAGS``; ``$FBG_WARP_CPU_FLAGS`` overrides); CUDA kernels as cubins for the
+    device's arch (``WARP_CUDA_OUTPUT``; ``$FBG_WARP_CUDA_OUTPUT`` overrides). Call before warp initialises (the first device query, kernel launch or model
     build); idempotent. Warp >= 1.10 reads ``config.log_level``; older versions ``config.quiet``.
     Returns the warp module."""
     import warp as wp
@@ -41,6 +42,12 @@ def configure_warp():
 
     if platform.machine().lower() in ("x86_64", "amd64"):   # the same kernel code on every x86_64 CPU (determinism.py)
         wp.config.cpu_compiler_flags = os.environ.get("FBG_WARP_CPU_FLAGS", WARP_CPU_FLAGS)
+    # CUDA kernels as cubins for the device's own arch, whatever the driver: warp's automatic choice is PTX
+    # (JIT-compiled by the driver) when the driver is at least as new as its NVRTC, which would ignore the
+    # sm_90 cubins compiled ahead on the CPU machine (pipeline.kernel_cache) and leave the SASS to each
+    # machine's driver ($FBG_WARP_CUDA_OUTPUT=ptx or =auto overrides; docs/decisions.md "CUDA output")
+    out = os.environ.get("FBG_WARP_CUDA_OUTPUT", WARP_CUDA_OUTPUT)
+    wp.config.cuda_output = None if out == "auto" else out
     debug = debug_enabled()
     if hasattr(wp.config, "log_level"):
         wp.config.log_level = wp.LOG_INFO if debug else wp.LOG_WARNING
