@@ -54,10 +54,23 @@ def recording():
     ``rec["factory"][name]`` = the argument tuples the FACTORIES were called with, and
     ``rec["fk_tile"]`` = the (level width, write all, joint mask) of each ``newton.eval_fk`` call that
     CUDA would run as the tile kernel."""
+    import inspect
+
+    import newton  # lazy: newton is only needed for this tool
     import warp as wp
 
-    rec = {"launch": defaultdict(set), "factory": defaultdict(set)}
-    launch, tiled = wp.launch, wp.launch_tiled
+    from ..log import configure_warp  # lazy: the run's warp settings, before any module is named
+
+    # first the run's warp settings: a unique module's name hashes the module options (the CPU compiler
+    # flags included) when it is declared, so nothing may be imported with warp's defaults
+    configure_warp()
+    from newton._src.sim import articulation as art  # lazy: newton is only needed for this tool
+    from newton._src.sim.articulation_cuda import FK_TILE_MIN_LEVEL_WIDTH  # lazy: newton is only needed for this tool
+
+    assert newton.solvers.SolverMuJoCo   # a lazy import that binds eval_fk by name: load it before patching
+    rec = {"launch": defaultdict(set), "factory": defaultdict(set), "fk_tile": set()}
+    launch, tiled, fk = wp.launch, wp.launch_tiled, art.eval_fk
+    fk_sig = inspect.signature(fk)
 
     def rec_launch(kernel, *a, **k):
         rec["launch"][kernel.module].add(k.get("block_dim"))
@@ -67,29 +80,16 @@ def recording():
         rec["launch"][kernel.module].add(k.get("block_dim"))
         return tiled(kernel, *a, **k)
 
-    saved = []
-    # newton's FK: on CUDA a level-parallel tile kernel (a factory of the model's level width) where the
-    # CPU runs the serial one; record what a CUDA call would build
-    from newton._src.sim import articulation as art  # lazy: newton is only needed for this tool
-    from newton._src.sim.articulation_cuda import FK_TILE_MIN_LEVEL_WIDTH  # lazy: newton is only needed for this tool
-
-    import newton  # lazy: newton is only needed for this tool
-
-    from ..log import configure_warp  # lazy: the run's warp settings, before any module is named
-
-    # the solver module binds eval_fk by name: import it before patching, after configure_warp (a unique
-    # module's name hashes the module options, the CPU compiler flags included, when it is declared)
-    configure_warp()
-    assert newton.solvers.SolverMuJoCo
-    fk = art.eval_fk
-
-    def rec_fk(model, *a, body_flag_filter=art.BodyFlags.ALL, joint_mask=None, **k):
+    def rec_fk(*a, **k):   # newton's FK: on CUDA a level-parallel tile kernel (a factory of the level width)
+        b = fk_sig.bind(*a, **k)
+        b.apply_defaults()
+        model = b.arguments["model"]
         if model._fk_articulation_level_start is not None and model._fk_level_capacity >= FK_TILE_MIN_LEVEL_WIDTH:
-            rec["fk_tile"].add((int(model._fk_level_capacity), body_flag_filter == art.BodyFlags.ALL,
-                                joint_mask is not None))
-        return fk(model, *a, body_flag_filter=body_flag_filter, joint_mask=joint_mask, **k)
+            rec["fk_tile"].add((int(model._fk_level_capacity), b.arguments["body_flag_filter"] == art.BodyFlags.ALL,
+                                b.arguments["joint_mask"] is not None))
+        return fk(*a, **k)
 
-    rec["fk_tile"] = set()
+    saved = []
     for mod in [m for name, m in list(sys.modules.items()) if name.startswith("newton") and m is not None]:
         if getattr(mod, "eval_fk", None) is fk:
             saved.append((mod, "eval_fk", fk))
