@@ -59,3 +59,6 @@ def test_cuda_output_is_cubin_unless_overridden(monkeypatch):
     monkeypatch.setenv("FBG_WARP_CUDA_OUTPUT", "auto")
     configure_warp()
     assert wp.config.cuda_output is None
+    monkeypatch.setenv("FBG_WARP_CUDA_OUTPUT", "cubn")
+    with pytest.raises(ValueError, match="FBG_WARP_CUDA_OUTPUT='cubn': use cubin"):
+        configure_warp()

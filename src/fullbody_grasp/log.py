@@ -47,6 +47,8 @@ def configure_warp():
     # sm_90 cubins compiled ahead on the CPU machine (pipeline.kernel_cache) and leave the SASS to each
     # machine's driver ($FBG_WARP_CUDA_OUTPUT=ptx or =auto overrides; docs/decisions.md "CUDA output")
     out = os.environ.get("FBG_WARP_CUDA_OUTPUT", WARP_CUDA_OUTPUT)
+    if out not in ("cubin", "ptx", "auto"):   # warp would fall back to its automatic choice without a word
+        raise ValueError(f"FBG_WARP_CUDA_OUTPUT={out!r}: use cubin (the default), ptx, or auto (warp's own choice)")
     wp.config.cuda_output = None if out == "auto" else out
     debug = debug_enabled()
     if hasattr(wp.config, "log_level"):
