@@ -38,17 +38,9 @@ def main() -> None:
     default_flags = wp.config.cpu_compiler_flags     # before configure_warp (inside train) pins them
     from warp._src import context as C
 
-    from fullbody_grasp.pipeline.campaign import train
-    from fullbody_grasp.pipeline.kernel_cache import loaded_modules
+    from fullbody_grasp.pipeline.kernel_cache import loaded_modules, tiny_run
 
-    tiny = ["run.device=cpu", "prior_eval.num_envs=2", "prior_eval.body_seconds=0.2", "prior_eval.style_steps=2",
-            "prior_eval.grasp_seconds=0.1"]
-    for st in ("hand", "body"):
-        sec = f"{st}_prior"
-        train(argparse.Namespace(stage=st, profile="gpu", variant="full", budget_s=1e9, store=str(a.tmp / "store"),
-                                 out=str(a.tmp / f"out_{st}"), no_eval=False, store_in_place=False,
-                                 overrides=tiny + [f"{sec}.num_envs=2", f"{sec}.ppo.num_mini_batches=1",
-                                                   f"{sec}.max_iterations=1"]))
+    tiny_run(("hand", "body"), "gpu", a.tmp)
     old_flags = C._resolve_cpu_compiler_flags(None, default_flags)
     arch = {p.name: p for p in (a.old / "1.19.0").iterdir() if p.is_dir()}
     res = {"old_flags": old_flags, "current_flags": wp.config.cpu_compiler_flags, "same": [], "remapped": [],

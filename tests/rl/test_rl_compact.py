@@ -192,6 +192,7 @@ def test_a_call_ended_during_the_skill_evaluation_still_returns_what_it_trained(
     evaluation interrupted like a killed call); the export, the row, the kernel pack and the record are
     campaign's own."""
     import os
+    import shutil
     import tarfile
     import time as _time
 
@@ -245,8 +246,7 @@ def test_a_call_ended_during_the_skill_evaluation_still_returns_what_it_trained(
     monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.5})
     total["it"] = 4
     out2 = tmp_path / "out2"
-    shutil_rm = __import__("shutil").rmtree
-    shutil_rm(tmp_path / "results" / "smoke" / "priors")           # a fresh machine
+    shutil.rmtree(tmp_path / "results" / "smoke" / "priors")       # a fresh machine
     campaign.main(args[:-4] + ["--out", str(out2), "--store", str(store)])
     row2 = json.loads((out2 / "row_hand.json").read_text())
     assert row2["skill_status"] == "measured" and row2["skill"] == {"hand_closure_rate": 0.5}

@@ -268,10 +268,10 @@ def train(args) -> dict:
            "checkpoint": {"mode": mode, "iteration": meta["iteration"], "bytes": sum(meta["files"].values())},
            "data_note": note}
     write_json(out / f"row_{name}.json", row)
-    since = os.environ.get("FBG_KERNELS_SINCE")
-    if since and cache is not None and not args.no_eval:
-        pack_new_kernels(cache, Path(since), out / "warpcache.tar.xz")
     if not args.no_eval:
+        since = os.environ.get("FBG_KERNELS_SINCE")
+        if since and cache is not None:
+            pack_new_kernels(cache, Path(since), out / "warpcache.tar.xz")
         log.info("campaign %s: checkpoint (iteration %d) and row in %s; evaluating the skill", name,
                  meta["iteration"], out)
         t_eval = time.time()

@@ -72,13 +72,11 @@ def recording():
     launch, tiled, fk = wp.launch, wp.launch_tiled, art.eval_fk
     fk_sig = inspect.signature(fk)
 
-    def rec_launch(kernel, *a, **k):
-        rec["launch"][kernel.module].add(k.get("block_dim"))
-        return launch(kernel, *a, **k)
-
-    def rec_tiled(kernel, *a, **k):
-        rec["launch"][kernel.module].add(k.get("block_dim"))
-        return tiled(kernel, *a, **k)
+    def recorded(f):   # wp.launch / wp.launch_tiled, noting the block size each launch requests
+        def g(kernel, *a, **k):
+            rec["launch"][kernel.module].add(k.get("block_dim"))
+            return f(kernel, *a, **k)
+        return g
 
     def rec_fk(*a, **k):   # newton's FK: on CUDA a level-parallel tile kernel (a factory of the level width)
         b = fk_sig.bind(*a, **k)
@@ -104,7 +102,7 @@ def recording():
 
         saved.append((mod, fn, orig))
         setattr(mod, fn, wrapper)
-    wp.launch, wp.launch_tiled = rec_launch, rec_tiled
+    wp.launch, wp.launch_tiled = recorded(launch), recorded(tiled)
     try:
         yield rec
     finally:
@@ -173,6 +171,27 @@ def compile_variant(module, block_dim: int, arch: int) -> bool:
 TINY_WORLDS = 2
 
 
+def _section(stage: str) -> str:
+    return f"{stage}_prior" if stage in ("hand", "body", "fullbody") else "hoi"
+
+
+def tiny_run(stages, profile: str, folder: Path, extra_sets=()) -> None:
+    """Each campaign stage on the CPU at a tiny scale (``TINY_WORLDS`` worlds, 1 iteration, a short skill
+    evaluation), the config otherwise as ``profile`` has it: the warp modules a run of the stage loads.
+    Its store and outputs go under ``folder``. Used by ``aot`` and ``scripts/rekey_aot_cache.py``."""
+    from .campaign import train  # lazy: campaign pulls the training stack
+
+    w = TINY_WORLDS
+    tiny = ["run.device=cpu", f"prior_eval.num_envs={w}", "prior_eval.body_seconds=0.2", "prior_eval.style_steps=2",
+            "prior_eval.grasp_seconds=0.1"]
+    for st in stages:
+        sec = _section(st)
+        sets = tiny + [f"{sec}.num_envs={w}", f"{sec}.ppo.num_mini_batches=1"] + list(extra_sets)
+        train(argparse.Namespace(stage=st, profile=profile, variant="full", budget_s=1e9, store=str(folder / "_store"),
+                                 out=str(folder / "_out" / st), no_eval=False, store_in_place=False,
+                                 overrides=sets + [f"{sec}.max_iterations=1"]))
+
+
 def aot(cache: Path, stages: list, arch: int, profile: str, workers: int, extra_sets: list) -> dict:
     os.environ["WARP_CACHE_PATH"] = str(cache)
     import warp as wp
@@ -180,27 +199,16 @@ def aot(cache: Path, stages: list, arch: int, profile: str, workers: int, extra_
     wp.config.kernel_cache_dir = str(cache)
     wp.init()
     from ..config import load_config  # lazy: the config stack is only needed when running
-    from .campaign import train  # lazy: campaign pulls the training stack
 
-    w = TINY_WORLDS
-    tiny = ["run.device=cpu", f"prior_eval.num_envs={w}", "prior_eval.body_seconds=0.2", "prior_eval.style_steps=2",
-            "prior_eval.grasp_seconds=0.1"]
     gpu_cfg = load_config(profile, "full", list(extra_sets))
-    worlds = {int(gpu_cfg.prior_eval.num_envs)}
+    worlds = {int(gpu_cfg.prior_eval.num_envs)} | {int(getattr(gpu_cfg, _section(st)).num_envs) for st in stages}
     t0 = time.time()
     with recording() as rec:
-        for st in stages:
-            sec = f"{st}_prior" if st in ("hand", "body", "fullbody") else "hoi"
-            worlds.add(int(getattr(gpu_cfg, sec).num_envs))
-            sets = tiny + [f"{sec}.num_envs={w}", f"{sec}.ppo.num_mini_batches=1"] + list(extra_sets)
-            ns = argparse.Namespace(stage=st, profile=profile, variant="full", budget_s=1e9,
-                                    store=str(cache / "_store"), out=str(cache / "_out" / st), no_eval=False,
-                                    store_in_place=False, overrides=sets + [f"{sec}.max_iterations=1"])
-            train(ns)
+        tiny_run(stages, profile, cache, extra_sets)
     run_s = time.time() - t0
     mods = loaded_modules()
     rec["launch"] = {m: b for m, b in rec["launch"].items() if m.execs}   # a launch of size 0 loads nothing
-    variants = cuda_variants(rec, w, worlds)
+    variants = cuda_variants(rec, TINY_WORLDS, worlds)
     for m in mods:
         variants.setdefault(m, {m.options["block_dim"]})
     jobs = sorted(((m, bd) for m, bds in variants.items() for bd in bds), key=lambda j: (j[0].name, j[1]))
