@@ -1,5 +1,5 @@
 """Policy rollouts for evaluation: T-pose start, recording (cut at terminations), scoring through
-stages/evaluate.py with a stand-in policy on the CPU scene (metrics file with the right keys)."""
+``eval.policy_eval`` (the evaluate stage's core) with a stand-in policy on the CPU scene (metrics file with the right keys)."""
 import json
 from pathlib import Path
 from types import SimpleNamespace
@@ -9,7 +9,6 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
-from conftest import load_stage
 from fullbody_grasp.config import load_config
 from fullbody_grasp.eval import rollout as R
 
@@ -120,10 +119,6 @@ def _clip(name, x, T=10):
         target_frames=tf, wrist_target_pos=np.tile([x + 0.5, -0.2, 1.0], (len(tf), 1)))
 
 
-def _stage():
-    return load_stage("evaluate")
-
-
 def test_tpose_start_stands_on_the_floor(eval_root):
     from fullbody_grasp.bodymodel.model import create_body_model
     from fullbody_grasp.eval.sequence import smplx_forward
@@ -146,9 +141,10 @@ def test_evaluate_stand_in_policy_writes_complete_metrics(eval_root):
     from fullbody_grasp.log import get_logger
 
     cfg, root = eval_root
-    mod = _stage()
+    from fullbody_grasp.eval.policy_eval import evaluate_clips
+
     clips = [_clip("s/box_a@0", 0.0), _clip("s/box_b@0", 2.0, T=8)]
-    res = mod.evaluate_clips(cfg, root, clips, "tpose", "goal_test", get_logger("test"))
+    res = evaluate_clips(cfg, root, clips, "tpose", "goal_test", get_logger("test"))
     doc = results.metrics_doc("tpose_hold", "goal_test", "smoke", "synthetic", res["phases"], variant="full",
                               phases_unsmoothed=res["phases_unsmoothed"], per_object=res["per_object"])
     results.validate(doc, "test")

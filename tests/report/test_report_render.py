@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import load_stage
 
 
 @pytest.fixture(scope="module")
@@ -22,10 +21,6 @@ def model_dir(tmp_path_factory):
     return d
 
 
-def _evaluate_stage():
-    return load_stage("evaluate")
-
-
 def _params(T: int, rng) -> dict:
     """A plausible SMPL-X parameter sequence (float64, hands absolute): bent fingers, moving root."""
     t = np.linspace(0, 1, T)[:, None]
@@ -36,7 +31,7 @@ def _params(T: int, rng) -> dict:
             "right_hand_pose": 0.6 * np.abs(rng.standard_normal((1, 45))) * (0.3 + t)}
 
 
-class _Clip:   # what evaluate's _rollout_arrays reads of a test clip
+class _Clip:   # what eval.policy_eval.rollout_arrays reads of a test clip
     def __init__(self, name, T):
         self.name, self.object_name = name, "box"
         self.transl = np.zeros((T, 3))
@@ -46,7 +41,8 @@ class _Clip:   # what evaluate's _rollout_arrays reads of a test clip
 
 def _rollouts_npz(path: Path, params: list, H: int = 3, B: int = 5) -> Path:
     """A rollouts.npz written by the evaluate stage's own array builder (clips of unequal length)."""
-    ev = _evaluate_stage()
+    from fullbody_grasp.eval.policy_eval import rollout_arrays
+
     T = max(p["transl"].shape[0] for p in params)
     n = len(params)
     rng = np.random.default_rng(1)
@@ -59,7 +55,7 @@ def _rollouts_npz(path: Path, params: list, H: int = 3, B: int = 5) -> Path:
     clips = [_Clip(f"s1/box_lift@{i}", p["transl"].shape[0]) for i, p in enumerate(params)]
     joints = [np.zeros((p["transl"].shape[0], 55, 3), np.float32) for p in params]
     scored = [{"manipulation": {"success": i == 0}} for i in range(n)]
-    arrays = ev._rollout_arrays(clips, joints, {"box": (list(range(n)), rec)}, scored, params)
+    arrays = rollout_arrays(clips, joints, {"box": (list(range(n)), rec)}, scored, params)
     arrays["hand_body_names"] = np.array([f"hand{k}" for k in range(H)])
     arrays["body_names"] = np.array([f"b{k}" for k in range(B - H)] + [f"hand{k}" for k in range(H)])
     np.savez_compressed(path, profile="smoke", data_source="synthetic", method="ours", variant="full",

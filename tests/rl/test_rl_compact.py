@@ -252,3 +252,39 @@ def test_a_call_ended_during_the_skill_evaluation_still_returns_what_it_trained(
     assert row2["skill_status"] == "measured" and row2["skill"] == {"hand_closure_rate": 0.5}
     assert row2["resumed_from_store_iteration"] == 1 and row2["eval_s"] is not None
     assert (row2["iteration_start"], row2["iteration_end"]) == (2, 3)
+
+
+def test_hoi_stages_are_scored_on_the_tested_task(tmp_path, monkeypatch):
+    """A hand-object stage's ledger row carries approach / manipulation success and TTR of the policy it
+    trained, on the synthetic-goal test split (issue 22 §4), whichever HOI stage trained it; the report
+    shows them. The evaluation itself (``eval.policy_eval.hoi_skill``, the evaluate stage's protocol)
+    is a stand-in here; tests/eval covers the rollout and scoring."""
+    import logging
+
+    from fullbody_grasp.eval import policy_eval
+    from fullbody_grasp.pipeline import campaign
+    from fullbody_grasp.pipeline.stage import write_json
+
+    seen = []
+
+    def fake(cfg, root, policy_dir, split, log):
+        seen.append((root, policy_dir, split))
+        return {"hoi_approach_success": 0.4, "hoi_manipulation_success": 0.1, "hoi_ttr": 0.05, "hoi_clips": 7,
+                "hoi_split": split}
+
+    monkeypatch.setattr(policy_eval, "hoi_skill", fake)
+    log = logging.getLogger("test")
+    for st in ("hoi1", "hoi2"):
+        got = campaign._skill(None, tmp_path / "res", st, tmp_path / st, "cpu", log)
+        assert got["hoi_approach_success"] == 0.4
+    assert seen == [(tmp_path / "res", tmp_path / "hoi1", "goal_test"), (tmp_path / "res", tmp_path / "hoi2", "goal_test")]
+    assert campaign._skill(None, tmp_path, "fullbody", tmp_path, "cpu", log) == {}
+
+    store, rep = tmp_path / "store", tmp_path / "report"
+    out = _fake_call(tmp_path, 0, 3, 900, name="hoi_full_stage1")
+    row = json.loads((out / "row_hoi_full_stage1.json").read_text())
+    row.update(stage="hoi1", skill=fake(None, None, None, "goal_test", log), skill_status="measured")
+    write_json(out / "row_hoi_full_stage1.json", row)
+    campaign.main(["record", "--from", str(out), "--store", str(store), "--report-dir", str(rep)])
+    md = (rep / "report.md").read_text()
+    assert "approach 0.40, manipulation 0.10, TTR 0.05 (7 goal_test clips, stage-2 env)" in md

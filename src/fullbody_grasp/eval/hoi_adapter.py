@@ -13,6 +13,7 @@ not time out; a world that terminates (fall, drop, NaN guard) is auto-reset by t
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 import torch
@@ -56,18 +57,22 @@ class HOIEvalEnv:
         return obs
 
 
-def hoi_env_and_policy(cfg, root: Path, object_name: str, n_worlds: int, split: str):
-    """(HOIEvalEnv, policy) of the variant's trained stage-2 policy (``rl.hoi_training.load_hoi_policy``:
-    the actor's mean, frozen) on ``object_name``'s clips of ``split``
-    (``results/<p>/hoi/<variant>/stage2``), the env built by ``build_hoi_env`` as in training."""
+def hoi_env_and_policy(cfg, root: Path, object_name: str, n_worlds: int, split: str,
+                       policy_dir: Optional[Path] = None, env_stage: Optional[int] = None):
+    """(HOIEvalEnv, policy) of a trained HOI policy (``rl.hoi_training.load_hoi_policy``: the actor's
+    mean, frozen) on ``object_name``'s clips of ``split``, the env built by ``build_hoi_env`` as in
+    training. ``policy_dir``: the variant's stage 2 (``results/<p>/hoi/<variant>/stage2``) unless
+    given (a stage folder or its work folder). ``env_stage``: the env of the stage the policy was
+    trained in unless given (2: the object free, the tested task)."""
     from ..compose.hierarchical_hoi import build_hoi_env  # lazy: pulls rsl_rl only when called
 
-    stage2 = Path(root) / "hoi" / cfg.variant.name / "stage2"
-    if not stage2.is_dir():
-        raise FileNotFoundError(f"{stage2} missing: train the variant first (snakemake {stage2})")
-    args, policy = load_hoi_policy(stage2, cfg.run.device)
+    stage_dir = Path(policy_dir) if policy_dir is not None else Path(root) / "hoi" / cfg.variant.name / "stage2"
+    if not stage_dir.is_dir():
+        raise FileNotFoundError(f"{stage_dir} missing: train the variant first (snakemake {stage_dir})")
+    args, policy = load_hoi_policy(stage_dir, cfg.run.device)
     if args["variant"].name != cfg.variant.name:
-        raise ValueError(f"{stage2} was trained as variant '{args['variant'].name}', not '{cfg.variant.name}'")
-    env = build_hoi_env(cfg, args["variant"], root, cfg.run.device, n_worlds, int(args.get("stage", 2)), split=split,
+        raise ValueError(f"{stage_dir} was trained as variant '{args['variant'].name}', not '{cfg.variant.name}'")
+    stage = int(env_stage if env_stage is not None else args.get("stage", 2))
+    env = build_hoi_env(cfg, args["variant"], root, cfg.run.device, n_worlds, stage, split=split,
                         object_name=object_name, max_clips=0)
     return HOIEvalEnv(env), policy

@@ -43,6 +43,9 @@ STORE = REPO_ROOT / "models" / "gpu"
 REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
 PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
 HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
+# the HOI stages' skill: the tested task (stage-2 env, object free) on the synthetic-goal test split that no
+# training stage or filter saw (issue 22 §4; docs/decisions.md "Campaign skill")
+HOI_SKILL_SPLIT = "goal_test"
 GPU_CACHE = "warpcache_gpu.tar.xz"   # the kernel binaries GPU calls compiled, merged over the calls
 MAX_CACHE_BYTES = 16 * 1024 * 1024   # one file a call can return, and what the store keeps of it
 CURVE_KEYS = ("mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
@@ -102,7 +105,7 @@ def warp_cache_dir() -> Optional[Path]:
         return None
 
 
-def _skill(cfg, res: Path, stage: str, folder: Path, device: str) -> dict:
+def _skill(cfg, res: Path, stage: str, folder: Path, device: str, log) -> dict:
     """The stage's skill metrics on held-out targets / objects (the ledger's columns)."""
     from ..eval.priors import evaluate_body, evaluate_hand  # lazy: ledger/report commands run without torch, rsl_rl, warp
 
@@ -121,7 +124,11 @@ def _skill(cfg, res: Path, stage: str, folder: Path, device: str) -> dict:
                 "hand_mean_finger_contacts": g["mean_finger_contacts"], "hand_disc_gap": s["disc_gap"],
                 "hand_disc_reference": s["disc_reference_mean"], "hand_disc_rollout": s["disc_rollout_mean"],
                 "hand_object": g.get("object"), "hand_heldout_split": m["heldout_split"], "hand_latents": g["latents"]}
-    return {}
+    if stage in HOI_STAGES:
+        from ..eval.policy_eval import hoi_skill  # lazy: ledger/report commands run without torch, rsl_rl, warp
+
+        return hoi_skill(cfg, res, folder, HOI_SKILL_SPLIT, log)
+    return {}   # the single full-body prior (an ablation): no skill metric of its own yet
 
 
 def _kernel_counts(cache: Optional[Path], before: set) -> dict:
@@ -275,7 +282,7 @@ def train(args) -> dict:
         log.info("campaign %s: checkpoint (iteration %d) and row in %s; evaluating the skill", name,
                  meta["iteration"], out)
         t_eval = time.time()
-        row["skill"] = _skill(cfg, res, args.stage, folder, cfg.run.device)
+        row["skill"] = _skill(cfg, res, args.stage, folder, cfg.run.device, log)
         row["eval_s"] = time.time() - t_eval
         row["skill_status"] = "measured"
         row["kernels"] = _kernel_counts(cache, before)
@@ -417,6 +424,10 @@ def render_report(store: Path, report_dir: Path) -> Path:
         elif r["stage"] == "body":
             sk = (f"within 20 cm {_fmt(s.get('body_within_20cm'))} (hold {_fmt(s.get('body_target_hold_s'), 1)} s), "
                   f"fall {_fmt(s.get('body_fall_rate'))}")
+        elif r["stage"] in HOI_STAGES:
+            sk = (f"approach {_fmt(s.get('hoi_approach_success'))}, manipulation "
+                  f"{_fmt(s.get('hoi_manipulation_success'))}, TTR {_fmt(s.get('hoi_ttr'))} "
+                  f"({s.get('hoi_clips', '-')} {s.get('hoi_split', '-')} clips, stage-2 env)")
         else:
             sk = ", ".join(f"{k} {_fmt(v)}" for k, v in s.items()) or "-"
         if r.get("skill_status", "measured") != "measured":   # rows before the field: measured or --no-eval

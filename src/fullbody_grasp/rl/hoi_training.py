@@ -20,7 +20,7 @@ from typing import Callable, Optional
 
 import torch
 
-from .train import hoi_train_cfg, run_training
+from .train import hoi_train_cfg, latest_checkpoint, run_training
 from ..files import read_json
 from ..config.loader import REPO_ROOT
 from ..config.schema import VariantConfig
@@ -86,7 +86,8 @@ class HOIPolicy(torch.nn.Module):
 
 
 def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
-    """Load a trained HOI stage folder (normally ``results/<p>/hoi/<variant>/stage2``).
+    """Load a trained HOI stage folder (normally ``results/<p>/hoi/<variant>/stage2``), or a stage's
+    work folder mid-training (its latest ``model_<it>.pt``).
 
     Returns ``(env_builder_args, policy)``:
 
@@ -114,10 +115,11 @@ def load_hoi_policy(stage_dir, device="cpu") -> tuple[dict, Callable]:
     info = read_json(ej)
     p = info["policy"]
     ck = d / "policy.pt"
+    if not ck.is_file():   # a work folder mid-training: its newest checkpoint (env.json names the one its run
+        ck = latest_checkpoint(d) or d / p["checkpoint"]   # started from)
     if not ck.is_file():
-        ck = d / p["checkpoint"]
-    if not ck.is_file():
-        raise FileNotFoundError(f"{d}: neither policy.pt nor {p['checkpoint']}; retrain the stage")
+        raise FileNotFoundError(f"{d}: neither policy.pt, {p['checkpoint'] or 'a named checkpoint'} nor any "
+                                "model_<it>.pt; retrain the stage")
     pol = HOIPolicy(p["num_obs"], p["num_actions"], p["actor_hidden"], p["activation"], p["obs_normalization"])
     state = torch.load(ck, map_location="cpu", weights_only=False)["actor_state_dict"]
     pol.actor.load_state_dict({k: v for k, v in state.items() if not k.startswith("distribution.")}, strict=True)
