@@ -288,3 +288,42 @@ def test_hoi_stages_are_scored_on_the_tested_task(tmp_path, monkeypatch):
     campaign.main(["record", "--from", str(out), "--store", str(store), "--report-dir", str(rep)])
     md = (rep / "report.md").read_text()
     assert "approach 0.40, manipulation 0.10, TTR 0.05 (7 goal_test clips, stage-2 env)" in md
+
+
+def test_campaign_next_follows_the_issues_order_and_targets(tmp_path):
+    """`campaign next`: the hand prior until closure >= 0.8 or a plateau (rule declared in the module),
+    then the body prior until >= 50 % within 20 cm and <= 20 % falls, then HOI stage 1 and 2; a prior
+    left in resume mode is frozen before the stages after it."""
+    from fullbody_grasp.pipeline import campaign
+
+    store = tmp_path / "store"
+    store.mkdir()
+
+    def row(stage, cum, skill, finished=False):
+        return {"stage": stage, "iterations_cumulative": cum, "skill": skill, "skill_status": "measured",
+                "finished": finished}
+
+    def plan(rows):
+        (store / "ledger.json").write_text(json.dumps({"rows": rows}))
+        return campaign.plan(store)
+
+    assert plan([])["next"] == "hand"
+    rising = [row("hand", 500 * k, {"hand_closure_rate": 0.1 * k}) for k in range(1, 7)]   # 0.1 .. 0.6
+    assert plan(rising)["next"] == "hand"
+    flat = rising + [row("hand", 3500, {"hand_closure_rate": 0.61}), row("hand", 4000, {"hand_closure_rate": 0.6})]
+    p = plan(flat)
+    assert p["next"] == "body" and "plateau" in p["status"][0]["why"]
+    # the same flat tail before PLATEAU_MIN_ITERATIONS is no plateau
+    assert campaign.plateau([row("hand", 100 * k, {"hand_closure_rate": 0.3}) for k in range(1, 15)],
+                            "hand_closure_rate") is None
+    (store / "hand").mkdir()
+    (store / "hand" / "meta.json").write_text(json.dumps({"mode": "resume"}))
+    target = [row("hand", 800, {"hand_closure_rate": 0.85})]
+    p = plan(target + [row("body", 600, {"body_within_20cm": 0.7, "body_fall_rate": 0.3})])
+    assert p["next"] == "body" and p["steps"][0].endswith("freeze --name hand")
+    assert "body_prior.max_iterations=40000" in p["steps"][-1]
+    body_ok = [row("body", 900, {"body_within_20cm": 0.55, "body_fall_rate": 0.15})]
+    assert plan(target + body_ok)["next"] == "hoi1"
+    assert plan(target + body_ok + [row("hoi1", 95000, {"hoi_approach_success": 0.2}, finished=True)])["next"] == "hoi2"
+    done = plan(target + body_ok + [row("hoi1", 95000, {}, True), row("hoi2", 190000, {}, True)])
+    assert done["next"] == "evaluate" and "eval/full/goal_test" in done["steps"][-1]

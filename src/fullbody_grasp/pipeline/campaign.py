@@ -17,6 +17,9 @@ The store (``models/gpu/`` by default, committed) holds one compact checkpoint p
     the call compiled) into the store's ``warpcache_gpu.tar.xz`` (merged over calls), appends the row with the lease's
     numbers (device seconds, cold-start seconds: how they were measured goes in ``--cold-start-how``)
     and renders the report.
+``next``
+    which stage the next GPU call trains (issue 22 §4's order and targets, a plateau rule declared
+    before any row) and the commands for it.
 ``report``
     renders ``reports/gpu/campaign/report.md`` (table + ``ledger.png`` curves) from the ledger.
 
@@ -496,6 +499,78 @@ def _plot(rows: list, out: Path) -> Optional[Path]:
     return out
 
 
+# The order of GPU minutes (issue 22 §4) and when a stage is done, declared before any GPU row existed
+# (docs/decisions.md "Campaign order"): the hand prior until closure >= 0.8 or a plateau, the body prior
+# until >= 50 % of targets within 20 cm and <= 20 % falls, then HOI stage 1 and stage 2 to their
+# iteration targets, then the evaluation of `full`.
+CAMPAIGN_ORDER = ("hand", "body", "hoi1", "hoi2")
+HAND_CLOSURE_TARGET = 0.8
+BODY_WITHIN_20CM_TARGET, BODY_FALL_RATE_MAX = 0.5, 0.2
+HOI_APPROACH_TARGET = 0.5
+# a plateau: at least PLATEAU_MIN_ITERATIONS trained, and the best skill of the rows that ended in the last
+# PLATEAU_WINDOW iterations is no more than PLATEAU_MIN_GAIN above the best of the rows before them
+PLATEAU_MIN_ITERATIONS, PLATEAU_WINDOW, PLATEAU_MIN_GAIN = 2000, 1000, 0.02
+STAGE_OVERRIDES = {"hand": "hand_prior.max_iterations=40000", "body": "body_prior.max_iterations=40000",
+                   "hoi1": "hoi.max_iterations=190000", "hoi2": "hoi.max_iterations=190000"}
+
+
+def plateau(rows: list, key: str) -> Optional[str]:
+    """Why ``rows`` (one stage's measured rows, in ledger order) show a plateau of ``key``, else None."""
+    pts = [(int(r["iterations_cumulative"]), float(r["skill"][key])) for r in rows
+           if isinstance((r.get("skill") or {}).get(key), (int, float))]
+    if not pts or pts[-1][0] < PLATEAU_MIN_ITERATIONS:
+        return None
+    end = pts[-1][0]
+    recent = [v for it, v in pts if it > end - PLATEAU_WINDOW]
+    before = [v for it, v in pts if it <= end - PLATEAU_WINDOW]
+    if not before or max(recent) > max(before) + PLATEAU_MIN_GAIN:
+        return None
+    return (f"plateau: best {key} {max(recent):.3f} over the last {PLATEAU_WINDOW} iterations (to {end}) is within "
+            f"{PLATEAU_MIN_GAIN} of the best before ({max(before):.3f})")
+
+
+def plan(store: Path) -> dict:
+    """Which stage the next GPU call trains and why (``campaign next``): the first stage of
+    ``CAMPAIGN_ORDER`` whose target is not met, the ledger's latest measured skill for each stage."""
+    store = Path(store)
+    rows = read_ledger(store)["rows"]
+    status = []
+    for st in CAMPAIGN_ORDER:
+        mine = [r for r in rows if r["stage"] == st]
+        meas = [r for r in mine if r.get("skill_status", "measured") == "measured" and r.get("skill")]
+        s = meas[-1]["skill"] if meas else {}
+        cum = int(mine[-1]["iterations_cumulative"]) if mine else 0
+        done, why = False, "no row yet" if not mine else "no measured skill yet" if not meas else ""
+        if st == "hand" and meas:
+            c = s.get("hand_closure_rate")
+            done = c is not None and c >= HAND_CLOSURE_TARGET
+            p = None if done else plateau(meas, "hand_closure_rate")
+            done = done or p is not None
+            why = f"closure {_fmt(c)} (target {HAND_CLOSURE_TARGET})" + (f"; {p}" if p else "")
+        elif st == "body" and meas:
+            w, f = s.get("body_within_20cm"), s.get("body_fall_rate")
+            done = w is not None and f is not None and w >= BODY_WITHIN_20CM_TARGET and f <= BODY_FALL_RATE_MAX
+            why = (f"within 20 cm {_fmt(w)} (target {BODY_WITHIN_20CM_TARGET}), fall rate {_fmt(f)} "
+                   f"(at most {BODY_FALL_RATE_MAX})")
+        elif st in HOI_STAGES and mine:
+            done = bool(mine[-1].get("finished"))
+            why = (f"{'finished' if done else 'not finished'} at {cum} iterations; approach "
+                   f"{_fmt(s.get('hoi_approach_success'))} (target {HOI_APPROACH_TARGET} after stage 2)")
+        status.append({"stage": st, "done": done, "why": why, "iterations": cum, "calls": len(mine)})
+    nxt = next((x for x in status if not x["done"]), None)
+    steps = []
+    if nxt is not None:
+        i = CAMPAIGN_ORDER.index(nxt["stage"])
+        for prev in CAMPAIGN_ORDER[:i]:   # a finished prior goes into the store frozen before the HOI stages
+            if prev in PRIOR_STAGES and (store / prev / "meta.json").is_file() and json.loads((store / prev / "meta.json").read_text())["mode"] != "frozen":
+                steps.append(f"python -m fullbody_grasp.pipeline.campaign freeze --name {prev}")
+        steps.append(f"bash scripts/gpu_campaign.sh {nxt['stage']} <budget-s> --set {STAGE_OVERRIDES[nxt['stage']]}")
+    else:
+        steps.append("snakemake results/gpu/eval/full/goal_test/metrics.json --config profile=gpu (the evaluation of "
+                     f"full; approach success target {HOI_APPROACH_TARGET} on goal_test)")
+    return {"status": status, "next": nxt["stage"] if nxt else "evaluate", "steps": steps}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(prog="python -m fullbody_grasp.pipeline.campaign",
                                  description=__doc__.split("\n\n")[0],
@@ -534,6 +609,9 @@ def main(argv=None) -> None:
     k.add_argument("--cache", required=True, help="the warp kernel cache ($WARP_CACHE_PATH)")
     k.add_argument("--since", required=True, help="a file whose modification time marks the call's start")
     k.add_argument("--out", required=True, help="the archive to write, e.g. $OUT/warpcache.tar.xz")
+    n = sub.add_parser("next", help="which stage the next GPU call trains (issue 22's order and targets) and how")
+    n.add_argument("--store", default=str(STORE))
+    n.add_argument("--json", action="store_true", help="print the plan as JSON")
     p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=str(REPORT))
@@ -558,6 +636,17 @@ def main(argv=None) -> None:
     elif args.cmd == "pack-kernels":
         c = pack_new_kernels(Path(args.cache), Path(args.since), Path(args.out))
         print(f"{args.out}: {c['files']} kernel files, {c['bytes']} bytes")
+    elif args.cmd == "next":
+        pl = plan(Path(args.store))
+        if args.json:
+            print(json.dumps(pl, indent=1))
+        else:
+            for x in pl["status"]:
+                print(f"{x['stage']:5s} {'done' if x['done'] else 'open'}: {x['calls']} call(s), {x['iterations']} "
+                      f"iterations; {x['why']}")
+            print(f"next: {pl['next']}")
+            for st in pl["steps"]:
+                print(f"  {st}")
     elif args.cmd == "freeze":
         m = freeze(Path(args.store), args.name)
         print(f"{Path(args.store) / args.name}: frozen at iteration {m['iteration']} ({sum(m['files'].values())} bytes)")
