@@ -415,8 +415,9 @@ def render_report(store: Path, report_dir: Path) -> Path:
     L = ["# GPU training campaign (issue 22)", "",
          f"{len(rows)} GPU call(s) in `models/gpu/ledger.json`. Device seconds and cold-start seconds are the "
          "lease's numbers (see each row's `cold_start_how`); env-steps/s is over the call's training iterations "
-         "only; skill is measured after the call on held-out targets / objects (`eval.priors`, the profile's "
-         "`prior_eval` scale). A `-` is a number that was not measured.", "",
+         "only; skill is measured after the call on held-out targets / objects (priors: `eval.priors`, the profile's "
+         "`prior_eval` scale; hand-object stages: `eval.policy_eval.hoi_skill`, the evaluate stage's protocol on "
+         "`goal_test` in the stage-2 env). A `-` is a number that was not measured.", "",
          "| # | date | card | stage | device s | cold start s | iterations (call / cum.) | env-steps cum. | "
          "env-steps/s | mean reward first -> last | skill |", "|" + "---|" * 11]
     for i, r in enumerate(rows, 1):
