@@ -359,7 +359,8 @@ def record_row(src: Path, store: Path, report_dir: Path, lease: dict, name: Opti
     store.mkdir(parents=True, exist_ok=True)
     tmp = store / f".{name}.new"
     shutil.rmtree(tmp, ignore_errors=True)
-    shutil.copytree(ck, tmp)
+    shutil.copytree(ck, tmp, copy_function=shutil.copyfile)   # the device tool returns read-only files
+    tmp.chmod(0o755)
     if (store / name).exists():
         shutil.rmtree(store / name)
     tmp.rename(store / name)
