@@ -48,21 +48,16 @@ def main(argv=None) -> None:
     import numpy as np
     import torch
 
-    from fullbody_grasp.data.preprocess_io import load_clips
     from fullbody_grasp.eval import results
-    from fullbody_grasp.eval.ground_truth import at_policy_rate
     from fullbody_grasp.eval.hold import eval_sim_cfg
-    from fullbody_grasp.eval.policy_eval import evaluate_clips
+    from fullbody_grasp.eval.policy_eval import evaluate_clips, split_clips
     from fullbody_grasp.eval.sequence import per_sequence_table
 
     torch.set_num_threads(1)
     log = get_logger(NAME)
     args, cfg = parse(argv)
     root = results_dir(cfg)
-    clips = load_clips(root / "preprocessed", args.split, cfg.eval.max_test_clips or None)
-    if not clips:
-        raise ValueError(f"split '{args.split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
-    clips = [at_policy_rate(c, cfg.sim.policy_hz) for c in clips]
+    clips = split_clips(cfg, root, args.split)
     cfg = eval_sim_cfg(cfg)   # contact capacity for a fallen humanoid (eval.nconmax)
     res = evaluate_clips(cfg, root, clips, args.policy, args.split, log)
     source = ", ".join(sorted({c.data_source for c in clips}))

@@ -142,6 +142,16 @@ def rollout_arrays(clips, joints, recs, scored, params=None) -> dict:
     return out
 
 
+def split_clips(cfg, root: Path, split: str) -> list:
+    """The clips of ``split`` that an evaluation rolls out: at most ``eval.max_test_clips``, at the
+    policy rate."""
+    root = Path(root)
+    clips = load_clips(root / "preprocessed", split, cfg.eval.max_test_clips or None)
+    if not clips:
+        raise ValueError(f"split '{split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
+    return [at_policy_rate(c, cfg.sim.policy_hz) for c in clips]
+
+
 def hoi_skill(cfg, root: Path, policy_dir: Path, split: str, log) -> dict:
     """The hand-object policy's skill for the campaign's ledger (issue 22): ``policy_dir``'s policy (a
     finished HOI stage folder, or its work folder mid-training) on the clips of ``split`` (at most
@@ -149,11 +159,7 @@ def hoi_skill(cfg, root: Path, policy_dir: Path, split: str, log) -> dict:
     free: the tested task, whichever stage trained the policy; docs/decisions.md "Campaign skill"),
     smoothed scores only. Approach / manipulation success and TTR as Tab. 1 reports them
     (``eval.score.aggregate``)."""
-    root = Path(root)
-    clips = load_clips(root / "preprocessed", split, cfg.eval.max_test_clips or None)
-    if not clips:
-        raise ValueError(f"split '{split}' of {root / 'preprocessed'} has no clips; check the preprocess summary")
-    clips = [at_policy_rate(c, cfg.sim.policy_hz) for c in clips]
+    clips = split_clips(cfg, root, split)
     res = evaluate_clips(eval_sim_cfg(cfg), root, clips, "trained", split, log, policy_dir=policy_dir, env_stage=2,
                          unsmoothed=False)
     a, m = res["phases"]["approaching"], res["phases"]["manipulation"]
