@@ -28,6 +28,9 @@ export WARP_CACHE_PATH=${WARP_CACHE_PATH:-$HOME/.cache/fbg-warp}
 mkdir -p "$WARP_CACHE_PATH"
 stamp() { echo "=== $(date +%T) +$(python3 -c "import time,os;print(f'{time.time()-float(os.environ[\"FBG_CALL_T0\"]):.1f}')")s $*"; }
 stamp "start: $STAGE, budget ${BUDGET}s, $(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo 'no nvidia-smi')"
+# a fresh checkout has no .pyc: byte-compile src/ on all cores while the archives below unpack (the
+# training process would otherwise compile its ~140 modules one by one inside the cold start)
+python3 -m compileall -q -j 0 src >/dev/null 2>&1 &
 # carried files: carry/ in the checkout, or ~/gd/carry where scripts/gpu_stage.py's staging put them
 CARRY=carry; [[ ! -f carry/data.tar.xz && -n "${FBG_CARRY_DIR:-}" && -d $FBG_CARRY_DIR ]] && CARRY=$FBG_CARRY_DIR
 for a in models/gpu/warpcache*.tar.xz "$CARRY"/warpcache*.tar.xz; do
