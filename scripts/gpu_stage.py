@@ -62,7 +62,8 @@ cp "$HERE/plan.json" "$HERE/gpu_unpack.py" "$GD"/
 for p in "$HERE"/part.*; do cp "$p" "$GD"/ && touch "$GD/$(basename "$p").ok"; done
 if [[ -z "${FBG_STAGE_NO_DAEMON:-}" && ! -f "$GD/ready" ]] && ! alive; then
   rm -f "$GD/failed"
-  setsid python3 "$GD/gpu_unpack.py" "$GD" > "$GD/unpack.log" 2>&1 < /dev/null &
+  S=$(command -v setsid || true)   # gpu_unpack.py also calls os.setsid() itself
+  $S python3 "$GD/gpu_unpack.py" "$GD" > "$GD/unpack.log" 2>&1 < /dev/null &
   for _ in $(seq 100); do [[ -f "$GD/unpack.pid" ]] && break; sleep 0.02; done
 fi
 have=$(ls "$GD"/part.*.ok 2>/dev/null | wc -l)

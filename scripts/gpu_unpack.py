@@ -84,6 +84,10 @@ class Sink(threading.Thread):
 
 
 def main(gd: Path) -> int:
+    try:
+        os.setsid()      # its own process session, so that the call's end does not take it (setsid(1) may have)
+    except OSError:      # already a session leader
+        pass
     plan = json.loads((gd / "plan.json").read_text())
     (gd / "unpack.pid").write_text(str(os.getpid()))
     for d in ("unpack.tmp", "carry"):
