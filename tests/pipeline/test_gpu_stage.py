@@ -115,10 +115,13 @@ def test_round_trip_through_stage_sh_unpacks_while_the_parts_arrive(staged):
 
 def test_without_the_background_unpacker_the_last_call_unpacks(staged):
     env = dict(staged["env"], FBG_STAGE_NO_DAEMON="1")
-    for p in staged["parts"]:
+    for p in staged["parts"][:-1]:
         r = _call(p, env)
-        assert r.returncode == 0, r.stdout + r.stderr
-    assert not (staged["gd"] / "unpack.log").read_text().count("part 1: read") > 1
+        assert r.returncode == 0 and "parked" in r.stdout, r.stdout + r.stderr
+    assert not (staged["gd"] / "unpack.log").exists() and not (staged["gd"] / "site").exists()
+    r = _call(staged["parts"][-1], env)
+    assert r.returncode == 0 and "staged; waited" in r.stdout, r.stdout + r.stderr
+    assert (staged["gd"] / "unpack.log").read_text().count("part 1: read") == 1
     _check_unpacked(staged["gd"], staged["want"])
 
 
