@@ -327,3 +327,53 @@ def test_campaign_next_follows_the_issues_order_and_targets(tmp_path):
     assert plan(target + body_ok + [row("hoi1", 95000, {"hoi_approach_success": 0.2}, finished=True)])["next"] == "hoi2"
     done = plan(target + body_ok + [row("hoi1", 95000, {}, True), row("hoi2", 190000, {}, True)])
     assert done["next"] == "evaluate" and "eval/full/goal_test" in done["steps"][-1]
+
+
+def test_a_warm_call_with_another_set_resumes_the_work_folder_instead_of_starting_over(tmp_path, monkeypatch):
+    """The second call on a warm machine finds the first one's work folder (full state, Adam moments
+    included) and resumes from it. Called with another ``--set`` (a lever, a scale), the work folder's
+    config.yaml differs from the run's, and the stage's ``prepare_work`` deletes such a folder: the call
+    would train from iteration 0 and its checkpoint would replace the store's. ``campaign.train`` adopts
+    the new config for the work folder (as the store's import does) and the row lists the changed keys.
+    The training is a stand-in that keeps the real stage's ``prepare_work`` (a toy run)."""
+    import logging
+    import time as _time
+
+    import yaml
+
+    from fullbody_grasp.config import to_dict
+    from fullbody_grasp.pipeline import campaign, stage, training
+
+    monkeypatch.setattr(stage, "REPO_ROOT", tmp_path)          # results/smoke under tmp_path
+    monkeypatch.setattr(campaign, "REPORT", tmp_path / "report")   # --store-in-place renders the report
+    monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.0})
+    total = {"it": 2}
+
+    def fake_training(name, kind, argv):
+        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
+        sets = [a[len("--set="):] for a in argv if a.startswith("--set=")]
+        resolved = to_dict(load_config("smoke", None, sets))       # what the stage resolves from its argv
+        training.prepare_work(work, resolved, logging.getLogger("test"))
+        t0 = _time.time()
+        torch.manual_seed(0)
+        start = training.start_iteration(work)
+        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
+        (work / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))   # as the stage leaves it
+        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
+
+    monkeypatch.setattr(training, "run_prior_training", fake_training)
+    store = tmp_path / "store"
+    base = ["train", "--stage", "hand", "--profile", "smoke", "--budget-s", "60", "--store", str(store),
+            "--store-in-place"]
+    campaign.main(base + ["--out", str(tmp_path / "out1")])
+    assert read_meta(store / "hand")["iteration"] == 1
+    total["it"] = 4
+    campaign.main(base + ["--out", str(tmp_path / "out2"), "--set", "hand_prior.ppo.fused_adam=true"])
+    row = json.loads((tmp_path / "out2" / "row_hand.json").read_text())
+    assert (row["iteration_start"], row["iteration_end"]) == (2, 3), "the work folder was started over"
+    assert row["resumed_from_store_iteration"] is None and row["config_changes"] == ["hand_prior.ppo"]
+    work = tmp_path / "results" / "smoke" / "priors" / ".hand.work"
+    assert yaml.safe_load((work / "config.yaml").read_text())["hand_prior"]["ppo"]["fused_adam"] is True
+    assert read_meta(store / "hand")["iteration"] == 3
+    assert campaign.adopt_config(work, yaml.safe_load((work / "config.yaml").read_text())) == []
+    assert (tmp_path / "report" / "report.md").is_file()

@@ -172,6 +172,24 @@ def _curve(rows: list) -> list:
     return [[r["it"]] + [r.get(k) for k in CURVE_KEYS] for r in rows]
 
 
+def adopt_config(work: Path, resolved: dict) -> list:
+    """Let the run in ``work`` resume under ``resolved``: the config keys that differ from the work folder's
+    ``config.yaml`` (rewritten to ``resolved``). Without it, a warm follow-up call with another ``--set``
+    would find a work folder of "another config", and the stage would delete it and start over from
+    iteration 0 (``pipeline.training.prepare_work``); the store's import resumes across config changes
+    the same way (``rl.compact.import_resume``)."""
+    import yaml
+
+    from ..rl.compact import config_changes  # lazy: ledger/report commands run without torch, rsl_rl, warp
+
+    f = Path(work) / "config.yaml"
+    old = yaml.safe_load(f.read_text()) if f.is_file() else None
+    if old == resolved:
+        return []
+    f.write_text(yaml.safe_dump(resolved, sort_keys=False))
+    return config_changes(old, resolved) if old is not None else ["(the work folder had no config.yaml)"]
+
+
 def train(args) -> dict:
     """The ``train`` command (see the module docstring); returns the ledger row."""
     import torch
@@ -216,6 +234,10 @@ def train(args) -> dict:
         if here_it >= int(meta["iteration"]):
             log.info("%s holds iteration %d, the store %d: resuming from the local work folder", work, here_it,
                      meta["iteration"])
+            changed = adopt_config(work, resolved)
+            if changed:
+                log.info("config keys changed since the work folder's run: %s (kept: the stage resumes, as from "
+                         "the store)", changed)
         else:
             _, changed = import_resume(store / name, work, resolved)
             imported = int(meta["iteration"])
