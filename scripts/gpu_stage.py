@@ -201,9 +201,12 @@ def main(argv=None) -> int:
     # the order the unpacker on the lent machine gets them in (gpu_unpack.py, while the parts still arrive):
     # site/ first (it is byte-compiled once out), the carried files, then the shared libraries, largest
     # first, so that the one that takes longest to decompress streams across the parts
+    # (kinds: how gpu_unpack.py unpacks each: tar -xJ into ~/gd, xz -d into site/warp/bin, copied as it is)
     libs = sorted((k for k in segs if k.endswith(".so.xz")), key=lambda k: -segs[k].stat().st_size)
     items = [(k, segs[k]) for k in segs if k.endswith(".tar.xz")] + [(c.name, c) for c in carry] \
         + [(k, segs[k]) for k in libs]
+    kinds = {**{k: "tar" for k in segs if k.endswith(".tar.xz")}, **{c.name: "copy" for c in carry},
+             **{k: "xz" for k in libs}}
     sizes = [(name, p.stat().st_size) for name, p in items]
     total = sum(s for _, s in sizes)
     tree = travelling_bytes(ROOT)
@@ -219,7 +222,6 @@ def main(argv=None) -> int:
         if old.is_dir() and old.name.isdigit():
             shutil.rmtree(old)
     plan_id = f"{n}x{per}-" + "-".join(f"{k}:{s}" for k, s in sizes)
-    kinds = {k: ("tar" if k in segs and k.endswith(".tar.xz") else "xz" if k in segs else "copy") for k, _ in sizes}
     plan_json = json.dumps({"id": plan_id, "parts": n, "part_bytes": per,
                             "segments": [{"name": k, "size": s, "kind": kinds[k]} for k, s in sizes]}, indent=1)
     bundle = b"".join(p.read_bytes() for _, p in items)     # ~120 MB: one read, sliced into the parts

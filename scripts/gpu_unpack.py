@@ -48,7 +48,6 @@ class Sink(threading.Thread):
         self.q: queue.Queue = queue.Queue()
         self.error = None
         self.ended = False     # the reader's end-of-segment marker was taken
-        self.done_at = None
 
     def run(self):
         try:
@@ -75,7 +74,6 @@ class Sink(threading.Thread):
                 raise RuntimeError(f"{proc.args[0]} exited {proc.returncode}")
             if out is not None and not out.closed:
                 out.close()
-            self.done_at = time.time() - T0
             log(f"{self.name}: unpacked ({self.size / 1e6:.1f} MB)")
         except Exception as e:          # reported by the main thread
             self.error = f"{self.name}: {e}"
@@ -104,7 +102,7 @@ def main(gd: Path) -> int:
         s.start()
     bounds, off = [], 0
     for s in sinks:
-        bounds.append((off, off + s.size, s))
+        bounds.append((off + s.size, s))   # where each segment ends in the bundle
         off += s.size
     compile_proc = None
     pos, seg_i = 0, 0
@@ -123,7 +121,7 @@ def main(gd: Path) -> int:
                     break
                 i = 0
                 while i < len(b):
-                    lo, hi, s = bounds[seg_i]
+                    hi, s = bounds[seg_i]
                     take = min(len(b) - i, hi - pos)
                     s.q.put(b[i:i + take])
                     i += take
@@ -134,7 +132,7 @@ def main(gd: Path) -> int:
                         if seg_i == len(bounds):
                             break
         # site/ complete: byte-compile it in the background (16 cores on the lent machine)
-        for lo, hi, s in bounds:
+        for hi, s in bounds:
             if s.kind == "tar" and hi <= pos and compile_proc is None:
                 s.join()
                 if s.error is None:
