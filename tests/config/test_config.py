@@ -279,7 +279,8 @@ _PPO_PATH = {"actor_hidden_dims": ("actor", "hidden_dims"), "critic_hidden_dims"
              "save_interval": ("save_interval",),
              # the project's levers (rl.perf.DeferredPPO's perf_cfg), not rsl-rl keys
              "fused_adam": ("algorithm", "perf_cfg", "fused_adam"),
-             "defer_loss_reads": ("algorithm", "perf_cfg", "defer_loss_reads")}
+             "defer_loss_reads": ("algorithm", "perf_cfg", "defer_loss_reads"),
+             "tf32_matmul": ("algorithm", "perf_cfg", "tf32_matmul")}
 
 
 def test_one_rsl_rl_builder_for_priors_and_hoi():

@@ -4,6 +4,7 @@
 - deferred loss reads: the same losses and the same parameters as stock rsl-rl PPO, same seed, and
   the lazy path was taken (rsl-rl's per-minibatch ``.item()`` returned device scalars);
 - fused Adam: the same parameters as the unfused Adam (CPU fused kernel, within fp32 rounding);
+- TF32 matmuls: on through the rollout and the update, off again afterwards, no effect on CPU numbers;
 - bf16 autocast on the CPU: finite losses near fp32's, and with the fp32 output layers the
   unchanged policy's probability ratio stays inside PPO's clip range (without them it does not).
 """
@@ -81,6 +82,43 @@ def test_fused_adam_same_parameters():
     _, fused = _learn(r, iterations=1)
     for a, b in zip(plain, fused):
         torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+
+
+def test_tf32_lever_is_on_for_the_rollout_and_the_update_only_and_leaves_cpu_numbers_unchanged():
+    """The TF32 lever (rl.perf.tf32_matmul) holds through ``learn`` (policy inference in the rollout and
+    the update see the same precision), is restored afterwards (evaluation runs in fp32), and on the
+    CPU, where cuBLAS is not involved, trains bit for bit like the default."""
+    mm = torch.backends.cuda.matmul
+    before = mm.fp32_precision
+
+    def record(runner):
+        seen = {"act": set(), "update": set()}
+        alg = runner.alg
+        act, upd = alg.act, alg.update
+
+        def act_rec(obs):
+            seen["act"].add(mm.fp32_precision)
+            return act(obs)
+
+        def upd_rec():
+            seen["update"].add(mm.fp32_precision)
+            return upd()
+
+        alg.act, alg.update = act_rec, upd_rec
+        return seen
+
+    r_off = _runner()
+    seen_off = record(r_off)
+    _, p_off = _learn(r_off, iterations=2)
+    r_on = _runner(tf32_matmul=True)
+    assert r_on.alg.tf32_matmul and not r_off.alg.tf32_matmul
+    seen_on = record(r_on)
+    _, p_on = _learn(r_on, iterations=2)
+    assert seen_on == {"act": {"tf32"}, "update": {"tf32"}}
+    assert seen_off == {"act": {before}, "update": {before}} and before != "tf32"
+    assert mm.fp32_precision == before          # restored after learn
+    for a, b in zip(p_off, p_on):
+        assert torch.equal(a, b)
 
 
 def test_bf16_autocast_cpu_update_close_to_fp32():

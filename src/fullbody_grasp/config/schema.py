@@ -260,6 +260,8 @@ class PPOConfig:
     fused_adam: bool = scale("torch.optim.Adam(fused=True) for the policy and discriminator (rl.perf); off = today")
     defer_loss_reads: bool = scale("read rsl-rl's per-minibatch losses once per update, not per minibatch (rl.perf); "
                                    "off = today")
+    tf32_matmul: bool = scale("TF32 tensor-core matmuls on CUDA while the stage trains (rollout inference and update; "
+                              "evaluation stays fp32; rl.perf); off = today; no effect on the CPU")
 
 
 @dataclass

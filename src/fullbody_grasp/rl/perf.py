@@ -18,6 +18,13 @@
   frame* returns a lazy scalar that keeps the sum on the device; the loss dictionary is read in one
   transfer at the end. Same numbers (tests/rl/test_rl_perf.py); not for multi-GPU runs (rsl-rl reads
   the broadcast learning rate with ``.item()`` in the same frame), where it stays off.
+- ``tf32_matmul`` (``<section>.ppo.tf32_matmul``): float32 matrix products on CUDA in TF32 on the
+  tensor cores (``torch.backends.cuda.matmul.fp32_precision = "tf32"``, torch's new API; mixing it
+  with the legacy ``allow_tf32`` flag raises in torch >= 2.9) for the whole of ``runner.learn``:
+  rollout inference and update alike, so the rollout's and the update's log-probabilities come
+  from the same arithmetic (the reason bf16 autocasts ``act`` too). The previous setting is restored
+  after ``learn``; evaluation runs in fp32. TF32 keeps fp32's range with a 10-bit mantissa: the
+  numbers change at about 1e-3 relative per product. No effect on the CPU.
 - ``batched_frozen_nets`` (``hoi.batched_frozen_nets``): the two frozen priors (body, hand) in one
   batched matrix product per layer instead of two MLP calls, and the two frozen discriminators
   likewise (``BatchedPriors``, ``BatchedDiscriminators``); inputs are zero-padded to the wider
@@ -34,12 +41,28 @@ from rsl_rl.algorithms import PPO
 
 from .style import style_reward
 
-PERF_KEYS = ("fused_adam", "defer_loss_reads", "use_mixed_precision")
+PERF_KEYS = ("fused_adam", "defer_loss_reads", "use_mixed_precision", "tf32_matmul")
 
 
 def adam(params, lr: float, fused: bool = False, cls=torch.optim.Adam):
     """``cls(params, lr=lr)``, fused when asked (``torch.optim.Adam(fused=True)``)."""
     return cls(params, lr=lr, fused=True) if fused else cls(params, lr=lr)
+
+
+@contextlib.contextmanager
+def tf32_matmul(enabled: bool):
+    """While active and ``enabled``, CUDA float32 matmuls run in TF32; the previous precision is
+    restored on exit (a no-op when not ``enabled``)."""
+    if not enabled:
+        yield
+        return
+    mm = torch.backends.cuda.matmul
+    prev = mm.fp32_precision
+    mm.fp32_precision = "tf32"
+    try:
+        yield
+    finally:
+        mm.fp32_precision = prev
 
 
 # ---- deferred loss reads --------------------------------------------------------------------------
@@ -98,7 +121,7 @@ def resolve(d: dict) -> dict:
 
 
 class DeferredPPO(PPO):
-    """rsl-rl's PPO with the levers above: ``perf_cfg`` = {fused_adam, defer_loss_reads} (all
+    """rsl-rl's PPO with the levers above: ``perf_cfg`` = {fused_adam, defer_loss_reads, tf32_matmul} (all
     False = stock PPO); ``use_mixed_precision`` is rsl-rl's own argument (here also over ``act``)."""
 
     def __init__(self, actor, critic, storage, *, perf_cfg: dict | None = None, **ppo_kwargs):
@@ -109,6 +132,7 @@ class DeferredPPO(PPO):
             raise KeyError(f"perf_cfg: unknown keys {sorted(unknown)} (known: {PERF_KEYS})")
         self.fused_adam = bool(p.get("fused_adam", False))
         self.defer_loss_reads = bool(p.get("defer_loss_reads", False))
+        self.tf32_matmul = bool(p.get("tf32_matmul", False))   # applied by rl.runner.ASERunner.learn
 
     def autocast(self):
         """bf16 autocast on this algorithm's device when ``use_mixed_precision``, else a no-op."""

@@ -1,5 +1,5 @@
-"""rsl-rl's OnPolicyRunner with three seams changed: torch.distributed on CPU (gloo), resume, and a
-wall-clock budget.
+"""rsl-rl's OnPolicyRunner with four seams changed: torch.distributed on CPU (gloo), resume, a
+wall-clock budget, and ``learn`` under the TF32 lever when configured (``rl.perf.tf32_matmul``).
 
 rsl-rl 5.5.1 initialises NCCL and requires device cuda:LOCAL_RANK whenever WORLD_SIZE > 1; for
 CPU processes (tests, CI) we initialise gloo instead and keep everything else of its path
@@ -37,6 +37,13 @@ class ASERunner(OnPolicyRunner):
         self.iter_log: list[dict] = []     # one row per finished iteration of this process
         self._log_fn = self.logger.log
         self.logger.log = self._log_and_check
+
+    def learn(self, *args, **kwargs):
+        """rsl-rl's ``learn``, under the TF32 lever when the algorithm asks for it (``rl.perf.tf32_matmul``)."""
+        from .perf import tf32_matmul
+
+        with tf32_matmul(getattr(self.alg, "tf32_matmul", False)):
+            return super().learn(*args, **kwargs)
 
     def _log_and_check(self, **kw) -> None:
         self._log_fn(**kw)

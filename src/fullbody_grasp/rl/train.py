@@ -47,7 +47,8 @@ def build_train_cfg(ppo: PPOConfig, algorithm_class: str, obs_groups: Optional[d
             "clip_param": ppo.clip_param, "value_loss_coef": ppo.value_loss_coef, "entropy_coef": ppo.entropy_coef,
             "max_grad_norm": ppo.max_grad_norm, "use_clipped_value_loss": ppo.use_clipped_value_loss,
             "use_mixed_precision": ppo.use_mixed_precision,
-            "perf_cfg": {"fused_adam": ppo.fused_adam, "defer_loss_reads": ppo.defer_loss_reads},   # rl.perf levers
+            "perf_cfg": {"fused_adam": ppo.fused_adam, "defer_loss_reads": ppo.defer_loss_reads,
+                         "tf32_matmul": ppo.tf32_matmul},   # rl.perf levers
             **algorithm_extra,
         },
     }
