@@ -21,6 +21,8 @@ import time
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
+from .perf import tf32_matmul
+
 
 class BudgetReached(Exception):
     """Raised after iteration ``it`` when the wall-clock budget leaves no room for another."""
@@ -40,8 +42,6 @@ class ASERunner(OnPolicyRunner):
 
     def learn(self, *args, **kwargs):
         """rsl-rl's ``learn``, under the TF32 lever when the algorithm asks for it (``rl.perf.tf32_matmul``)."""
-        from .perf import tf32_matmul
-
         with tf32_matmul(getattr(self.alg, "tf32_matmul", False)):
             return super().learn(*args, **kwargs)
 
