@@ -120,7 +120,8 @@ def _fake_call(tmp_path, it0, n, env_steps, name="hand"):
         "date": "2026-12-20 17:00 UTC", "card": "NVIDIA H100 80GB HBM3", "stage": name, "store_name": name,
         "iteration_start": it0, "iteration_end": it0 + n - 1, "iterations_call": n, "iterations_cumulative": it0 + n,
         "env_steps_cumulative": env_steps, "env_steps_per_s": 20000.0,
-        "first": {"mean_reward": curve[0][1]}, "last": {"mean_reward": curve[-1][1]},
+        "first": {"mean_reward": curve[0][1], "style_reward": 0.5 - 0.01 * it0, "encoder_reward": 0.2},
+        "last": {"mean_reward": curve[-1][1], "style_reward": 0.25, "encoder_reward": 0.3 + 0.01 * it0},
         "skill": {"hand_closure_rate": 0.25, "hand_closure_rate_open_hand": 0.0, "hand_disc_gap": 0.3},
         "curve_keys": ["it", "mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
                        "mean_episode_length", "value"], "curve": curve,
@@ -144,6 +145,9 @@ def test_ledger_record_and_report(tmp_path):
     assert read_meta(store / "hand")["mode"] == "resume"
     md = (rep / "report.md").read_text()
     assert md.count("| hand |") == 2 and "closure 0.25" in md and "1,800" in md and "| 95 |" in md
+    # a prior's row shows its ASE rewards over the call (the hand prior has no task reward)
+    assert "style 0.50 -> 0.25, encoder 0.20 -> 0.30 |" in md and "style 0.45 -> 0.25, encoder 0.20 -> 0.35 |" in md
+    assert "task" not in md.split("| 1 |")[1].split("\n")[0]
     assert (rep / "ledger.png").stat().st_size > 1000
     main(["freeze", "--name", "hand", "--store", str(store)])
     assert read_meta(store / "hand")["mode"] == "frozen" and not (store / "hand" / "critic.pt").exists()

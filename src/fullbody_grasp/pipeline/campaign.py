@@ -430,6 +430,19 @@ def _fmt(v, nd=2):
     return str(v)
 
 
+def _rewards(r: dict) -> str:
+    """The row's training rewards, first -> last iteration of the call: a prior's ASE style and encoder
+    rewards (and its task reward, which the hand prior has none of), a hand-object stage's mean reward."""
+    a, b = r.get("first") or {}, r.get("last") or {}
+    pair = lambda k: f"{_fmt(a.get(k))} -> {_fmt(b.get(k))}"  # noqa: E731
+    if r["stage"] in PRIOR_STAGES:
+        parts = [f"style {pair('style_reward')}", f"encoder {pair('encoder_reward')}"]
+        if r["stage"] != "hand":
+            parts.append(f"task {pair('mean_reward')}")
+        return ", ".join(parts)
+    return f"mean {pair('mean_reward')}"
+
+
 def render_report(store: Path, report_dir: Path) -> Path:
     """``report_dir/report.md`` (the ledger as a table, skill per row) and ``ledger.png`` (curves)."""
     rows = read_ledger(store)["rows"]
@@ -442,7 +455,7 @@ def render_report(store: Path, report_dir: Path) -> Path:
          "`prior_eval` scale; hand-object stages: `eval.policy_eval.hoi_skill`, the evaluate stage's protocol on "
          "`goal_test` in the stage-2 env). A `-` is a number that was not measured.", "",
          "| # | date | card | stage | device s | cold start s | iterations (call / cum.) | env-steps cum. | "
-         "env-steps/s | mean reward first -> last | skill |", "|" + "---|" * 11]
+         "env-steps/s | training rewards, the call's first -> last iteration | skill |", "|" + "---|" * 11]
     for i, r in enumerate(rows, 1):
         s = r.get("skill") or {}
         if r["stage"] == "hand":
@@ -462,7 +475,7 @@ def render_report(store: Path, report_dir: Path) -> Path:
         L.append(f"| {i} | {r['date']} | {r['card']} | {r['store_name']} | {_fmt(r.get('device_s'), 0)} | "
                  f"{_fmt(r.get('cold_start_s'), 0)} | {r['iterations_call']} / {r['iterations_cumulative']} | "
                  f"{r['env_steps_cumulative']:,} | {_fmt(r.get('env_steps_per_s'), 0)} | "
-                 f"{_fmt(r['first'].get('mean_reward'))} -> {_fmt(r['last'].get('mean_reward'))} | {sk} |")
+                 f"{_rewards(r)} | {sk} |")
     L += ["", "Per call: kernels compiled on the device (the rest loaded from the carried cache), "
           "optimiser warm restart (a compact checkpoint keeps no Adam moments), config keys changed since the "
           "checkpoint was trained, data.", ""]
