@@ -21,7 +21,7 @@ from pathlib import Path
 
 import torch
 
-from ..rl.ase_losses import sample_latents
+from .priors import rollout_disc_pairs
 
 REFERENCE_STILL_STD = 1e-3   # a reference dimension with a smaller std counts as one the references never move
 
@@ -81,25 +81,9 @@ def separation(rollout: torch.Tensor, reference: torch.Tensor, names: list[str],
 
 
 @torch.no_grad()
-def rollout_pairs(env, prior, steps: int, seed: int) -> torch.Tensor:
-    """(steps * W, D) discriminator pairs of the prior's mean action under random latents (resampled
-    where an episode ends), from the env's reference-state starts."""
-    W, dev = env.num_envs, env.device
-    gen = torch.Generator(device=dev).manual_seed(int(seed))
-    z = sample_latents(W, prior.latent_dim, dev, gen)
-    pairs = []
-    for _ in range(int(steps)):
-        _, _, dones, ex = env.step(prior.decode(env.get_observations()["policy"], z))
-        pairs.append(ex["ase"]["disc_obs"].clone())
-        if bool(dones.any()):
-            z = torch.where(dones.bool()[:, None], sample_latents(W, prior.latent_dim, dev, gen), z)
-    return torch.cat(pairs)
-
-
-@torch.no_grad()
 def probe(env, prior, disc, steps: int, seed: int, top: int = 25) -> dict:
     """The discriminator's mean output on rollout and reference pairs, and ``separation`` of the two."""
-    pol = rollout_pairs(env, prior, steps, seed)
+    pol = rollout_disc_pairs(env, prior, steps, seed)
     ref = env.sample_demo_pairs(pol.shape[0])
     d_pol = torch.sigmoid(disc.net.disc_logits(pol)).mean()
     d_ref = torch.sigmoid(disc.net.disc_logits(ref)).mean()

@@ -96,18 +96,25 @@ def body_skill(env, prior, seconds: float, within: list, seed: int) -> tuple[dic
 
 
 @torch.no_grad()
-def hand_style(env, prior, disc, steps: int, seed: int) -> tuple[dict, dict]:
-    """Discriminator D on held-out reference pairs vs the prior's own rollout pairs."""
+def rollout_disc_pairs(env, prior, steps: int, seed: int) -> torch.Tensor:
+    """(steps * W, D) discriminator pairs of the prior's mean action under random latents (resampled
+    where an episode ends), from the env's current (reference-state) starts."""
     W, dev = env.num_envs, env.device
     gen = torch.Generator(device=dev).manual_seed(int(seed))
-    z = sample_latents(W, prior.latent_dim, dev, gen)   # env: freshly built, worlds on held-out reference states
+    z = sample_latents(W, prior.latent_dim, dev, gen)
     pairs = []
     for _ in range(int(steps)):
         _, _, dones, ex = env.step(prior.decode(env.get_observations()["policy"], z))
-        pairs.append(ex["ase"]["disc_obs"])
+        pairs.append(ex["ase"]["disc_obs"].clone())
         if bool(dones.any()):
             z = torch.where(dones.bool()[:, None], sample_latents(W, prior.latent_dim, dev, gen), z)
-    pol = torch.cat(pairs)
+    return torch.cat(pairs)
+
+
+@torch.no_grad()
+def hand_style(env, prior, disc, steps: int, seed: int) -> tuple[dict, dict]:
+    """Discriminator D on held-out reference pairs vs the prior's own rollout pairs."""
+    pol = rollout_disc_pairs(env, prior, steps, seed)   # env: freshly built, worlds on held-out reference states
     ref = env.sample_demo_pairs(pol.shape[0])
     d_ref = torch.sigmoid(disc.net.disc_logits(ref)).cpu()
     d_pol = torch.sigmoid(disc.net.disc_logits(pol)).cpu()
