@@ -87,5 +87,5 @@ def test_probe_on_a_hand_env_names_every_dimension_and_sees_a_still_hand_move_le
     r_still, r_shake = still["groups"]["thdot"]["median_std_ratio"], shake["groups"]["thdot"]["median_std_ratio"]
     assert r_still < 1.0 and r_shake > r_still, (r_still, r_shake)
     md = dp.markdown({**out, "kind": "hand", "store": "x", "iteration": 0, "cumulative_env_steps": 0, "results": "r",
-                      "split": "train", "trained_on": "t", "num_envs": 4, "steps": 20, "device": "cpu", "seed": 0})
-    assert "| thdot |" in md and out["top"][0]["feature"] in md
+                      "split": "train", "trained_on": "t", "profile": "smoke", "num_envs": 4, "steps": 20, "device": "cpu", "seed": 0})
+    assert "| thdot |" in md and out["top"][0]["feature"] in md and "smoke profile" in md

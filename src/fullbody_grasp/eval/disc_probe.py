@@ -96,7 +96,7 @@ def markdown(rec: dict) -> str:
              "",
              f"Checkpoint `{rec['store']}` (iteration {rec['iteration']}, {rec['cumulative_env_steps']} env-steps); "
              f"references: the `{rec['split']}` split of `{rec['results']}`; the checkpoint was trained on: {rec['trained_on']}; "
-             f"{rec['num_envs']} worlds x {rec['steps']} steps on {rec['device']}, seed {rec['seed']}; "
+             f"probe run: {rec['profile']} profile, {rec['num_envs']} worlds x {rec['steps']} steps on {rec['device']}, seed {rec['seed']}; "
              f"written by `python -m fullbody_grasp.eval.disc_probe`.",
              "",
              f"D(reference) {rec['disc_reference_mean']:.3f}, D(rollout) {rec['disc_rollout_mean']:.3f} over "
