@@ -75,3 +75,25 @@ def test_generator_never_checks_test_sequences_and_reports_rejections(tmp_path, 
     assert rep["rejections"] == {"last_frame_slipped_out_of_hand": 1, "reference_frame_dropped_to_floor": 1}
     assert rep["test_selected_by_simulator"] is False and rep["acceptance_rate"] == pytest.approx(4 / 6)
     assert sum(1 for r in rows if r["grasp_check"]["checked"]) == 4
+
+
+def test_the_check_holds_on_the_cpu_whatever_run_device_says(tmp_path, model_file, monkeypatch):
+    """The gpu profile (run.device cuda) checks its training grasps on the CPU like the smoke profile: the
+    dataset is the same bytes on a CPU machine and a GPU machine (docs/decisions.md "Data stages on the CPU")."""
+    from fullbody_grasp.eval import grasp_check as G
+
+    cfg = load_config("gpu")
+    assert cfg.run.device == "cuda"
+    seen = []
+
+    def fake_hold(cfg_, hdir, odir, items, device, workers, close_offset_rad):
+        seen.append(device)
+        return [{"success": True, "first_floor_step": -1, "first_release_step": -1} for _ in items]
+
+    monkeypatch.setattr(G, "kinematic_hold_parallel", fake_hold)
+    checker = G.GraspChecker(cfg, model_file, tmp_path / "work")
+    monkeypatch.setattr(checker, "humanoid", lambda: tmp_path / "h")
+    monkeypatch.setattr(checker, "object", lambda name, v, f: tmp_path / name)
+    monkeypatch.setattr(checker, "neutral_items", lambda r: [("apple", None, np.zeros(3), None)] * 2)
+    row = {"object": "apple", "object_mesh": (None, None)}
+    assert checker.check([row]) == [True] and seen == ["cpu"]

@@ -94,3 +94,23 @@ def test_code_changed_since_reads_git(tmp_path):
     assert D._code_changed_since(head, ["a", "b.py"], tmp_path) == ["a/x.py"]
     assert D._code_changed_since(head, ["b.py"], tmp_path) == []
     assert D._code_changed_since(head + "-dirty", ["b.py"], tmp_path) != []
+
+
+def test_worker_counts_are_not_part_of_the_fingerprint_but_their_neighbours_are(tmp_path, monkeypatch):
+    """A folder built with 2 worker processes (the 2-core machine) packs and checks as the gpu profile's
+    14-worker build would; a key beside them that does change the files is still named."""
+    monkeypatch.setattr(D, "_code_changed_since", lambda commit, paths, root: [])
+    res = _fake_results(tmp_path / "res")
+    for name in ("dataset", "preprocessed"):
+        prov = json.loads((res / name / "provenance.json").read_text())
+        prov["config"]["data"]["synthetic"]["workers"] = 7
+        prov["config"]["preprocess"]["workers"] = 7
+        (res / name / "provenance.json").write_text(json.dumps(prov))
+    assert D.stale(res, "smoke") == []
+    D.pack(res, "smoke", tmp_path / "data.tar.xz")
+    unp = tmp_path / "gpu"
+    with tarfile.open(tmp_path / "data.tar.xz") as t:
+        t.extractall(unp, filter="data")
+    D.check(unp, overrides=["data.synthetic.workers=5", "preprocess.workers=3"])
+    with pytest.raises(SystemExit, match="data.synthetic.grasp_check_attempts: 5 -> 4"):
+        D.check(unp, overrides=["data.synthetic.grasp_check_attempts=4"])

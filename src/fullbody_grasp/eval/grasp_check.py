@@ -19,6 +19,10 @@ with wide-open joint limits (the final humanoid's limits contain the whole datas
 cache, so that stage reuses the hulls). A candidate is kept when both frames hold for
 ``success_hold_seconds``.
 
+The check runs on the CPU on every profile (``DEVICE``), whatever ``run.device`` says: the dataset is a
+data stage's output, the same bytes whether a CPU machine or a GPU machine builds it (the gpu profile's
+data is built on a CPU machine and carried to the GPU; docs/decisions.md "Data stages on the CPU").
+
     checker = GraspChecker(cfg, model_file, work_dir)
     ok = checker.check(rows)      # rows: ``synthetic._generate_one`` summaries
     why = checker.check_reasons(rows)   # None (kept) or the rejection reason per row
@@ -45,6 +49,7 @@ from .hold_parallel import kinematic_hold_parallel
 
 log = get_logger("eval.grasp_check")
 THUMB = 54     # SMPL-X right_thumb3 (preprocess.align_joint's default)
+DEVICE = "cpu"  # the check's simulator device on every profile (see the module docstring)
 
 
 class GraspChecker:
@@ -151,7 +156,7 @@ class GraspChecker:
         out: list = ["no_right_hand_contact"] * len(rows)
         if not items:
             return out
-        res = kinematic_hold_parallel(self.cfg, hdir, odir, items, self.cfg.run.device, self.workers,
+        res = kinematic_hold_parallel(self.cfg, hdir, odir, items, DEVICE, self.workers,
                                       close_offset_rad=self.cfg.data.synthetic.grasp_check_close_offset_rad)
         for i in range(len(rows)):
             got = [(name, h) for h, (o, name) in zip(res, owner) if o == i]

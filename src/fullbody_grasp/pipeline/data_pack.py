@@ -102,10 +102,17 @@ def _flat(d, prefix=""):
     return {prefix[:-1]: d}
 
 
+# keys that set only how many processes a data stage uses; its files do not depend on them (base.yaml says so
+# beside each: the work is split sequence by sequence, ``parallel.map_ordered``, and object by object,
+# ``eval.hold_parallel._objects_to_workers``; tests/test_determinism.py), so the fingerprint leaves them out:
+# a folder built with 2 workers on the 2-core machine is the folder the gpu profile's 14 workers build
+PARALLELISM_KEYS = frozenset({"data.synthetic.workers", "preprocess.workers"})
+
+
 def _config_diff(old: dict, new: dict) -> list[str]:
     a, b = _flat(old), _flat(new)
     return [f"{k}: {a.get(k, '(absent)')!r} -> {b.get(k, '(absent)')!r}" for k in sorted(set(a) | set(b))
-            if a.get(k, "(absent)") != b.get(k, "(absent)")]
+            if k not in PARALLELISM_KEYS and a.get(k, "(absent)") != b.get(k, "(absent)")]
 
 
 def compare(recorded: dict, current: dict) -> list[str]:
