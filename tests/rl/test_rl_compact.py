@@ -381,3 +381,74 @@ def test_a_warm_call_with_another_set_resumes_the_work_folder_instead_of_startin
     assert read_meta(store / "hand")["iteration"] == 3
     assert campaign.adopt_config(work, yaml.safe_load((work / "config.yaml").read_text())) == []
     assert (tmp_path / "report" / "report.md").is_file()
+
+
+def test_new_training_data_starts_a_new_run_instead_of_resuming_across_it(tmp_path, monkeypatch):
+    """A store checkpoint resumes only on the data it was trained on (``data_id``: the md5 of the
+    training references). On other data ``campaign.train`` stops and names ``--new-run``; with it the stage
+    starts from scratch as run 2 (counters from zero), the store holds run 2, and the warm call after
+    resumes run 2; ``next`` reads the latest run. Training is a toy stand-in, the rest is campaign's own."""
+    import time as _time
+
+    from fullbody_grasp.pipeline import campaign, stage, training
+
+    monkeypatch.setattr(stage, "REPO_ROOT", tmp_path)
+    monkeypatch.setattr(campaign, "REPORT", tmp_path / "report")
+    monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.0})
+    total = {"it": 2}
+
+    def fake_training(name, kind, argv):
+        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
+        t0 = _time.time()
+        torch.manual_seed(0)
+        start = training.start_iteration(work)
+        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
+        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
+
+    monkeypatch.setattr(training, "run_prior_training", fake_training)
+    refs = tmp_path / "results" / "smoke" / "preprocessed" / "train.npz"
+    refs.parent.mkdir(parents=True)
+    refs.write_bytes(b"references of data A")
+    store = tmp_path / "store"
+    base = ["train", "--stage", "hand", "--profile", "smoke", "--budget-s", "60", "--store", str(store),
+            "--store-in-place"]
+    campaign.main(base + ["--out", str(tmp_path / "o1")])
+    meta1 = read_meta(store / "hand")
+    assert meta1["run"] == 1 and meta1["iteration"] == 1
+    md5_a = meta1["data_id"]["train_md5"]
+
+    refs.write_bytes(b"references of data B")          # new data (e.g. the gpu profile's instead of smoke's)
+    total["it"] = 4
+    with pytest.raises(SystemExit, match="add --new-run") as e:
+        campaign.main(base + ["--out", str(tmp_path / "o2")])
+    assert "run 2" in str(e.value) and md5_a in str(e.value)
+    assert read_meta(store / "hand")["iteration"] == 1 and not (tmp_path / "o2" / "row_hand.json").exists()
+
+    total["it"] = 2
+    campaign.main(base + ["--out", str(tmp_path / "o3"), "--new-run"])
+    row = json.loads((tmp_path / "o3" / "row_hand.json").read_text())
+    assert row["run"] == 2 and (row["iteration_start"], row["iteration_end"]) == (0, 1)
+    assert row["iterations_cumulative"] == 2 and row["env_steps_cumulative"] == row["env_steps_call"]
+    assert row["resumed_from_store_iteration"] is None and row["data_id"]["train_md5"] != md5_a
+    assert read_meta(store / "hand")["run"] == 2
+    with pytest.raises(SystemExit, match="drop --new-run"):
+        campaign.main(base + ["--out", str(tmp_path / "o4"), "--new-run"])
+
+    total["it"] = 4
+    campaign.main(base + ["--out", str(tmp_path / "o5")])           # the warm call after: resumes run 2
+    row = json.loads((tmp_path / "o5" / "row_hand.json").read_text())
+    assert row["run"] == 2 and (row["iteration_start"], row["iteration_end"]) == (2, 3)
+    hand = campaign.plan(store)["status"][0]
+    assert hand["run"] == 2 and hand["calls"] == 2 and hand["iterations"] == 4
+    md = (tmp_path / "report" / "report.md").read_text()
+    assert "| hand | 1 |" in md and "| hand | 2 |" in md
+
+
+def test_checkpoints_from_before_data_ids_name_their_profile():
+    from fullbody_grasp.pipeline import campaign
+
+    old = {"data_note": "results/gpu data = results/smoke's dataset, preprocessed, objects, humanoid (...)"}
+    assert campaign.stored_data_id(old) == {"profile": "smoke", "train_md5": None}
+    assert campaign.same_data(campaign.stored_data_id(old), {"profile": "smoke", "train_md5": "abc"})
+    assert not campaign.same_data(campaign.stored_data_id(old), {"profile": "gpu", "train_md5": "abc"})
+    assert not campaign.same_data({"profile": "gpu", "train_md5": "abc"}, {"profile": "gpu", "train_md5": "abd"})

@@ -25,11 +25,18 @@ The store (``models/gpu/`` by default, committed) holds one compact checkpoint p
 
 Every row names the data it came from (``results/<p>/DATA_NOTE.txt``) and the config keys that
 changed since the checkpoint was trained (``config_changes``).
+
+A stage's rows form *runs*: a checkpoint resumes only on the data it was trained on (``data_id``: the
+carried pack's profile and the md5 of ``preprocessed/train.npz``, the references and training clips).
+``train`` stops when the call's data is not the store's; ``train --new-run`` starts the stage from scratch
+on the new data as run N+1 (cumulative counters from zero; the ledger keeps run N's rows, ``next`` and the
+plateau rule read the latest run; docs/decisions.md "A new campaign run when the data changes").
 """
 from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import hashlib
 import json
 import os
 import shutil
@@ -39,7 +46,7 @@ from pathlib import Path
 from typing import Optional
 
 from ..config.loader import REPO_ROOT
-from .data_pack import NOTE
+from .data_pack import MANIFEST, NOTE
 from .data_pack import check as check_pack
 
 STORE = REPO_ROOT / "models" / "gpu"
@@ -77,6 +84,44 @@ def data_note(res: Path) -> str:
     from .training import data_source  # lazy: ledger/report commands run without torch, rsl_rl, warp
 
     return f"data source: {data_source(Path(res) / 'preprocessed')} (no DATA_NOTE.txt in {res})"
+
+
+def data_id(res: Path) -> dict:
+    """What a stage in ``res`` trains on: the carried pack's profile (``DATA_MANIFEST.json``; None for data
+    built in place) and the md5 (12 hex digits) of ``preprocessed/train.npz``, the training references."""
+    res = Path(res)
+    man = res / MANIFEST
+    prof = json.loads(man.read_text()).get("profile") if man.is_file() else None
+    f = res / "preprocessed" / "train.npz"
+    return {"profile": prof, "train_md5": hashlib.md5(f.read_bytes()).hexdigest()[:12] if f.is_file() else None}
+
+
+def stored_data_id(meta: dict) -> dict:
+    """A compact checkpoint's ``data_id``; checkpoints written before the field have only their data note
+    (``results/gpu data = results/<profile>'s ...``), which names the profile."""
+    if meta.get("data_id"):
+        return meta["data_id"]
+    import re
+
+    m = re.search(r"results/(\w+)'s", meta.get("data_note") or "")
+    return {"profile": m.group(1) if m else None, "train_md5": None}
+
+
+def same_data(a: dict, b: dict) -> bool:
+    """Two ``data_id``s name the same training data (an unknown md5, from an older checkpoint, matches any)."""
+    if a.get("profile") != b.get("profile"):
+        return False
+    return not (a.get("train_md5") and b.get("train_md5") and a["train_md5"] != b["train_md5"])
+
+
+def _data_str(d: dict) -> str:
+    return (f"the {d.get('profile') or 'locally built'} profile's data"
+            f" (train.npz md5 {d.get('train_md5') or 'not recorded'})")
+
+
+def run_of(row: dict) -> int:
+    """A ledger row's run (rows before runs existed: 1)."""
+    return int(row.get("run", 1))
 
 
 def card_name() -> str:
@@ -219,7 +264,27 @@ def train(args) -> dict:
 
     wp.config.load_module_max_workers = os.cpu_count() or 1   # any explicit module load: in parallel
     changed, imported, prev = [], None, {}
+    cur_data, run, new_run = data_id(res), 1, False
     if (store / name / "meta.json").is_file():
+        meta = read_meta(store / name)
+        run = int(meta.get("run", 1))
+        old = stored_data_id(meta)
+        if not same_data(old, cur_data):
+            if not args.new_run:
+                raise SystemExit(
+                    f"{store / name} (run {run}, iteration {meta['iteration']}) was trained on {_data_str(old)}; this "
+                    f"call's data in {res} is {_data_str(cur_data)}. Resuming would mix the two. Carry the data it "
+                    f"was trained on, or start run {run + 1} of {name} on this data from scratch: add --new-run (the "
+                    f"store's checkpoint is replaced when the row is recorded; the ledger keeps run {run}'s rows)")
+            run, new_run = run + 1, True
+            log.info("%s: run %d on %s (the store's run %d, iteration %d, trained on %s): training from scratch",
+                     name, run, _data_str(cur_data), run - 1, meta["iteration"], _data_str(old))
+            for d in (work, final):
+                shutil.rmtree(d, ignore_errors=True)
+        elif args.new_run:
+            raise SystemExit(f"--new-run: {store / name} (run {run}) was trained on this data already "
+                             f"({_data_str(cur_data)}); drop --new-run to resume it")
+    if (store / name / "meta.json").is_file() and not new_run:
         meta = read_meta(store / name)
         prev = meta.get("cumulative") or {}
         from ..rl.train import latest_checkpoint as _lc  # lazy: ledger/report commands run without torch, rsl_rl, warp
@@ -279,11 +344,12 @@ def train(args) -> dict:
     # device's time limit ends during the evaluation still returns what it trained (skill "pending")
     meta = export_compact(ckpt, out / "ckpt" / name, mode,
                           {"stage": args.stage, "store_name": name, "profile": cfg.profile, "variant": cfg.variant.name,
-                           "config": resolved, "env": env_info, "cumulative": cum, "data_note": note})
+                           "config": resolved, "env": env_info, "cumulative": cum, "data_note": note,
+                           "run": run, "data_id": cur_data})
     it_rows = prog["iterations"]
     first, last = (it_rows[0], it_rows[-1]) if it_rows else ({}, {})
     row = {"date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "card": card_name(),
-           "stage": args.stage, "store_name": name, "profile": cfg.profile,
+           "stage": args.stage, "store_name": name, "run": run, "data_id": cur_data, "profile": cfg.profile,
            "num_envs": int((getattr(cfg, f"{args.stage}_prior") if args.stage in PRIOR_STAGES else cfg.hoi).num_envs),
            "iteration_start": int(prog["start_iteration"]), "iteration_end": int(prog["next_iteration"]) - 1,
            "iterations_call": int(prog["iterations_this_run"]), "iterations_cumulative": cum["iterations"],
@@ -454,8 +520,10 @@ def render_report(store: Path, report_dir: Path) -> Path:
          "only; skill is measured after the call on held-out targets / objects (priors: `eval.priors`, the profile's "
          "`prior_eval` scale; hand-object stages: `eval.policy_eval.hoi_skill`, the evaluate stage's protocol on "
          "`goal_test` in the stage-2 env). A `-` is a number that was not measured.", "",
-         "| # | date | card | stage | device s | cold start s | iterations (call / cum.) | env-steps cum. | "
-         "env-steps/s | training rewards, the call's first -> last iteration | skill |", "|" + "---|" * 11]
+         "A stage's *run* resumes only on the data it was trained on; a new run starts from scratch on new data "
+         "(its iterations and env-steps count from zero).", "",
+         "| # | date | card | stage | run | device s | cold start s | iterations (call / cum.) | env-steps cum. | "
+         "env-steps/s | training rewards, the call's first -> last iteration | skill |", "|" + "---|" * 12]
     for i, r in enumerate(rows, 1):
         s = r.get("skill") or {}
         if r["stage"] == "hand":
@@ -472,7 +540,7 @@ def render_report(store: Path, report_dir: Path) -> Path:
             sk = ", ".join(f"{k} {_fmt(v)}" for k, v in s.items()) or "-"
         if r.get("skill_status", "measured") != "measured":   # rows before the field: measured or --no-eval
             sk = f"not measured ({r['skill_status']})"
-        L.append(f"| {i} | {r['date']} | {r['card']} | {r['store_name']} | {_fmt(r.get('device_s'), 0)} | "
+        L.append(f"| {i} | {r['date']} | {r['card']} | {r['store_name']} | {run_of(r)} | {_fmt(r.get('device_s'), 0)} | "
                  f"{_fmt(r.get('cold_start_s'), 0)} | {r['iterations_call']} / {r['iterations_cumulative']} | "
                  f"{r['env_steps_cumulative']:,} | {_fmt(r.get('env_steps_per_s'), 0)} | "
                  f"{_rewards(r)} | {sk} |")
@@ -512,10 +580,10 @@ def _plot(rows: list, out: Path) -> Optional[Path]:
     import matplotlib.pyplot as plt
 
     keys = ["mean_reward", "style_reward", "encoder_reward", "disc_acc_policy"]
-    stages = list(dict.fromkeys(r["store_name"] for r in rows))
+    stages = list(dict.fromkeys((r["store_name"], run_of(r)) for r in rows))
     fig, ax = plt.subplots(len(stages), len(keys), figsize=(3.2 * len(keys), 2.6 * len(stages)), squeeze=False)
-    for si, st in enumerate(stages):
-        for r in (r for r in rows if r["store_name"] == st):
+    for si, (st, rn) in enumerate(stages):
+        for r in (r for r in rows if (r["store_name"], run_of(r)) == (st, rn)):
             ck = r.get("curve_keys") or ["it", *CURVE_KEYS]
             cur = r.get("curve") or []
             for ki, k in enumerate(keys):
@@ -528,7 +596,7 @@ def _plot(rows: list, out: Path) -> Optional[Path]:
                     ax[si, ki].plot(xs, ys, lw=1)
                 if cur:
                     ax[si, ki].axvline(cur[0][0], ls=":", color="grey", lw=0.7)
-                ax[si, ki].set_title(f"{st}: {k}", fontsize=8)
+                ax[si, ki].set_title(f"{st} run {rn}: {k}", fontsize=8)
                 ax[si, ki].set_xlabel("iteration (cumulative)", fontsize=7)
     fig.tight_layout()
     fig.savefig(out, dpi=80)
@@ -574,6 +642,8 @@ def plan(store: Path) -> dict:
     status = []
     for st in CAMPAIGN_ORDER:
         mine = [r for r in rows if r["stage"] == st]
+        run = run_of(mine[-1]) if mine else 1
+        mine = [r for r in mine if run_of(r) == run]     # the latest run: an earlier run's rows trained other data
         meas = [r for r in mine if r.get("skill_status", "measured") == "measured" and r.get("skill")]
         s = meas[-1]["skill"] if meas else {}
         cum = int(mine[-1]["iterations_cumulative"]) if mine else 0
@@ -593,7 +663,7 @@ def plan(store: Path) -> dict:
             done = bool(mine[-1].get("finished"))
             why = (f"{'finished' if done else 'not finished'} at {cum} iterations; approach "
                    f"{_fmt(s.get('hoi_approach_success'))} (target {HOI_APPROACH_TARGET} after stage 2)")
-        status.append({"stage": st, "done": done, "why": why, "iterations": cum, "calls": len(mine)})
+        status.append({"stage": st, "run": run, "done": done, "why": why, "iterations": cum, "calls": len(mine)})
     nxt = next((x for x in status if not x["done"]), None)
     steps = []
     if nxt is not None:
@@ -624,6 +694,8 @@ def main(argv=None) -> None:
     t.add_argument("--store-in-place", action="store_true",
                    help="also write the checkpoint and ledger row into --store (a user's own GPU)")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    t.add_argument("--new-run", action="store_true",
+                   help="the data differs from the store checkpoint's: train the stage from scratch as its next run")
     r = sub.add_parser("record", help="store a GPU call's checkpoint and ledger row (at home)")
     r.add_argument("--from", dest="src", required=True, help="the call's returned folder (ckpt/, row_<stage>.json)")
     r.add_argument("--name", default=None, help="which stage's row (store name, e.g. hand), if it holds several")
@@ -679,8 +751,8 @@ def main(argv=None) -> None:
             print(json.dumps(pl, indent=1))
         else:
             for x in pl["status"]:
-                print(f"{x['stage']:5s} {'done' if x['done'] else 'open'}: {x['calls']} call(s), {x['iterations']} "
-                      f"iterations; {x['why']}")
+                print(f"{x['stage']:5s} {'done' if x['done'] else 'open'}: run {x['run']}, {x['calls']} call(s), "
+                      f"{x['iterations']} iterations; {x['why']}")
             print(f"next: {pl['next']}")
             for st in pl["steps"]:
                 print(f"  {st}")
