@@ -114,3 +114,23 @@ def test_worker_counts_are_not_part_of_the_fingerprint_but_their_neighbours_are(
     D.check(unp, overrides=["data.synthetic.workers=5", "preprocess.workers=3"])
     with pytest.raises(SystemExit, match="data.synthetic.grasp_check_attempts: 5 -> 4"):
         D.check(unp, overrides=["data.synthetic.grasp_check_attempts=4"])
+
+
+def test_leave_out_drops_the_named_files_and_says_so(tmp_path, monkeypatch):
+    """The raw sequences (dataset/grab) are not read on the GPU: a pack may leave them out, and its note and
+    manifest name what is missing; everything else (provenance included) still travels and checks."""
+    monkeypatch.setattr(D, "_code_changed_since", lambda commit, paths, root: [])
+    res = _fake_results(tmp_path / "res")
+    raw = res / "dataset" / "grab" / "s1"
+    raw.mkdir(parents=True)
+    (raw / "apple_lift_1.npz").write_bytes(b"raw")
+    (res / "preprocessed" / "s10_test.npz").write_bytes(b"clips")
+    man = D.pack(res, "smoke", tmp_path / "data.tar.xz", leave_out=("dataset/grab", "preprocessed/s10_*.npz"))
+    with tarfile.open(tmp_path / "data.tar.xz") as t:
+        names = t.getnames()
+        t.extractall(tmp_path / "gpu", filter="data")
+    assert not any(n.startswith("dataset/grab") or n.endswith("s10_test.npz") for n in names)
+    assert "dataset/provenance.json" in names and "preprocessed/payload.bin" in names
+    assert man["left_out"] == ["dataset/grab", "preprocessed/s10_*.npz"]
+    assert "Left out of the pack (not read by the GPU stages): dataset/grab" in (tmp_path / "gpu" / D.NOTE).read_text()
+    D.check(tmp_path / "gpu")
