@@ -452,3 +452,5 @@ def test_checkpoints_from_before_data_ids_name_their_profile():
     assert campaign.same_data(campaign.stored_data_id(old), {"profile": "smoke", "train_md5": "abc"})
     assert not campaign.same_data(campaign.stored_data_id(old), {"profile": "gpu", "train_md5": "abc"})
     assert not campaign.same_data({"profile": "gpu", "train_md5": "abc"}, {"profile": "gpu", "train_md5": "abd"})
+    # a user's own build of the same profile (no pack manifest: profile None) has the same references
+    assert campaign.same_data({"profile": "gpu", "train_md5": "abc"}, {"profile": None, "train_md5": "abc"})

@@ -108,10 +108,12 @@ def stored_data_id(meta: dict) -> dict:
 
 
 def same_data(a: dict, b: dict) -> bool:
-    """Two ``data_id``s name the same training data (an unknown md5, from an older checkpoint, matches any)."""
-    if a.get("profile") != b.get("profile"):
-        return False
-    return not (a.get("train_md5") and b.get("train_md5") and a["train_md5"] != b["train_md5"])
+    """Two ``data_id``s name the same training data: the same references (md5) where both are known (the data
+    stages give the same bytes on any machine, so a user's own build of a profile resumes the lent machines'
+    run), else (a checkpoint from before the md5 was recorded) the same profile."""
+    if a.get("train_md5") and b.get("train_md5"):
+        return a["train_md5"] == b["train_md5"]
+    return a.get("profile") == b.get("profile")
 
 
 def _data_str(d: dict) -> str:
