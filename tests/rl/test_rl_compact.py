@@ -26,6 +26,27 @@ def toy_prior(**kw):
     return cfg_replace(load_config("smoke").hand_prior, **{**TOY, **kw})
 
 
+def _toy_training(tmp_path, total, after=None):
+    """A stand-in for ``pipeline.training.run_prior_training``: a toy ASE run in the stage's work folder under
+    ``tmp_path/results/smoke`` up to ``total["it"]`` iterations, leaving the progress file the stage writes;
+    ``after(work)`` runs last (e.g. kernels the call compiled)."""
+    import time as _time
+
+    from fullbody_grasp.pipeline import training
+
+    def fake(name, kind, argv):
+        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
+        t0 = _time.time()
+        torch.manual_seed(0)
+        start = training.start_iteration(work)
+        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
+        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
+        if after is not None:
+            after(work)
+
+    return fake
+
+
 def test_budget_stops_at_an_iteration_boundary_and_resumes(tmp_path):
     torch.manual_seed(0)
     p = toy_prior(max_iterations=10_000)
@@ -215,17 +236,13 @@ def test_a_call_ended_during_the_skill_evaluation_still_returns_what_it_trained(
 
     total = {"it": 2}
 
-    def fake_training(name, kind, argv):
-        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
-        t0 = _time.time()
-        torch.manual_seed(0)
-        start = training.start_iteration(work)
-        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
-        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
+    def compiled(work):
         new = cache / "1.19.0" / "wp_new_def" / "wp_new_def.sm90.cubin"   # compiled by this call
         new.parent.mkdir(parents=True, exist_ok=True)
         new.write_bytes(b"compiled now")
         (new.parent / "wp_new_def.cu").write_text("// source: not packed")
+
+    fake_training = _toy_training(tmp_path, total, after=compiled)
 
     def killed(*a, **k):
         raise KeyboardInterrupt("the call's time limit")
@@ -388,24 +405,13 @@ def test_new_training_data_starts_a_new_run_instead_of_resuming_across_it(tmp_pa
     training references). On other data ``campaign.train`` stops and names ``--new-run``; with it the stage
     starts from scratch as run 2 (counters from zero), the store holds run 2, and the warm call after
     resumes run 2; ``next`` reads the latest run. Training is a toy stand-in, the rest is campaign's own."""
-    import time as _time
-
     from fullbody_grasp.pipeline import campaign, stage, training
 
     monkeypatch.setattr(stage, "REPO_ROOT", tmp_path)
     monkeypatch.setattr(campaign, "REPORT", tmp_path / "report")
     monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.0})
     total = {"it": 2}
-
-    def fake_training(name, kind, argv):
-        work = tmp_path / "results" / "smoke" / "priors" / f".{kind}.work"
-        t0 = _time.time()
-        torch.manual_seed(0)
-        start = training.start_iteration(work)
-        r = train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=total["it"], save_interval=1), work)
-        training.write_progress(work, r, start, total["it"], 16 * 24, t0, t0)
-
-    monkeypatch.setattr(training, "run_prior_training", fake_training)
+    monkeypatch.setattr(training, "run_prior_training", _toy_training(tmp_path, total))
     refs = tmp_path / "results" / "smoke" / "preprocessed" / "train.npz"
     refs.parent.mkdir(parents=True)
     refs.write_bytes(b"references of data A")
