@@ -6,18 +6,20 @@
 #
 #   bash scripts/build_gpu_data.sh [PROFILE] [WORKDIR]        (defaults: gpu, /tmp/fbg-data-<profile>)
 #   WORKERS=2 (default: the number of cores)   STAGES="..." (default: all five; to resume after a failure)
-#   LEAVE_OUT="dataset/grab" (default): globs the pack leaves out, files no GPU stage reads (the raw
-#   sequences; preprocess turned them into the clips that travel); LEAVE_OUT="" packs everything
+#   LEAVE_OUT="dataset/grab preprocessed/s10_test.npz" (default): globs the pack leaves out, files no
+#   campaign stage reads (the raw sequences, which preprocess turned into the clips that travel; the S10
+#   clips, which only the final evaluation reads: LEAVE_OUT="dataset/grab" for that one); "" packs everything
 #
 # On the 2-core machine the gpu profile takes about an hour; each stage's log is under
 # WORKDIR/repo/results/<profile>/logs/. What to do next is printed at the end.
 set -euo pipefail
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0; fi
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 PROFILE=${1:-gpu}
 WORK=${2:-/tmp/fbg-data-$PROFILE}
 WORKERS=${WORKERS:-$(nproc)}
 STAGES=${STAGES:-"prepare_body_model prepare_dataset prepare_objects preprocess build_humanoid"}
-LEAVE_OUT=${LEAVE_OUT-dataset/grab}
+LEAVE_OUT=${LEAVE_OUT-dataset/grab preprocessed/s10_test.npz}
 PY=${PYTHON:-$ROOT/.venv/bin/python}
 [[ -x $PY ]] || { echo "no python at $PY: run make install first, or set PYTHON=" >&2; exit 2; }
 if [[ ! -d $WORK/repo/.git ]]; then
