@@ -266,9 +266,9 @@ def train(args) -> dict:
 
     wp.config.load_module_max_workers = os.cpu_count() or 1   # any explicit module load: in parallel
     changed, imported, prev = [], None, {}
-    cur_data, run, new_run = data_id(res), 1, False
-    if (store / name / "meta.json").is_file():
-        meta = read_meta(store / name)
+    cur_data, run = data_id(res), 1
+    meta = read_meta(store / name) if (store / name / "meta.json").is_file() else None
+    if meta is not None:
         run = int(meta.get("run", 1))
         old = stored_data_id(meta)
         if not same_data(old, cur_data):
@@ -278,20 +278,18 @@ def train(args) -> dict:
                     f"call's data in {res} is {_data_str(cur_data)}. Resuming would mix the two. Carry the data it "
                     f"was trained on, or start run {run + 1} of {name} on this data from scratch: add --new-run (the "
                     f"store's checkpoint is replaced when the row is recorded; the ledger keeps run {run}'s rows)")
-            run, new_run = run + 1, True
+            run += 1
             log.info("%s: run %d on %s (the store's run %d, iteration %d, trained on %s): training from scratch",
                      name, run, _data_str(cur_data), run - 1, meta["iteration"], _data_str(old))
             for d in (work, final):
                 shutil.rmtree(d, ignore_errors=True)
+            meta = None     # nothing to resume: the new run starts from scratch
         elif args.new_run:
             raise SystemExit(f"--new-run: {store / name} (run {run}) was trained on this data already "
                              f"({_data_str(cur_data)}); drop --new-run to resume it")
-    if (store / name / "meta.json").is_file() and not new_run:
-        meta = read_meta(store / name)
+    if meta is not None:
         prev = meta.get("cumulative") or {}
-        from ..rl.train import latest_checkpoint as _lc  # lazy: ledger/report commands run without torch, rsl_rl, warp
-
-        here = _lc(work)
+        here = latest_checkpoint(work)
         here_it = -1 if here is None else int(torch.load(here, map_location="cpu", weights_only=False)["iter"])
         if meta["mode"] == "frozen":
             log.info("%s: finished (%s, iteration %d); nothing to train", name, meta["mode"], meta["iteration"])
