@@ -240,6 +240,7 @@ hand_prior: &prior
     fused_adam: false        # issue 25 lever (rl.perf): torch.optim.Adam(fused=True); off = today
     defer_loss_reads: false  # issue 25 lever (rl.perf): rsl-rl's per-minibatch loss .item() read once per update; off = today
     tf32_matmul: false       # issue 22 lever (rl.perf): TF32 matmuls on CUDA while training (changes the numbers at ~1e-3); off = today
+    init_at_random_ep_len: true   # rsl-rl's learn argument: first episodes start at random steps of the time-out, so resets do not come in lockstep (docs/decisions.md; chosen, paper silent)
   disc_hidden: [1024, 1024, 512]         # Sec. 4.1, shared by discriminator and encoder
   latent_dim: 64           # ASE default (SPEC d.3)
   latent_steps_min: 1      # ASE: resampled every randint(1, 150) steps
@@ -323,6 +324,7 @@ hoi:                       # hand-object policy (paper Sec. 4.2, 5.1, supp.)
     fused_adam: false        # issue 25 lever (rl.perf): torch.optim.Adam(fused=True); off = today
     defer_loss_reads: false  # issue 25 lever (rl.perf): rsl-rl's per-minibatch loss .item() read once per update; off = today
     tf32_matmul: false       # issue 22 lever (rl.perf): TF32 matmuls on CUDA while training (changes the numbers at ~1e-3); off = today
+    init_at_random_ep_len: true   # rsl-rl's learn argument: first episodes start at random steps of the time-out, so resets do not come in lockstep (docs/decisions.md; chosen, paper silent)
   stage1_fraction: 0.5     # two-stage split (not given: chosen)
   tpose_start_share: 0.25  # share of HOI resets that start as evaluation does (T-pose at the test root, clip frame 0; supp. Metric details; share chosen, docs/decisions.md)
   reference_noise_m: 0.03  # uniform [-30, 30] mm on hand pose references (supp.), one shift of the reference relative to the object

@@ -277,6 +277,7 @@ _PPO_PATH = {"actor_hidden_dims": ("actor", "hidden_dims"), "critic_hidden_dims"
              "init_std": ("actor", "distribution_cfg", "init_std"), "activation": ("actor", "activation"),
              "obs_normalization": ("actor", "obs_normalization"), "num_steps_per_env": ("num_steps_per_env",),
              "save_interval": ("save_interval",),
+             "init_at_random_ep_len": ("init_at_random_ep_len",),   # rsl-rl's learn argument, read by rl.runner
              # the project's levers (rl.perf.DeferredPPO's perf_cfg), not rsl-rl keys
              "fused_adam": ("algorithm", "perf_cfg", "fused_adam"),
              "defer_loss_reads": ("algorithm", "perf_cfg", "defer_loss_reads"),

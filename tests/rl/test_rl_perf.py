@@ -19,7 +19,8 @@ torch.set_num_threads(1)
 
 TOY = dict(num_envs=32, actor_hidden_dims=[32, 32], critic_hidden_dims=[32, 32], disc_hidden=[32, 16], latent_dim=4,
            learning_rate=3e-3, init_std=0.1, num_mini_batches=4, num_learning_epochs=2, gamma=0.95,
-           gradient_penalty=0.1, demo_buffer_size=2000, replay_buffer_size=2000, num_steps_per_env=8)
+           gradient_penalty=0.1, demo_buffer_size=2000, replay_buffer_size=2000, num_steps_per_env=8,
+           init_at_random_ep_len=False)   # the levers' comparisons on the batches these tolerances were set on
 
 
 def _runner(**kw):

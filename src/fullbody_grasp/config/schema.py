@@ -262,6 +262,9 @@ class PPOConfig:
                                    "off = today")
     tf32_matmul: bool = scale("TF32 tensor-core matmuls on CUDA while the stage trains (rollout inference and update; "
                               "evaluation stays fp32; rl.perf); off = today; no effect on the CPU")
+    init_at_random_ep_len: bool = const("rsl-rl's learn(init_at_random_ep_len): each world's first episode of a "
+                                        "training process starts at a random step of its time-out, so the worlds "
+                                        "do not all time out (and reset) in the same iteration (rl.runner)")
 
 
 @dataclass

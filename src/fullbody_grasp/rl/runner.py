@@ -1,5 +1,6 @@
-"""rsl-rl's OnPolicyRunner with four seams changed: torch.distributed on CPU (gloo), resume, a
-wall-clock budget, and ``learn`` under the TF32 lever when configured (``rl.perf.tf32_matmul``).
+"""rsl-rl's OnPolicyRunner with five seams changed: torch.distributed on CPU (gloo), resume, a
+wall-clock budget, ``learn`` under the TF32 lever when configured (``rl.perf.tf32_matmul``), and
+rsl-rl's ``init_at_random_ep_len`` taken from the train config (once per runner).
 
 rsl-rl 5.5.1 initialises NCCL and requires device cuda:LOCAL_RANK whenever WORLD_SIZE > 1; for
 CPU processes (tests, CI) we initialise gloo instead and keep everything else of its path
@@ -36,14 +37,24 @@ class ASERunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir=None, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.deadline = None
+        self._ep_len_drawn = False         # init_at_random_ep_len applied by a learn of this runner
         self.iter_log: list[dict] = []     # one row per finished iteration of this process
         self._log_fn = self.logger.log
         self.logger.log = self._log_and_check
 
-    def learn(self, *args, **kwargs):
-        """rsl-rl's ``learn``, under the TF32 lever when the algorithm asks for it (``rl.perf.tf32_matmul``)."""
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len=None):
+        """rsl-rl's ``learn``, under the TF32 lever when the algorithm asks for it (``rl.perf.tf32_matmul``).
+
+        ``init_at_random_ep_len`` (None: the train config's key of that name, ``<section>.ppo``) is
+        rsl-rl's own argument: every world's episode counter is drawn from [0, max_episode_length), so
+        the first episodes time out at different steps. Only the runner's first ``learn`` does it (a
+        benchmark or the profiler calling ``learn`` again does not redraw the counters of running
+        episodes); a GPU call's process builds a fresh env and runner, so each call draws once."""
+        if init_at_random_ep_len is None:
+            init_at_random_ep_len = bool(self.cfg.get("init_at_random_ep_len", False)) and not self._ep_len_drawn
+        self._ep_len_drawn = self._ep_len_drawn or bool(init_at_random_ep_len)
         with tf32_matmul(getattr(self.alg, "tf32_matmul", False)):
-            return super().learn(*args, **kwargs)
+            return super().learn(num_learning_iterations, init_at_random_ep_len=bool(init_at_random_ep_len))
 
     def _log_and_check(self, **kw) -> None:
         self._log_fn(**kw)

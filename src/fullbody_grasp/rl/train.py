@@ -34,6 +34,7 @@ def build_train_cfg(ppo: PPOConfig, algorithm_class: str, obs_groups: Optional[d
     return {
         "num_steps_per_env": ppo.num_steps_per_env,
         "save_interval": ppo.save_interval,
+        "init_at_random_ep_len": ppo.init_at_random_ep_len,   # rsl-rl's learn argument (rl.runner.ASERunner.learn)
         "obs_groups": obs_groups or {"actor": ["policy"], "critic": ["policy"]},
         "check_for_nan": True,
         "actor": {"class_name": "MLPModel", "hidden_dims": list(ppo.actor_hidden_dims), "activation": ppo.activation,
