@@ -42,10 +42,7 @@ def _runner(cfg, env, on: bool):
     from fullbody_grasp.rl.runner import ASERunner
     from fullbody_grasp.rl.train import rsl_train_cfg
 
-    p = cfg.hand_prior
-    p = cfg_replace(p, **{k: v for k, v in SMALL.items() if not hasattr(p.ppo, k)},
-                    ppo=cfg_replace(p.ppo, init_at_random_ep_len=on,
-                                    **{k: v for k, v in SMALL.items() if hasattr(p.ppo, k)}))
+    p = cfg_replace(cfg.hand_prior, init_at_random_ep_len=on, **SMALL)   # config.replace reaches the ppo keys
     torch.manual_seed(0)
     env.reset_worlds()
     return ASERunner(env, rsl_train_cfg(p), log_dir=None)
