@@ -65,6 +65,7 @@ data:
     pregrasp_lift_m: 0.05
     finger_flex: [1.0, 1.2, 0.9]  # rad, segments 1-3
     thumb_flex: [0.5, 0.6, 0.6]   # rad
+    thumb_open: [0.6, 0.0, 0.0]   # rad, thumb base turned away from the palm before the hand is placed (issue 22: a straight thumb touched first and never closed)
     closure_steps: 24
     closure_bisections: 4
     touch_m: -0.0005              # a finger stops 0.5 mm into the surface: in contact, no gap (issue 18)

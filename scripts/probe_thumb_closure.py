@@ -29,6 +29,8 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", default="gpu")
     ap.add_argument("--subject", default="s1")
     ap.add_argument("--intent", default="lift")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override, e.g. data.synthetic.thumb_open=[0.5,0,0]")
     args = ap.parse_args(argv)
     if not args.body_model.is_file():
         ap.error(f"{args.body_model}: no such file; run the profile's prepare_body_model stage "
@@ -38,7 +40,7 @@ def main(argv=None) -> int:
     from fullbody_grasp.data import kinematics as K
     from fullbody_grasp.data import synthetic as S
 
-    cfg = load_config(args.profile)
+    cfg = load_config(args.profile, overrides=args.set)
     sc = cfg.data.synthetic
     known = set(sc.train_objects) | set(sc.test_objects)
     bad = [o for o in args.objects if o not in known]

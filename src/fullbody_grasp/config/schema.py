@@ -110,6 +110,8 @@ class SyntheticDataConfig:
     pregrasp_lift_m: float = const("pre-grasp wrist raised (m)")
     finger_flex: list = const("max flexion of finger segments 1-3 (rad)")
     thumb_flex: list = const("max flexion of thumb segments 1-3 (rad)")
+    thumb_open: list = const("thumb segments 1-3 turned away from the palm in the pre-grasp shape, before the "
+                             "hand is placed (rad; closure 0 of the thumb)")
     closure_steps: int = const("finger closure search steps (SMPL-X forward passes)")
     closure_bisections: int = const("bisection refinements of the closure")
     touch_m: float = const("a finger stops when a vertex is this close to the surface (m; < 0: that deep inside)")

@@ -276,12 +276,19 @@ def _grasp_target(sc, subj: Subject, obj_v_world: np.ndarray, person_xy: np.ndar
     return R, wrist, approach
 
 
-def _clear_open_hand(subj: Subject, R_w, wrist, approach, sdf_world, gap: float, iters: int = 4):
-    """Back the wrist off along the approach until no vertex of the open hand (rigid with the
-    wrist: rest-pose hand vertices moved by the wrist transform) is closer than ``gap`` to the
-    object surface; the palm point alone does not guarantee that (heel of the palm, thumb base)."""
-    h = subj.hand
-    rest = subj.vtemp[h["hand_ids"]] - subj.J[R_WRIST]
+def _open_hand_vertices(buf: dict, subj: Subject, sc) -> np.ndarray:
+    """Wrist-relative rest-frame vertices of the hand's pre-grasp shape (every closure 0: the four
+    fingers straight, the thumb opened by ``thumb_open``), body otherwise in the rest pose."""
+    fp = np.zeros((1, 165))
+    fp[0, 120:165] = _finger_pose(subj, {n: 0.0 for n in R_FINGERS}, sc)
+    v = K.smplx_vertices(buf, subj.vtemp, fp)[0]
+    return v[subj.hand["hand_ids"]] - subj.J[R_WRIST]
+
+
+def _clear_open_hand(subj: Subject, rest: np.ndarray, R_w, wrist, approach, sdf_world, gap: float, iters: int = 4):
+    """Back the wrist off along the approach until no vertex of the open hand (``rest``: its
+    wrist-relative vertices, rigid with the wrist) is closer than ``gap`` to the object surface;
+    the palm point alone does not guarantee that (heel of the palm, thumb base)."""
     for _ in range(iters):
         d = sdf_world(rest @ R_w.T + wrist).min()
         if d >= gap - 1e-4:
@@ -291,12 +298,15 @@ def _clear_open_hand(subj: Subject, R_w, wrist, approach, sdf_world, gap: float,
 
 
 def _finger_pose(subj: Subject, s: dict, sc) -> np.ndarray:
-    """Right-hand pose (45,) for per-finger closures s[name] in [0, 1]."""
+    """Right-hand pose (45,) for per-finger closures s[name] in [0, 1]: a finger's segment k turns
+    about the finger's flexion axis from its open angle (0 for the four fingers, -thumb_open[k] for
+    the thumb, turned away from the palm) at s = 0 to its full flexion at s = 1."""
     pose = np.zeros((15, 3))
     for name, joints in R_FINGERS.items():
         amps = sc.thumb_flex if name == "thumb" else sc.finger_flex
-        for j, a in zip(joints, amps):
-            pose[j - 40] = subj.hand["axes"][name] * a * s[name]
+        opens = sc.thumb_open if name == "thumb" else (0.0,) * len(joints)
+        for j, a, o in zip(joints, amps, opens):
+            pose[j - 40] = subj.hand["axes"][name] * (a * s[name] - o * (1.0 - s[name]))
     return pose.reshape(45)
 
 
@@ -366,7 +376,8 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
     obj_world = ov @ Ro.T + scene.obj_pos
     R_w, wrist, approach = _grasp_target(sc, subj, obj_world, scene.stand)
     sdf_world = lambda p: sdf_local((p - scene.obj_pos) @ Ro)  # noqa: E731
-    wrist = _clear_open_hand(subj, R_w, wrist, approach, sdf_world, sc.palm_gap_m)
+    wrist = _clear_open_hand(subj, _open_hand_vertices(buf, subj, sc), R_w, wrist, approach, sdf_world,
+                             sc.palm_gap_m)
 
     def full(i):  # absolute fullpose of frame i from the walking motion
         fp = np.zeros(165)
@@ -407,8 +418,11 @@ def generate_sequence(buf: dict, subj: Subject, obj_name: str, intent: str, k: i
     arm = K.slerp_poses(kt, kp, times[after])
     cols = np.concatenate([np.arange(3 * j, 3 * j + 3) for j in IK_JOINTS])
     fullpose[np.ix_(after, cols)] = arm[:, cols]
+    # the hand opens to its pre-grasp shape during the reach, then closes onto the object
+    hand_open = _finger_pose(subj, {n: 0.0 for n in R_FINGERS}, sc)
+    u_open = K.smoothstep((times - t_stop) / (t_g - t_stop))
     u = K.smoothstep((times - t_g) / sc.close_seconds)
-    fullpose[:, 120:165] = u[:, None] * hand_closed[None]
+    fullpose[:, 120:165] = u_open[:, None] * hand_open[None] + u[:, None] * (hand_closed - hand_open)[None]
 
     # object: on the table until the grasp closes, then rigidly attached to the wrist
     Rl = K.aa_to_mat_t(torch.as_tensor(fullpose, dtype=torch.float32).reshape(T, 55, 3)[:, :22])
