@@ -144,6 +144,29 @@ def test_fingers_touch_without_deep_penetration(buf, seq):
         assert -0.003 < d[vids[n]].min() < 0.0, (n, d[vids[n]].min())
 
 
+
+@pytest.mark.slow
+@pytest.mark.parametrize("obj", SC.train_objects)
+def test_thumb_closes_onto_the_object_and_the_palm_touches(buf, subj, obj):
+    """The open hand pre-shapes the thumb (``thumb_open``) before the wrist is backed off the object,
+    so the palm, not a straight thumb, meets the surface, and the thumb then closes onto the object
+    (issue 22: with a straight thumb the thumb touched first in most objects, held the palm 6-27 mm
+    off and stopped at its first closure step, turning its joints at most 0.04 rad, so the hand prior's
+    references never showed a moving thumb). Every training object, at its grasp frame."""
+    seq = generate_sequence(buf, subj, obj, "lift", 0, SC, 0, H, 120.0)
+    g = seq.extras["grasp_frame"]
+    owner = buf["weights"].numpy().argmax(1)
+    v = K.smplx_vertices(buf, seq.vtemp, seq.fullpose[[g]])[0] + seq.transl[g]
+    R = Rotation.from_rotvec(seq.object_global_orient[g]).as_matrix()
+    d = object_sdf(obj, SC.object_pitch_m, SC.object_max_faces)((v - seq.object_transl[g]) @ R)
+    assert d[owner == R_WRIST].min() < SC.contact_m, "the palm is off the object"   # in contact (labels' 5 mm)
+    assert seq.extras["closure"]["thumb"] < 1.0, "the thumb never reached the object"
+    thumb = seq.fullpose[:, 120:165].reshape(-1, 15, 3)[:, [j - 40 for j in R_FINGERS["thumb"]]]
+    ang = np.linalg.norm(thumb, axis=-1)                             # (T, 3) per thumb joint
+    open_i = g - int(round(SC.close_seconds * 120.0))                 # the grasp pose, hand still open
+    assert (np.abs(ang[g, 1:] - ang[open_i, 1:]) > 0.05).all(), "the thumb did not close"
+    assert (np.abs(d[np.isin(owner, R_FINGERS["thumb"])].min()) < 0.003)       # touching, not deep in
+
 def test_walk_is_foot_planted(buf, seq):
     """Ground-truth foot skating (the FS metric at 30 fps) of the walk <= 10 % (issue 18; the
     unplanted gait had 35-42 %), and the planted walk still covers most of the planned path."""
