@@ -5,7 +5,9 @@ For each object, one sequence of one subject is generated as ``data.synthetic.ge
 makes it; at its grasp pose the script prints, for the open hand and the first two closure steps,
 the nearest distance to the object surface of the thumb's and the index finger's skin (and which
 SMPL-X joint owns that vertex) and of the palm's, then the per-finger closure the generator chose.
-A thumb that touches at the open pose stops at its first closure step.
+A thumb that touches at the open pose stops at its first closure step (what the generator did before
+``data.synthetic.thumb_open`` pre-shaped the thumb; ``--set data.synthetic.thumb_open=[0,0,0]`` shows it
+again, other values compare pre-shapes).
 
     python scripts/probe_thumb_closure.py --body-model results/gpu/body_model/smplx/SMPLX_NEUTRAL.npz \\
         cylinder cube mug apple
