@@ -172,6 +172,10 @@ def main(argv=None) -> None:
         steps.append(timed("install", make + ["install"], clone, env, work / "install.log"))
     bindir = Path(a.venv or clone / ".venv") / "bin"
     venv_env = dict(env, PATH=f"{bindir}:{env['PATH']}", GIT_PYTHON_REFRESH="quiet", PYTHONHASHSEED="0")
+    if a.venv:
+        # a reused venv's editable install points at another checkout: the clone's package goes first, or
+        # `fbg align` (and `make test`) would import that checkout's code with the clone's configs
+        venv_env["PYTHONPATH"] = str(clone / "src")
     if not a.no_run:
         # make run = snakemake all + fbg align (the Makefile's two lines, same environment), timed apart
         steps.append(timed("snakemake", [str(bindir / "snakemake"), "all", "--cores", str(a.cores)], clone, venv_env,
