@@ -460,3 +460,29 @@ def test_checkpoints_from_before_data_ids_name_their_profile():
     assert not campaign.same_data({"profile": "gpu", "train_md5": "abc"}, {"profile": "gpu", "train_md5": "abd"})
     # a user's own build of the same profile (no pack manifest: profile None) has the same references
     assert campaign.same_data({"profile": "gpu", "train_md5": "abc"}, {"profile": None, "train_md5": "abc"})
+
+
+def test_campaign_next_starts_the_next_run_when_the_carried_data_changed(tmp_path):
+    """`campaign next --results DIR`: when the stage's stored checkpoint was trained on other references than
+    DIR's train.npz, the printed command carries --new-run (which `campaign train` demands then) and the
+    status says which run comes next; on the same data, or without DIR, it does not."""
+    import hashlib
+
+    from fullbody_grasp.pipeline import campaign
+
+    store, res = tmp_path / "store", tmp_path / "results" / "gpu"
+    (store / "hand").mkdir(parents=True)
+    (res / "preprocessed").mkdir(parents=True)
+    old = hashlib.md5(b"old references").hexdigest()[:12]
+    (store / "hand" / "meta.json").write_text(json.dumps({"mode": "resume",
+                                                          "data_id": {"profile": "gpu", "train_md5": old}}))
+    (store / "ledger.json").write_text(json.dumps({"rows": [
+        {"stage": "hand", "run": 2, "iterations_cumulative": 866, "skill": {"hand_closure_rate": 0.0},
+         "skill_status": "measured"}]}))
+    (res / "preprocessed" / "train.npz").write_bytes(b"new references")
+    p = campaign.plan(store, res)
+    assert p["next"] == "hand" and "--new-run" in p["steps"][-1]
+    assert "starts run 3" in p["status"][0]["why"] and old in p["status"][0]["why"]
+    assert "--new-run" not in campaign.plan(store)["steps"][-1]
+    (res / "preprocessed" / "train.npz").write_bytes(b"old references")
+    assert "--new-run" not in campaign.plan(store, res)["steps"][-1]

@@ -634,9 +634,12 @@ def plateau(rows: list, key: str) -> Optional[str]:
             f"{PLATEAU_MIN_GAIN} of the best before ({max(before):.3f})")
 
 
-def plan(store: Path) -> dict:
+def plan(store: Path, results: Optional[Path] = None) -> dict:
     """Which stage the next GPU call trains and why (``campaign next``): the first stage of
-    ``CAMPAIGN_ORDER`` whose target is not met, the ledger's latest measured skill for each stage."""
+    ``CAMPAIGN_ORDER`` whose target is not met, the ledger's latest measured skill for each stage. With
+    ``results`` (where the call's data lies, e.g. ``results/gpu``), a stage whose stored checkpoint was
+    trained on other data is due as its next run, and its command gets ``--new-run`` (``train`` would stop
+    without it)."""
     store = Path(store)
     rows = read_ledger(store)["rows"]
     status = []
@@ -665,13 +668,23 @@ def plan(store: Path) -> dict:
                    f"{_fmt(s.get('hoi_approach_success'))} (target {HOI_APPROACH_TARGET} after stage 2)")
         status.append({"stage": st, "run": run, "done": done, "why": why, "iterations": cum, "calls": len(mine)})
     nxt = next((x for x in status if not x["done"]), None)
+    new_run = False
+    if nxt is not None and results is not None and (Path(results) / "preprocessed" / "train.npz").is_file():
+        meta = store / store_name(nxt["stage"]) / "meta.json"
+        if meta.is_file():
+            old_data, cur = stored_data_id(json.loads(meta.read_text())), data_id(Path(results))
+            if not same_data(old_data, cur):
+                new_run = True
+                nxt["why"] += (f"; the data in {results} is {_data_str(cur)}, run {nxt['run']} was trained on "
+                               f"{_data_str(old_data)}: the next call starts run {nxt['run'] + 1} (--new-run)")
     steps = []
     if nxt is not None:
         i = CAMPAIGN_ORDER.index(nxt["stage"])
         for prev in CAMPAIGN_ORDER[:i]:   # a finished prior goes into the store frozen before the HOI stages
             if prev in PRIOR_STAGES and (store / prev / "meta.json").is_file() and json.loads((store / prev / "meta.json").read_text())["mode"] != "frozen":
                 steps.append(f"python -m fullbody_grasp.pipeline.campaign freeze --name {prev}")
-        steps.append(f"bash scripts/gpu_campaign.sh {nxt['stage']} <budget-s> --set {STAGE_OVERRIDES[nxt['stage']]}")
+        steps.append(f"bash scripts/gpu_campaign.sh {nxt['stage']} <budget-s>{' --new-run' if new_run else ''} "
+                     f"--set {STAGE_OVERRIDES[nxt['stage']]}")
     else:
         steps.append("snakemake results/gpu/eval/full/goal_test/metrics.json --config profile=gpu (the evaluation of "
                      f"full; approach success target {HOI_APPROACH_TARGET} on goal_test)")
@@ -721,6 +734,8 @@ def main(argv=None) -> None:
     n = sub.add_parser("next", help="which stage the next GPU call trains (issue 22's order and targets) and how")
     n.add_argument("--store", default=str(STORE))
     n.add_argument("--json", action="store_true", help="print the plan as JSON")
+    n.add_argument("--results", default=str(REPO_ROOT / "results" / "gpu"),
+                   help="the data the next call carries (a stage trained on other data starts its next run)")
     p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=str(REPORT))
@@ -746,7 +761,7 @@ def main(argv=None) -> None:
         c = pack_new_kernels(Path(args.cache), Path(args.since), Path(args.out))
         print(f"{args.out}: {c['files']} kernel files, {c['bytes']} bytes")
     elif args.cmd == "next":
-        pl = plan(Path(args.store))
+        pl = plan(Path(args.store), Path(args.results))
         if args.json:
             print(json.dumps(pl, indent=1))
         else:
