@@ -144,7 +144,6 @@ def test_fingers_touch_without_deep_penetration(buf, seq):
         assert -0.003 < d[vids[n]].min() < 0.0, (n, d[vids[n]].min())
 
 
-
 @pytest.mark.slow
 @pytest.mark.parametrize("obj", SC.train_objects)
 def test_thumb_closes_onto_the_object_and_the_palm_touches(buf, subj, obj):
@@ -166,6 +165,7 @@ def test_thumb_closes_onto_the_object_and_the_palm_touches(buf, subj, obj):
     open_i = g - int(round(SC.close_seconds * 120.0))                 # the grasp pose, hand still open
     assert (np.abs(ang[g, 1:] - ang[open_i, 1:]) > 0.05).all(), "the thumb did not close"
     assert (np.abs(d[np.isin(owner, R_FINGERS["thumb"])].min()) < 0.003)       # touching, not deep in
+
 
 def test_walk_is_foot_planted(buf, seq):
     """Ground-truth foot skating (the FS metric at 30 fps) of the walk <= 10 % (issue 18; the
