@@ -122,20 +122,26 @@ def test_contacts_after_grasp_not_while_walking(seq):
     assert len(fingers) >= 3                                        # a grasp, not a touch
 
 
-@pytest.mark.slow
-def test_fingers_touch_without_deep_penetration(buf, seq):
+def _hand_sdf_at_grasp(buf, seq, obj):
+    """The right hand's vertex ids (palm and fingers), each one's owning joint, and its signed distance to
+    ``obj``'s surface at the sequence's grasp frame (m; < 0 inside)."""
     g = seq.extras["grasp_frame"]
     owner = buf["weights"].numpy().argmax(1)
     ids = np.where(np.isin(owner, [R_WRIST] + [j for c in R_FINGERS.values() for j in c]))[0]
     v = K.smplx_vertices_subset(buf, seq.vtemp, seq.fullpose[[g]], ids)[0] + seq.transl[g]
     R = Rotation.from_rotvec(seq.object_global_orient[g]).as_matrix()
-    d = object_sdf("mug", SC.object_pitch_m, SC.object_max_faces)((v - seq.object_transl[g]) @ R)
+    return ids, owner[ids], object_sdf(obj, SC.object_pitch_m, SC.object_max_faces)((v - seq.object_transl[g]) @ R)
+
+
+@pytest.mark.slow
+def test_fingers_touch_without_deep_penetration(buf, seq):
+    _, owner, d = _hand_sdf_at_grasp(buf, seq, "mug")
     assert d.min() > -0.006                                         # at most a few mm inside
     assert (d < SC.contact_m).sum() >= 10
     # issue 18: every finger that closed onto the object is in contact, a fraction of a mm deep
     # (no 2 mm gap), and the palm touches the surface (no backed-off palm)
     closure = seq.extras["closure"]
-    vids = {n: np.where(np.isin(ids, np.where(np.isin(owner, j))[0]))[0] for n, j in R_FINGERS.items()}
+    vids = {n: np.where(np.isin(owner, j))[0] for n, j in R_FINGERS.items()}
     touching = [n for n in R_FINGERS if closure[n] < 1.0]
     assert len(touching) >= 3
     for n in touching:
@@ -154,10 +160,7 @@ def test_thumb_closes_onto_the_object_and_the_palm_touches(buf, subj, obj):
     references never showed a moving thumb). Every training object, at its grasp frame."""
     seq = generate_sequence(buf, subj, obj, "lift", 0, SC, 0, H, 120.0)
     g = seq.extras["grasp_frame"]
-    owner = buf["weights"].numpy().argmax(1)
-    v = K.smplx_vertices(buf, seq.vtemp, seq.fullpose[[g]])[0] + seq.transl[g]
-    R = Rotation.from_rotvec(seq.object_global_orient[g]).as_matrix()
-    d = object_sdf(obj, SC.object_pitch_m, SC.object_max_faces)((v - seq.object_transl[g]) @ R)
+    _, owner, d = _hand_sdf_at_grasp(buf, seq, obj)
     assert d[owner == R_WRIST].min() < SC.contact_m, "the palm is off the object"   # in contact (labels' 5 mm)
     assert seq.extras["closure"]["thumb"] < 1.0, "the thumb never reached the object"
     thumb = seq.fullpose[:, 120:165].reshape(-1, 15, 3)[:, [j - 40 for j in R_FINGERS["thumb"]]]
