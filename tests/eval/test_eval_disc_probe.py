@@ -1,7 +1,9 @@
 """The discriminator probe (eval.disc_probe): names every input dimension of the hand and body
 priors' discriminator pairs, ranks dimensions by the standardised mean difference, flags reference
 dimensions that never move, and on a real (CPU) hand-prior env finds that a hand that holds still
-turns its joints less than sine references do, and one driven by random residuals more than that."""
+turns its joints less than sine references do, one driven by random residuals more than that, and
+that the probe's second rollout (training's Gaussian action noise on the same mean action) turns them
+more than the first."""
 import pytest
 import torch
 
@@ -76,7 +78,7 @@ def test_probe_on_a_hand_env_names_every_dimension_and_sees_a_still_hand_move_le
     cfg, d, hand, _ = assets
     sc = Scene(cfg, hand.parent, d / "objects" / "box", 4, "cpu", hand_only=True)
     env = env_from_segments("hand", cfg, sc, hand, sine_segments(sc.num_actions, frames=40, amplitude=0.4, seed=1))
-    still = dp.probe(env, _Prior(sc.num_actions), _Disc(), steps=20, seed=0, top=5)
+    still = dp.probe(env, _Prior(sc.num_actions), _Disc(), steps=20, seed=0, top=5, action_std=0.3)
     env.reset_worlds()
     shake = dp.probe(env, _Prior(sc.num_actions, shake=True), _Disc(), steps=20, seed=0, top=5)
     out = still
@@ -86,6 +88,15 @@ def test_probe_on_a_hand_env_names_every_dimension_and_sees_a_still_hand_move_le
     # one driven by random residuals more than that
     r_still, r_shake = still["groups"]["thdot"]["median_std_ratio"], shake["groups"]["thdot"]["median_std_ratio"]
     assert r_still < 1.0 and r_shake > r_still, (r_still, r_shake)
+    # the second rollout adds the exploration noise to the same (zero) mean action: the joints turn more
+    r_noisy = still["noisy"]["groups"]["thdot"]["median_std_ratio"]
+    assert r_noisy > 2 * r_still, (r_still, r_noisy)
+    assert set(still["scores"]) == {"reference", "rollout_mean_action", "rollout_with_noise"}
+    assert "rollout_with_noise" not in shake["scores"] and "noisy" not in shake
+    # the stand-in discriminator's logits are 0: D = 0.5 everywhere, no pair called reference (logit > 0)
+    assert still["scores"]["rollout_with_noise"]["disc_mean"] == pytest.approx(0.5)
+    assert still["scores"]["reference"]["called_reference"] == 0.0
     md = dp.markdown({**out, "kind": "hand", "store": "x", "iteration": 0, "cumulative_env_steps": 0, "results": "r",
                       "split": "train", "trained_on": "t", "profile": "smoke", "num_envs": 4, "steps": 20, "device": "cpu", "seed": 0})
     assert "| thdot |" in md and out["top"][0]["feature"] in md and "smoke profile" in md
+    assert "N(0, 0.3^2)" in md and "as training rolls out" in md

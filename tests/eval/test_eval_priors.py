@@ -1,7 +1,8 @@
 """The prior skill evaluation (eval/priors.py) measures what it claims, in the simulator:
 - grasp-closure probe: a scripted hand that flexes its fingers onto an object placed next to the
   palm ends with >= 3 finger-object contacts in every world (closure 1), the same hand flexing
-  the other way or held open does not (closure 0), so the probe separates closing from not;
+  the other way or held open does not (closure 0), so the probe separates closing from not; its
+  reference-pose ceiling drives the hand to the pose it is given (closing pose: 1, straight: 0);
 - body skill on held-out random targets: every world's first target counts, distances at draw
   follow the configured distribution, falls are counted against episodes.
 Stand-in assets (5-finger hand, stick humanoid), 4 worlds."""
@@ -62,6 +63,18 @@ def test_grasp_probe_separates_closing_from_open(cfg, tmp_path):
     assert m["closure_rate_open_hand"] == 0.0 and (raw["contacts_open"] == 0).all(), raw
     m2, raw2 = grasp_probe(env, ScriptedHand(sc, 1.0), off, 1.0, 3, 0.0, seed=0)
     assert m2["closure_rate"] == 0.0, raw2
+    assert "closure_rate_reference_pose" not in m2
+    # the reference-pose ceiling drives the hand to the pose it is given: the closing pose closes (every
+    # world), the straight hand does not, whatever the prior does (here: flexing the wrong way)
+    closing = torch.zeros(1, sc.num_actions)
+    closing[:, 4::3] = -1.2
+    m3, raw3 = grasp_probe(env, ScriptedHand(sc, 1.0), off, 1.0, 3, 0.0, seed=0, reference_poses=closing)
+    assert m3["closure_rate_reference_pose"] == 1.0 and m3["closure_rate"] == 0.0, raw3
+    m4, raw4 = grasp_probe(env, ScriptedHand(sc, -1.0), off, 1.0, 3, 0.0, seed=0,
+                           reference_poses=torch.zeros(1, sc.num_actions))
+    assert m4["closure_rate_reference_pose"] == 0.0 and m4["closure_rate"] == 1.0, raw4
+    with pytest.raises(ValueError, match="one hand pose per offset"):
+        grasp_probe(env, ScriptedHand(sc, 1.0), off, 1.0, 3, 0.0, seed=0, reference_poses=torch.zeros(2, 3))
 
 
 def test_body_skill_on_held_out_targets(cfg, tmp_path):

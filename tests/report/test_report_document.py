@@ -221,4 +221,7 @@ def test_prior_skill_section_shows_the_metrics():
     for want in ("| root error at the end of the hold | 0.150 | 0.400 | 0.25 | 0.50 | 4 |", "Fall rate: 0.125",
                  "| 0.610 |", "| 0.420 |", "(object `mug`) | 0.38 |", "synthetic"):
         assert want in text, (want, text)
+    assert "reference grasp pose" not in text and "reference's own grasp pose" not in text
+    m["hand"]["grasp"]["closure_rate_reference_pose"] = 0.156
+    assert "references' grasps would score) | 0.16 |" in md_prior_skill(m)
 

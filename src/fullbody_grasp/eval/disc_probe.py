@@ -10,6 +10,10 @@ collects the discriminator's input pairs (phi^D(s), phi^D(s')) of the rollout an
 pairs, and ranks the input dimensions by the standardised mean difference
 d = (mean_rollout - mean_reference) / sqrt((var_rollout + var_reference) / 2). A dimension whose
 references never vary (std 0) while the rollout does is one the discriminator can always use.
+It then rolls the same prior out once more with training's exploration noise on every action
+(Gaussian, the actor's constant std ``<stage>_prior.ppo.init_std``; ``--action-std``) and reports the
+discriminator's output and accuracy on both rollouts: what training's policy-D accuracy measures is the
+noisy one, what the prior does when it is used (its mean action) is the other.
 Writes ``<out>.json`` (everything) and ``<out>.md`` (the table), each naming the checkpoint, its
 iteration, the data and the device.
 """
@@ -80,15 +84,34 @@ def separation(rollout: torch.Tensor, reference: torch.Tensor, names: list[str],
             "dims": len(names)}
 
 
+def _scores(disc, pairs: torch.Tensor) -> dict:
+    """D = sigmoid(logit) averaged, the share of pairs D calls reference (logit > 0), and the style
+    reward -log(max(1 - D, 1e-4)) averaged (ASE's, before its scale)."""
+    logit = disc.net.disc_logits(pairs)
+    d = torch.sigmoid(logit)
+    return {"disc_mean": float(d.mean()), "called_reference": float((logit > 0).double().mean()),
+            "style_reward": float((-torch.log(torch.clamp(1 - d, min=1e-4))).mean())}
+
+
 @torch.no_grad()
-def probe(env, prior, disc, steps: int, seed: int, top: int = 25) -> dict:
-    """The discriminator's mean output on rollout and reference pairs, and ``separation`` of the two."""
+def probe(env, prior, disc, steps: int, seed: int, top: int = 25, action_std: float = 0.0) -> dict:
+    """The discriminator's mean output on rollout and reference pairs, and ``separation`` of the two;
+    with ``action_std`` > 0 also under ``noisy``: the same prior rolled out again (fresh reference-state
+    starts, the same latent draws) with Gaussian action noise of that std, as training rolls out."""
+    names = feature_names(env)
     pol = rollout_disc_pairs(env, prior, steps, seed)
     ref = env.sample_demo_pairs(pol.shape[0])
-    d_pol = torch.sigmoid(disc.net.disc_logits(pol)).mean()
-    d_ref = torch.sigmoid(disc.net.disc_logits(ref)).mean()
-    return {"disc_rollout_mean": float(d_pol), "disc_reference_mean": float(d_ref), "pairs": int(pol.shape[0]),
-            **separation(pol.cpu(), ref.cpu(), feature_names(env), top)}
+    s_pol, s_ref = _scores(disc, pol), _scores(disc, ref)
+    out = {"disc_rollout_mean": s_pol["disc_mean"], "disc_reference_mean": s_ref["disc_mean"], "pairs": int(pol.shape[0]),
+           "scores": {"reference": s_ref, "rollout_mean_action": s_pol}, "action_std": float(action_std),
+           **separation(pol.cpu(), ref.cpu(), names, top)}
+    if action_std > 0:
+        env.reset_worlds()
+        noisy = rollout_disc_pairs(env, prior, steps, seed, action_std=action_std)
+        sep = separation(noisy.cpu(), ref.cpu(), names, top)
+        out["scores"]["rollout_with_noise"] = _scores(disc, noisy)
+        out["noisy"] = {"groups": sep["groups"], "top": sep["top"][:10]}
+    return out
 
 
 def markdown(rec: dict) -> str:
@@ -101,10 +124,25 @@ def markdown(rec: dict) -> str:
              "",
              f"D(reference) {rec['disc_reference_mean']:.3f}, D(rollout) {rec['disc_rollout_mean']:.3f} over "
              f"{rec['pairs']} pairs each. d = (mean_rollout - mean_reference) / pooled std.",
-             "",
-             "| feature group | dims | median abs(d) | median std ratio (rollout / reference) |",
-             "|---|---|---|---|"]
+             ""]
+    sc = rec.get("scores") or {}
+    if "rollout_with_noise" in sc:
+        lab = {"reference": "reference pairs",
+               "rollout_mean_action": "rollout, the prior's mean action (as it is used)",
+               "rollout_with_noise": f"rollout, mean action + N(0, {rec['action_std']:g}^2) per action (as training rolls out)"}
+        lines += ["What training's discriminator accuracy sees: the same prior, the same latent draws, with and without "
+                  "training's exploration noise (the actor's constant std).", "",
+                  "| pairs | D (mean) | share D calls reference (logit > 0) | style reward -log(1 - D) (mean, unscaled) |",
+                  "|---|---|---|---|"]
+        lines += [f"| {lab[k]} | {v['disc_mean']:.3f} | {v['called_reference']:.3f} | {v['style_reward']:.3f} |"
+                  for k, v in sc.items() if k in lab]
+        lines += [""]
+    ng = (rec.get("noisy") or {}).get("groups", {})
+    lines += ["| feature group | dims | median abs(d) | median std ratio (rollout / reference) |"
+              + (" with noise: median abs(d) | with noise: median std ratio |" if ng else ""),
+              "|---|---|---|---|" + ("---|---|" if ng else "")]
     lines += [f"| {g} | {v['dims']} | {v['median_abs_d']:.2f} | {v['median_std_ratio']:.2f} |"
+              + (f" {ng[g]['median_abs_d']:.2f} | {ng[g]['median_std_ratio']:.2f} |" if g in ng else "")
               for g, v in rec["groups"].items()]
     lines += ["", f"Reference dimensions that never move (std < {REFERENCE_STILL_STD}) while the rollout's do: "
               f"{len(rec['reference_still_rollout_moves'])} of {rec['dims']}"
@@ -127,6 +165,9 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--action-std", default="train",
+                    help="std of the Gaussian action noise of the second rollout: 'train' (default) = the actor's "
+                         "constant std in the config (<stage>_prior.ppo.init_std), a number, or 0 for no second rollout")
     ap.add_argument("--out", required=True, help="output path without suffix (.json and .md are written)")
     args = ap.parse_args(argv)
     import tempfile
@@ -147,6 +188,12 @@ def main(argv=None) -> None:
                              f"(snakemake {res}/humanoid {res}/objects --cores 2)")
     cfg = load_config(args.profile, overrides=[f"run.device={args.device}"])
     section = getattr(cfg, f"{kind}_prior")
+    try:
+        action_std = float(section.ppo.init_std) if args.action_std == "train" else float(args.action_std)
+    except ValueError:
+        raise SystemExit(f"--action-std {args.action_std!r}: give 'train', a number (e.g. 0.055) or 0") from None
+    if action_std < 0:
+        raise SystemExit(f"--action-std {action_std}: a standard deviation is >= 0 (0 = no noisy rollout)")
     objs = sorted(p for p in (res / "objects").iterdir() if (p / "info.json").is_file())
     if not objs:
         raise SystemExit(f"{res}/objects holds no object with info.json: run the prepare_objects stage")
@@ -159,7 +206,7 @@ def main(argv=None) -> None:
            "cumulative_env_steps": (meta.get("cumulative") or {}).get("env_steps"), "results": str(res),
            "split": args.split, "trained_on": meta.get("data_note") or "(the checkpoint names no data)",
            "profile": args.profile, "num_envs": args.num_envs, "steps": args.steps, "seed": args.seed,
-           "device": args.device, **probe(env, prior, disc, args.steps, args.seed, args.top)}
+           "device": args.device, **probe(env, prior, disc, args.steps, args.seed, args.top, action_std)}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rec, indent=1) + "\n")

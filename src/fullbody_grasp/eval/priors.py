@@ -96,15 +96,21 @@ def body_skill(env, prior, seconds: float, within: list, seed: int) -> tuple[dic
 
 
 @torch.no_grad()
-def rollout_disc_pairs(env, prior, steps: int, seed: int) -> torch.Tensor:
+def rollout_disc_pairs(env, prior, steps: int, seed: int, action_std: float = 0.0) -> torch.Tensor:
     """(steps * W, D) discriminator pairs of the prior's mean action under random latents (resampled
-    where an episode ends), from the env's current (reference-state) starts."""
+    where an episode ends), from the env's current (reference-state) starts. ``action_std`` > 0 adds
+    Gaussian noise of that std to every action (what training rolls out: the actor's constant std),
+    from its own generator, so the latents are the same draws either way."""
     W, dev = env.num_envs, env.device
     gen = torch.Generator(device=dev).manual_seed(int(seed))
+    noise = torch.Generator(device=dev).manual_seed(int(seed) + 7919)
     z = sample_latents(W, prior.latent_dim, dev, gen)
     pairs = []
     for _ in range(int(steps)):
-        _, _, dones, ex = env.step(prior.decode(env.get_observations()["policy"], z))
+        a = prior.decode(env.get_observations()["policy"], z)
+        if action_std > 0:
+            a = a + float(action_std) * torch.randn(a.shape, generator=noise, device=dev, dtype=a.dtype)
+        _, _, dones, ex = env.step(a)
         pairs.append(ex["ase"]["disc_obs"].clone())
         if bool(dones.any()):
             z = torch.where(dones.bool()[:, None], sample_latents(W, prior.latent_dim, dev, gen), z)
@@ -124,9 +130,12 @@ def hand_style(env, prior, disc, steps: int, seed: int) -> tuple[dict, dict]:
     return m, {"d_ref": d_ref.numpy(), "d_pol": d_pol.numpy()}
 
 
-def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, device) -> torch.Tensor:
+def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, device,
+                         hand_dof_names: list | None = None):
     """(N, 7) object poses in the simulator wrist frame (xyz + xyzw) of every hand-object reference
-    of ``clips`` (one object), through the full humanoid's mapping and FK."""
+    of ``clips`` (one object), through the full humanoid's mapping and FK. With ``hand_dof_names``
+    (the hand scene's ``dof_names``) also (N, len(hand_dof_names)) the hinge angles of each
+    reference's own (refined) grasp pose in that order: ``(offsets, poses)``."""
     from ..tasks.envs.hoi_refs import references_from_clips  # lazy: pulls rsl_rl only when called
     from ..tasks.envs.kinematics import ChainFK
 
@@ -139,29 +148,75 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
     wrist = cfg.sim.hand_root_body
     hand_names = [body_names[info.humanoid_bodies.index(b)] for b in info.hand_bodies]
     hand = [wrist] + [n for n in hand_names if n != wrist]
-    refs = references_from_clips(clips, PoseMapping.from_summary(hum), fk, dof_names, hand, [0.0, 0.0, 0.0],
+    mapping = PoseMapping.from_summary(hum)
+    refs = references_from_clips(clips, mapping, fk, dof_names, hand, [0.0, 0.0, 0.0],
                                  cfg.sim.policy_hz, "cpu", cfg.run.seed)
-    out = []
+    if hand_dof_names is not None:
+        missing = [n for n in hand_dof_names if n not in dof_names]
+        if missing:
+            raise ValueError(f"hand DoF {missing[:3]} are not DoF of the humanoid in {hum}: rebuild the humanoid "
+                             "(snakemake results/<profile>/humanoid)")
+        cols = 7 + np.asarray([mapping.joint_names.index(h) for h in fk.hinge_names(dof_names)], np.int64)
+        hand_cols = [dof_names.index(n) for n in hand_dof_names]
+        by_name = {c.name: c for c in clips}
+    out, poses = [], []
     for c in range(refs.num_clips):
+        if hand_dof_names is not None:
+            clip = by_name[refs.names[c]]
+            f = np.asarray(clip.ref_frames, np.int64)
+            q = mapping.smplx_to_qpos(clip.global_orient[f], clip.body_pose[f], clip.ref_right_hand_pose,
+                                      clip.transl[f], quat_order="xyzw")[:, cols][:, hand_cols]
         for r in range(int(refs.n_refs[c])):
             xw, qw = refs.ref_x[c, r, 0], refs.ref_q[c, r, 0]       # wrist in the object frame
             q_ow = quat_conj(qw)                                    # object in the wrist frame
             out.append(torch.cat([-quat_rotate(q_ow, xw), q_ow]))
-    return torch.stack(out).to(device)
+            if hand_dof_names is not None:
+                poses.append(torch.as_tensor(np.asarray(q[r], np.float32)))
+    off = torch.stack(out).to(device)
+    return off if hand_dof_names is None else (off, torch.stack(poses).to(device))
+
+
+class _ReferencePose:
+    """The grasp probe's ceiling: PD targets at each world's reference grasp pose (its fingers; the
+    wrist held where the probe starts it, since the object is placed in the wrist's frame)."""
+
+    def __init__(self, scene, poses: torch.Tensor, latent_dim: int, wrist_body: str):
+        self.scene, self.poses, self.latent_dim = scene, poses, latent_dim
+        # DoF names are "<joint>_x_<joint>_y_<joint>_z:<k>" (humanoid.build): the wrist's start with its body's name
+        self.wrist = torch.tensor([n.split(":")[0].startswith(f"{wrist_body}_") for n in scene.dof_names],
+                                  device=poses.device)
+        if not bool(self.wrist.any()):
+            raise ValueError(f"grasp_probe: no DoF of the wrist body {wrist_body!r} among {scene.dof_names[:3]}...: "
+                             "check sim.hand_root_body")
+
+    def decode(self, phi, z):
+        th = self.scene.state()["joint_q"]
+        tgt = torch.where(self.wrist, torch.zeros_like(th), self.poses)
+        return (tgt - th) / self.scene.k_s      # theta_hat = theta + k_s a = the target (sim.pd)
 
 
 @torch.no_grad()
 def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts: int, threshold: float,
-                seed: int) -> tuple[dict, dict]:
-    """The grasp-closure probe on a hand-only ``HandPriorEnv`` whose scene holds the references' object."""
+                seed: int, reference_poses: torch.Tensor | None = None) -> tuple[dict, dict]:
+    """The grasp-closure probe on a hand-only ``HandPriorEnv`` whose scene holds the references' object.
+    With ``reference_poses`` (one hinge vector per offset, the scene's DoF order) a third rollout drives
+    every world's fingers to its reference's own grasp pose (``closure_rate_reference_pose``): what a
+    prior that reproduces the references' grasps exactly would score under this probe."""
     sc, W, dev = env.scene, env.num_envs, env.device
     gen = torch.Generator(device=dev).manual_seed(int(seed))
     wrist = env.cfg_full.sim.hand_root_body
     fingers = torch.tensor([i for i, n in enumerate(sc.hand_body_names) if n != wrist], device=dev)
     steps = max(1, int(round(seconds * env.cfg_full.sim.policy_hz)))
-    off = offsets[torch.arange(W, device=dev) % offsets.shape[0]]
+    pick = torch.arange(W, device=dev) % offsets.shape[0]
+    off = offsets[pick]
+    modes = {"prior": prior, "open_hand": None}
+    if reference_poses is not None:
+        if reference_poses.shape != (offsets.shape[0], sc.num_actions):
+            raise ValueError(f"grasp_probe: reference_poses {tuple(reference_poses.shape)}, expected "
+                             f"({offsets.shape[0]}, {sc.num_actions}): one hand pose per offset")
+        modes["reference_pose"] = _ReferencePose(sc, reference_poses.to(dev)[pick], prior.latent_dim, wrist)
     result = {}
-    for mode in ("prior", "open_hand"):
+    for mode, driver in modes.items():
         q0 = torch.zeros(W, sc.num_actions, device=dev)
         sc.reset(None, joint_q=q0, joint_qd=q0, table_pose=env.park_table_pose)
         s = sc.state()
@@ -173,7 +228,7 @@ def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts:
         z = sample_latents(W, prior.latent_dim, dev, gen)
         for _ in range(steps):
             phi, _ = env.features(s["body_pos"], s["body_quat"], pp, pq)
-            a = prior.decode(phi, z) if mode == "prior" else torch.zeros(W, sc.num_actions, device=dev)
+            a = driver.decode(phi, z) if driver is not None else torch.zeros(W, sc.num_actions, device=dev)
             pp, pq = s["body_pos"].clone(), s["body_quat"].clone()
             sc.step(a)
             s = sc.state()
@@ -184,8 +239,13 @@ def grasp_probe(env, prior, offsets: torch.Tensor, seconds: float, min_contacts:
          "mean_finger_contacts": float(result["prior"].double().mean()),
          "mean_finger_contacts_open_hand": float(result["open_hand"].double().mean()),
          "latents": W, "references": int(offsets.shape[0]), "min_contacts": int(min_contacts), "seconds": seconds}
+    raw = {"contacts": result["prior"].numpy(), "contacts_open": result["open_hand"].numpy()}
+    if "reference_pose" in result:
+        m["closure_rate_reference_pose"] = float((result["reference_pose"] >= min_contacts).double().mean())
+        m["mean_finger_contacts_reference_pose"] = float(result["reference_pose"].double().mean())
+        raw["contacts_reference_pose"] = result["reference_pose"].numpy()
     env.reset_worlds()
-    return m, {"contacts": result["prior"].numpy(), "contacts_open": result["open_hand"].numpy()}
+    return m, raw
 
 
 def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, within: list) -> Path:
@@ -214,6 +274,8 @@ def plot_prior_skill(body_raw: dict, hand_raw: dict, out: Path, title: str, with
     cb = np.arange(-0.5, 16.5, 1)
     ax[2].hist(hand_raw.get("contacts", []), cb, alpha=0.6, label="prior (random z)")
     ax[2].hist(hand_raw.get("contacts_open", []), cb, alpha=0.6, label="open hand held")
+    if len(hand_raw.get("contacts_reference_pose", [])):
+        ax[2].hist(hand_raw["contacts_reference_pose"], cb, histtype="step", color="k", label="reference grasp pose")
     ax[2].set(xlabel="finger bodies touching the object", ylabel="latents", title="hand prior: grasp probe")
     ax[2].legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
@@ -278,9 +340,9 @@ def evaluate_hand(cfg, results_dir: Path, device: str, prior_dir: Path | None = 
     henv = build_prior_env("hand", c2, hum, obj_dir, pre, device, ev.num_envs, split=ev.heldout_split)
     check_prior_dims("hand", hi, henv, prior_dir)
     sm, sraw = hand_style(henv, hand, hdisc, ev.style_steps, seed)
-    offsets = wrist_object_offsets(c2, hum, obj_dir, hclips, dev)
+    offsets, poses = wrist_object_offsets(c2, hum, obj_dir, hclips, dev, hand_dof_names=list(henv.scene.dof_names))
     gm, graw = grasp_probe(henv, hand, offsets, ev.grasp_seconds, ev.grasp_min_contacts,
-                           cfg.hoi.reward.contact_force_threshold, seed + 1)
+                           cfg.hoi.reward.contact_force_threshold, seed + 1, reference_poses=poses)
     gm["object"] = obj
     del henv
     return {"style": sm, "grasp": gm, "heldout_split": ev.heldout_split}, {**sraw, **graw}

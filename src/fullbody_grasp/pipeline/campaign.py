@@ -171,6 +171,7 @@ def _skill(cfg, res: Path, stage: str, folder: Path, device: str, log) -> dict:
         m, _ = evaluate_hand(cfg, res, device, folder)
         g, s = m["grasp"], m["style"]
         return {"hand_closure_rate": g["closure_rate"], "hand_closure_rate_open_hand": g["closure_rate_open_hand"],
+                "hand_closure_rate_reference_pose": g.get("closure_rate_reference_pose"),
                 "hand_mean_finger_contacts": g["mean_finger_contacts"], "hand_disc_gap": s["disc_gap"],
                 "hand_disc_reference": s["disc_reference_mean"], "hand_disc_rollout": s["disc_rollout_mean"],
                 "hand_object": g.get("object"), "hand_heldout_split": m["heldout_split"], "hand_latents": g["latents"]}
@@ -527,8 +528,9 @@ def render_report(store: Path, report_dir: Path) -> Path:
     for i, r in enumerate(rows, 1):
         s = r.get("skill") or {}
         if r["stage"] == "hand":
-            sk = (f"closure {_fmt(s.get('hand_closure_rate'))} (open hand {_fmt(s.get('hand_closure_rate_open_hand'))}), "
-                  f"D gap {_fmt(s.get('hand_disc_gap'))}")
+            ref = s.get("hand_closure_rate_reference_pose")
+            sk = (f"closure {_fmt(s.get('hand_closure_rate'))} (open hand {_fmt(s.get('hand_closure_rate_open_hand'))}"
+                  + (f", reference pose {_fmt(ref)}" if ref is not None else "") + f"), D gap {_fmt(s.get('hand_disc_gap'))}")
         elif r["stage"] == "body":
             sk = (f"within 20 cm {_fmt(s.get('body_within_20cm'))} (hold {_fmt(s.get('body_target_hold_s'), 1)} s), "
                   f"fall {_fmt(s.get('body_fall_rate'))}")

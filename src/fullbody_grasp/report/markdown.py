@@ -208,6 +208,9 @@ def md_prior_skill(m: Optional[dict]) -> str:
         [f"grasp closure: latents ending with >= {g['min_contacts']} finger-object contacts (object `{g['object']}`)",
          f(g["closure_rate"], 2)],
         ["grasp closure of the open hand held still (placement alone)", f(g["closure_rate_open_hand"], 2)],
+        *([["grasp closure of each reference's own grasp pose, PD-driven (what a prior reproducing the "
+            "references' grasps would score)", f(g["closure_rate_reference_pose"], 2)]]
+          if g.get("closure_rate_reference_pose") is not None else []),
         ["mean finger-object contacts at the end (prior / open hand)",
          f"{f(g['mean_finger_contacts'], 1)} / {f(g['mean_finger_contacts_open_hand'], 1)}"]])]
     out.append(f"Profile {m['profile']}, data {m['data_source']}; held-out seed {m['heldout_seed']}.")
