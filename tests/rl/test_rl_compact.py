@@ -143,7 +143,9 @@ def _fake_call(tmp_path, it0, n, env_steps, name="hand"):
         "env_steps_cumulative": env_steps, "env_steps_per_s": 20000.0,
         "first": {"mean_reward": curve[0][1], "style_reward": 0.5 - 0.01 * it0, "encoder_reward": 0.2},
         "last": {"mean_reward": curve[-1][1], "style_reward": 0.25, "encoder_reward": 0.3 + 0.01 * it0},
-        "skill": {"hand_closure_rate": 0.25, "hand_closure_rate_open_hand": 0.0, "hand_disc_gap": 0.3},
+        "skill": {"hand_closure_rate": 0.25, "hand_closure_rate_open_hand": 0.0, "hand_disc_gap": 0.3,
+                  # rows measured before the grasp probe's ceiling existed have no such key
+                  **({"hand_closure_rate_reference_pose": 0.08} if it0 else {})},
         "curve_keys": ["it", "mean_reward", "style_reward", "encoder_reward", "disc_acc_demo", "disc_acc_policy",
                        "mean_episode_length", "value"], "curve": curve,
         "kernels": {"compiled_this_call": 3, "cached_before": 100}, "data_note": "smoke data"})
@@ -166,6 +168,8 @@ def test_ledger_record_and_report(tmp_path):
     assert read_meta(store / "hand")["mode"] == "resume"
     md = (rep / "report.md").read_text()
     assert md.count("| hand |") == 2 and "closure 0.25" in md and "1,800" in md and "| 95 |" in md
+    row1, row2 = md.split("\n| 1 |")[1].split("\n")[0], md.split("\n| 2 |")[1].split("\n")[0]
+    assert "(open hand 0.00), D gap 0.30" in row1 and "(open hand 0.00, reference pose 0.08), D gap 0.30" in row2
     # a prior's row shows its ASE rewards over the call (the hand prior has no task reward)
     assert "style 0.50 -> 0.25, encoder 0.20 -> 0.30 |" in md and "style 0.45 -> 0.25, encoder 0.20 -> 0.35 |" in md
     assert "task" not in md.split("| 1 |")[1].split("\n")[0]
