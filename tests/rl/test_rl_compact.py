@@ -335,6 +335,10 @@ def test_campaign_next_follows_the_issues_order_and_targets(tmp_path):
     assert plan([])["next"] == "hand"
     rising = [row("hand", 500 * k, {"hand_closure_rate": 0.1 * k}) for k in range(1, 7)]   # 0.1 .. 0.6
     assert plan(rising)["next"] == "hand"
+    assert plan(rising)["status"][0]["why"] == "closure 0.60 (target 0.8)"
+    # a row that measured the grasp probe's own ceiling shows it beside the target (the target stays)
+    ceil = rising + [row("hand", 3100, {"hand_closure_rate": 0.0, "hand_closure_rate_reference_pose": 0.08})]
+    assert plan(ceil)["status"][0]["why"] == "closure 0.00 (target 0.8; the probe's reference-pose ceiling 0.08)"
     flat = rising + [row("hand", 3500, {"hand_closure_rate": 0.61}), row("hand", 4000, {"hand_closure_rate": 0.6})]
     p = plan(flat)
     assert p["next"] == "body" and "plateau" in p["status"][0]["why"]

@@ -658,7 +658,10 @@ def plan(store: Path, results: Optional[Path] = None) -> dict:
             done = c is not None and c >= HAND_CLOSURE_TARGET
             p = None if done else plateau(meas, "hand_closure_rate")
             done = done or p is not None
-            why = f"closure {_fmt(c)} (target {HAND_CLOSURE_TARGET})" + (f"; {p}" if p else "")
+            ceiling = s.get("hand_closure_rate_reference_pose")
+            why = (f"closure {_fmt(c)} (target {HAND_CLOSURE_TARGET}"
+                   + (f"; the probe's reference-pose ceiling {_fmt(ceiling)}" if ceiling is not None else "") + ")"
+                   + (f"; {p}" if p else ""))
         elif st == "body" and meas:
             w, f = s.get("body_within_20cm"), s.get("body_fall_rate")
             done = w is not None and f is not None and w >= BODY_WITHIN_20CM_TARGET and f <= BODY_FALL_RATE_MAX
