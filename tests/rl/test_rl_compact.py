@@ -356,6 +356,16 @@ def test_campaign_next_follows_the_issues_order_and_targets(tmp_path):
     assert plan(target + body_ok + [row("hoi1", 95000, {"hoi_approach_success": 0.2}, finished=True)])["next"] == "hoi2"
     done = plan(target + body_ok + [row("hoi1", 95000, {}, True), row("hoi2", 190000, {}, True)])
     assert done["next"] == "evaluate" and "eval/full/goal_test" in done["steps"][-1]
+    # HOI stage 1 ends on the plateau rule of approach success (declared before any HOI row) ...
+    s1 = [row("hoi1", 500 * k, {"hoi_approach_success": min(0.1 * k, 0.3)}) for k in range(1, 8)]
+    assert plan(target + body_ok + s1[:4])["next"] == "hoi1"
+    p = plan(target + body_ok + s1)
+    assert p["next"] == "hoi2" and "plateau" in p["status"][2]["why"]
+    # ... stage 2 on it too, or when approach success reaches the target: then the evaluation of `full`
+    assert plan(target + body_ok + s1 + [row("hoi2", 600, {"hoi_approach_success": 0.4})])["next"] == "hoi2"
+    assert plan(target + body_ok + s1 + [row("hoi2", 900, {"hoi_approach_success": 0.5})])["next"] == "evaluate"
+    # stage 1's approach success reaching the target does not skip stage 2 (the target is after stage 2)
+    assert plan(target + body_ok + [row("hoi1", 800, {"hoi_approach_success": 0.9})])["next"] == "hoi1"
 
 
 def test_a_warm_call_with_another_set_resumes_the_work_folder_instead_of_starting_over(tmp_path, monkeypatch):
@@ -494,3 +504,41 @@ def test_campaign_next_starts_the_next_run_when_the_carried_data_changed(tmp_pat
     assert "--new-run" not in campaign.plan(store)["steps"][-1]
     (res / "preprocessed" / "train.npz").write_bytes(b"old references")
     assert "--new-run" not in campaign.plan(store, res)["steps"][-1]
+
+
+def test_hoi_stage2_starts_from_the_stores_stage1_checkpoint_on_a_fresh_machine(tmp_path):
+    """HOI stage 2 needs stage 1's policy.pt. On a fresh machine, or when the campaign ended stage 1 by
+    its plateau rule (no final folder anywhere), it is rebuilt from the store's stage-1 compact
+    checkpoint: actor and critic as stored, its iteration; a local one (stage 1 ended on this machine)
+    is used as it is; a frozen stage 1 (no critic) or none at all is refused, naming the fix. A stored
+    stage 2 that began from another stage-1 iteration is not resumed."""
+    from fullbody_grasp.pipeline.campaign import check_stage2_init, stage1_policy
+    from fullbody_grasp.rl.compact import full_state
+
+    store, res = tmp_path / "store", tmp_path / "res"
+    with pytest.raises(FileNotFoundError, match="campaign train --stage hoi1"):
+        stage1_policy(store, res, "full")
+    torch.manual_seed(0)
+    train_ase(CircleToyEnv(num_envs=16, seed=0), toy_prior(max_iterations=3, save_interval=1), tmp_path / "w1")
+    ck = latest_checkpoint(tmp_path / "w1")
+    export_compact(ck, store / "hoi_full_stage1", "resume", {"run": 2})
+    policy, init = stage1_policy(store, res, "full")
+    assert policy == res / "hoi" / "full" / "stage1" / "policy.pt"
+    assert init == {"store_name": "hoi_full_stage1", "iteration": 2, "run": 2}
+    p = torch.load(policy, weights_only=False)
+    stored = full_state(torch.load(store / "hoi_full_stage1" / "actor.pt", weights_only=True))
+    assert set(p) >= {"actor_state_dict", "critic_state_dict", "iter"} and "optimizer_state_dict" not in p
+    assert all(torch.equal(p["actor_state_dict"][k], v) for k, v in stored.items())
+    # a local policy.pt (stage 1 ended here) is the one used: not rebuilt
+    mtime = policy.stat().st_mtime_ns
+    assert stage1_policy(store, res, "full")[0].stat().st_mtime_ns == mtime
+    # stage 2 resumes only from the stage-1 iteration it began with
+    check_stage2_init({"iteration": 40, "init": dict(init)}, init, store)
+    check_stage2_init({"iteration": 40}, init, store)          # a stage 2 stored before stages recorded it
+    with pytest.raises(SystemExit, match="iteration 1 \\(run 2\\); the stage-1 policy now is iteration 2"):
+        check_stage2_init({"iteration": 40, "store_name": "hoi_full_stage2", "init": {**init, "iteration": 1}},
+                          init, store)
+    policy.unlink()
+    export_compact(ck, store / "hoi_full_stage1", "frozen", {})
+    with pytest.raises(ValueError, match="no critic"):
+        stage1_policy(store, res, "full")

@@ -238,6 +238,49 @@ def adopt_config(work: Path, resolved: dict) -> list:
     return config_changes(old, resolved) if old is not None else ["(the work folder had no config.yaml)"]
 
 
+def stage1_policy(store: Path, res: Path, variant: str) -> tuple[Path, dict]:
+    """HOI stage 2 starts from stage 1's ``policy.pt`` (``pipeline.training.run_hoi_training``): the
+    one in ``res/hoi/<variant>/stage1/`` when stage 1 ended on this machine, else rebuilt from the
+    store's stage-1 compact checkpoint (a fresh machine, or stage 1 ended by the campaign's plateau
+    rule before its last iteration, so no final folder exists anywhere). Returns its path and what it
+    is ({"store_name", "iteration", "run"}), which stage 2's checkpoint and rows record."""
+    import tempfile
+
+    import torch
+
+    from ..rl.compact import import_resume, read_meta  # lazy: ledger/report commands run without torch, rsl_rl, warp
+    from .training import write_policy  # lazy: pulls the training stack only when called
+
+    s1 = store_name("hoi1", variant)
+    policy = Path(res) / "hoi" / variant / "stage1" / "policy.pt"
+    meta = read_meta(Path(store) / s1) if (Path(store) / s1 / "meta.json").is_file() else None
+    if not policy.is_file():
+        if meta is None:
+            raise FileNotFoundError(f"{policy} and {Path(store) / s1} missing: HOI stage 2 starts from stage 1; "
+                                    f"train it first (campaign train --stage hoi1)")
+        if meta["mode"] != "resume":
+            raise ValueError(f"{Path(store) / s1}: a {meta['mode']} checkpoint has no critic; stage 2 starts from "
+                             "stage 1's actor and critic (keep stage 1 in resume mode, do not freeze it)")
+        policy.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            model, _ = import_resume(Path(store) / s1, Path(tmp) / "work")
+            write_policy(model, policy)
+    it = int(torch.load(policy, map_location="cpu", weights_only=False)["iter"])
+    return policy, {"store_name": s1, "iteration": it, "run": int(meta.get("run", 1)) if meta else 1}
+
+
+def check_stage2_init(stage2_meta: dict, init: dict, store: Path) -> None:
+    """Stop when the store's stage-2 checkpoint was started from another stage-1 policy than the one
+    this call would give it (stage 1 trained on after stage 2 began)."""
+    was = stage2_meta.get("init")
+    if was is not None and (int(was["iteration"]), int(was.get("run", 1))) != (init["iteration"], init["run"]):
+        raise SystemExit(
+            f"{store / stage2_meta.get('store_name', 'hoi stage 2')} (iteration {stage2_meta['iteration']}) started from "
+            f"{was['store_name']} iteration {was['iteration']} (run {was.get('run', 1)}); the stage-1 policy now is "
+            f"iteration {init['iteration']} (run {init['run']}). Resuming would continue from another policy: "
+            f"remove {store / stage2_meta.get('store_name', '')} (git rm -r) to start stage 2 over from this one")
+
+
 def train(args) -> dict:
     """The ``train`` command (see the module docstring); returns the ledger row."""
     import torch
@@ -267,6 +310,11 @@ def train(args) -> dict:
 
     wp.config.load_module_max_workers = os.cpu_count() or 1   # any explicit module load: in parallel
     changed, imported, prev = [], None, {}
+    init = None
+    if args.stage == "hoi2":
+        s1_policy, init = stage1_policy(store, res, cfg.variant.name)
+        log.info("HOI stage 2 starts from %s (%s iteration %d, run %d)", s1_policy, init["store_name"],
+                 init["iteration"], init["run"])
     cur_data, run = data_id(res), 1
     meta = read_meta(store / name) if (store / name / "meta.json").is_file() else None
     if meta is not None:
@@ -305,7 +353,13 @@ def train(args) -> dict:
                 log.info("config keys changed since the work folder's run: %s (kept: the stage resumes, as from "
                          "the store)", changed)
         else:
+            if init is not None:
+                check_stage2_init(meta, init, store)
             _, changed = import_resume(store / name, work, resolved)
+            if init is not None:   # the stage keeps an imported stage-2 folder only if it names its stage-1 policy
+                from .training import file_id  # lazy: pulls the training stack only when called
+
+                write_json(work / "init.json", {"init_checkpoint": str(s1_policy), "id": file_id(s1_policy)})
             imported = int(meta["iteration"])
             log.info("imported %s (iteration %d) into %s%s", store / name, imported, work,
                      f"; config keys changed since: {changed}" if changed else "")
@@ -346,7 +400,7 @@ def train(args) -> dict:
     meta = export_compact(ckpt, out / "ckpt" / name, mode,
                           {"stage": args.stage, "store_name": name, "profile": cfg.profile, "variant": cfg.variant.name,
                            "config": resolved, "env": env_info, "cumulative": cum, "data_note": note,
-                           "run": run, "data_id": cur_data})
+                           "run": run, "data_id": cur_data, **({"init": init} if init is not None else {})})
     it_rows = prog["iterations"]
     first, last = (it_rows[0], it_rows[-1]) if it_rows else ({}, {})
     row = {"date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "card": card_name(),
@@ -360,7 +414,7 @@ def train(args) -> dict:
            "stage_setup_s": prog["setup_s"], "first_iteration_s": prog["first_iteration_s"], "eval_s": None,
            "stopped_by_budget": prog["stopped_by_budget"], "finished": finished, "budget_s": args.budget_s,
            "resumed_from_store_iteration": imported, "warm_restart_optimizer": imported is not None,
-           "config_changes": changed, "skill": {}, "skill_status": "skipped (--no-eval)" if args.no_eval else "pending",
+           "config_changes": changed, **({"init_from": init} if init is not None else {}), "skill": {}, "skill_status": "skipped (--no-eval)" if args.no_eval else "pending",
            "first": {k: first.get(k) for k in CURVE_KEYS}, "last": {k: last.get(k) for k in CURVE_KEYS},
            "curve_keys": ["it", *CURVE_KEYS], "curve": _curve(it_rows),
            "kernels": _kernel_counts(cache, before),
@@ -609,13 +663,16 @@ def _plot(rows: list, out: Path) -> Optional[Path]:
 # The order of GPU minutes (issue 22 §4) and when a stage is done, declared before any GPU row existed
 # (docs/decisions.md "Campaign order"): the hand prior until closure >= 0.8 or a plateau, the body prior
 # until >= 50 % of targets within 20 cm and <= 20 % falls, then HOI stage 1 and stage 2 to their
-# iteration targets, then the evaluation of `full`.
+# iteration targets or a plateau (below), then the evaluation of `full`.
 CAMPAIGN_ORDER = ("hand", "body", "hoi1", "hoi2")
 HAND_CLOSURE_TARGET = 0.8
 BODY_WITHIN_20CM_TARGET, BODY_FALL_RATE_MAX = 0.5, 0.2
 HOI_APPROACH_TARGET = 0.5
 # a plateau: at least PLATEAU_MIN_ITERATIONS trained, and the best skill of the rows that ended in the last
-# PLATEAU_WINDOW iterations is no more than PLATEAU_MIN_GAIN above the best of the rows before them
+# PLATEAU_WINDOW iterations is no more than PLATEAU_MIN_GAIN above the best of the rows before them.
+# HOI stage 1 and stage 2 (declared 2026-12-25, before any HOI row): done when finished (their share of
+# hoi.max_iterations), on the same plateau rule of approach success on goal_test, or, stage 2 only, when
+# approach success reaches HOI_APPROACH_TARGET (then the evaluation of `full`)
 PLATEAU_MIN_ITERATIONS, PLATEAU_WINDOW, PLATEAU_MIN_GAIN = 2000, 1000, 0.02
 STAGE_OVERRIDES = {"hand": "hand_prior.max_iterations=40000", "body": "body_prior.max_iterations=40000",
                    "hoi1": "hoi.max_iterations=190000", "hoi2": "hoi.max_iterations=190000"}
@@ -668,9 +725,13 @@ def plan(store: Path, results: Optional[Path] = None) -> dict:
             why = (f"within 20 cm {_fmt(w)} (target {BODY_WITHIN_20CM_TARGET}), fall rate {_fmt(f)} "
                    f"(at most {BODY_FALL_RATE_MAX})")
         elif st in HOI_STAGES and mine:
-            done = bool(mine[-1].get("finished"))
-            why = (f"{'finished' if done else 'not finished'} at {cum} iterations; approach "
-                   f"{_fmt(s.get('hoi_approach_success'))} (target {HOI_APPROACH_TARGET} after stage 2)")
+            finished = bool(mine[-1].get("finished"))
+            a = s.get("hoi_approach_success")
+            reached = st == "hoi2" and a is not None and a >= HOI_APPROACH_TARGET
+            p = None if finished or reached else plateau(meas, "hoi_approach_success")
+            done = finished or reached or p is not None
+            why = (f"{'finished' if finished else 'not finished'} at {cum} iterations; approach "
+                   f"{_fmt(a)} (target {HOI_APPROACH_TARGET} after stage 2)" + (f"; {p}" if p else ""))
         status.append({"stage": st, "run": run, "done": done, "why": why, "iterations": cum, "calls": len(mine)})
     nxt = next((x for x in status if not x["done"]), None)
     new_run = False
