@@ -384,7 +384,7 @@ def test_a_warm_call_with_another_set_resumes_the_work_folder_instead_of_startin
     from fullbody_grasp.pipeline import campaign, stage, training
 
     monkeypatch.setattr(stage, "REPO_ROOT", tmp_path)          # results/smoke under tmp_path
-    monkeypatch.setattr(campaign, "REPORT", tmp_path / "report")   # --store-in-place renders the report
+    monkeypatch.setattr(campaign, "REPORT", tmp_path / "report")   # never the committed report, whatever the store
     monkeypatch.setattr(campaign, "_skill", lambda *a, **k: {"hand_closure_rate": 0.0})
     total = {"it": 2}
 
@@ -415,7 +415,8 @@ def test_a_warm_call_with_another_set_resumes_the_work_folder_instead_of_startin
     assert yaml.safe_load((work / "config.yaml").read_text())["hand_prior"]["ppo"]["fused_adam"] is True
     assert read_meta(store / "hand")["iteration"] == 3
     assert campaign.adopt_config(work, yaml.safe_load((work / "config.yaml").read_text())) == []
-    assert (tmp_path / "report" / "report.md").is_file()
+    assert (store / "report" / "report.md").is_file()    # --store-in-place renders a tmp store's report beside it
+    assert not (tmp_path / "report").exists()
 
 
 def test_new_training_data_starts_a_new_run_instead_of_resuming_across_it(tmp_path, monkeypatch):
@@ -464,7 +465,7 @@ def test_new_training_data_starts_a_new_run_instead_of_resuming_across_it(tmp_pa
     assert row["run"] == 2 and (row["iteration_start"], row["iteration_end"]) == (2, 3)
     hand = campaign.plan(store)["status"][0]
     assert hand["run"] == 2 and hand["calls"] == 2 and hand["iterations"] == 4
-    md = (tmp_path / "report" / "report.md").read_text()
+    md = (store / "report" / "report.md").read_text()
     assert "| hand | 1 |" in md and "| hand | 2 |" in md
 
 
@@ -542,3 +543,18 @@ def test_hoi_stage2_starts_from_the_stores_stage1_checkpoint_on_a_fresh_machine(
     export_compact(ck, store / "hoi_full_stage1", "frozen", {})
     with pytest.raises(ValueError, match="no critic"):
         stage1_policy(store, res, "full")
+
+
+def test_a_store_other_than_the_committed_one_renders_its_report_beside_it(tmp_path):
+    """A rehearsal's or a user's own store must not overwrite the campaign's committed report."""
+    from fullbody_grasp.pipeline.campaign import REPORT, STORE, main, report_dir_for
+
+    assert report_dir_for(STORE) == REPORT and report_dir_for(tmp_path / "s", str(tmp_path / "r")) == tmp_path / "r"
+    before = (REPORT / "report.md").stat().st_mtime_ns if (REPORT / "report.md").is_file() else None
+    store = tmp_path / "store"
+    main(["record", "--from", str(_fake_call(tmp_path, 0, 3, 500)), "--store", str(store), "--device-s", "10"])
+    main(["attempt", "--store", str(store), "--what", "refused", "--device-s", "15"])
+    md = (store / "report" / "report.md").read_text()
+    assert "| hand |" in md and "refused" in md
+    after = (REPORT / "report.md").stat().st_mtime_ns if (REPORT / "report.md").is_file() else None
+    assert after == before

@@ -51,6 +51,15 @@ from .data_pack import check as check_pack
 
 STORE = REPO_ROOT / "models" / "gpu"
 REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
+
+
+def report_dir_for(store: Path, report_dir: Optional[str] = None) -> Path:
+    """Where a store's ledger is rendered: ``--report-dir`` if given; the committed campaign report
+    (``reports/gpu/campaign``) for the committed store; ``<store>/report`` for any other store (a
+    rehearsal or a user's own store must not overwrite the campaign's report)."""
+    if report_dir is not None:
+        return Path(report_dir)
+    return REPORT if Path(store).resolve() == STORE.resolve() else Path(store) / "report"
 PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
 HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
 # the HOI stages' skill: the tested task (stage-2 env, object free) on the synthetic-goal test split that no
@@ -439,7 +448,8 @@ def train(args) -> dict:
              row["iterations_call"], f"{row['env_steps_per_s']:.0f}" if row["env_steps_per_s"] else "-",
              cum["iterations"], cum["env_steps"], skill, row["kernels"]["compiled_this_call"], out)
     if args.store_in_place:
-        record_row(out, store, REPORT, {"device_s": None, "cold_start_s": None, "cold_start_how": "own machine"}, name)
+        record_row(out, store, report_dir_for(store, getattr(args, "report_dir", None)),
+                   {"device_s": None, "cold_start_s": None, "cold_start_how": "own machine"}, name)
     return row
 
 
@@ -773,13 +783,14 @@ def main(argv=None) -> None:
     t.add_argument("--store-in-place", action="store_true",
                    help="also write the checkpoint and ledger row into --store (a user's own GPU)")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    t.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
     t.add_argument("--new-run", action="store_true",
                    help="the data differs from the store checkpoint's: train the stage from scratch as its next run")
     r = sub.add_parser("record", help="store a GPU call's checkpoint and ledger row (at home)")
     r.add_argument("--from", dest="src", required=True, help="the call's returned folder (ckpt/, row_<stage>.json)")
     r.add_argument("--name", default=None, help="which stage's row (store name, e.g. hand), if it holds several")
     r.add_argument("--store", default=str(STORE))
-    r.add_argument("--report-dir", default=str(REPORT))
+    r.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
     r.add_argument("--device-s", type=float, default=None, help="device seconds of the call (the lease's)")
     r.add_argument("--cold-start-s", type=float, default=None)
     r.add_argument("--cold-start-how", default=None, help="how the cold start was measured")
@@ -789,7 +800,7 @@ def main(argv=None) -> None:
     a.add_argument("--what", required=True, help="what happened, e.g. 'no machine could be started'")
     a.add_argument("--device-s", type=float, default=None, help="device seconds it cost (the lease's)")
     a.add_argument("--store", default=str(STORE))
-    a.add_argument("--report-dir", default=str(REPORT))
+    a.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
     f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
     f.add_argument("--name", required=True, help="store name, e.g. hand")
     f.add_argument("--store", default=str(STORE))
@@ -804,8 +815,10 @@ def main(argv=None) -> None:
                    help="the data the next call carries (a stage trained on other data starts its next run)")
     p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
-    p.add_argument("--report-dir", default=str(REPORT))
+    p.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
     args = ap.parse_args(argv)
+    if hasattr(args, "report_dir") and args.cmd != "train":
+        args.report_dir = str(report_dir_for(Path(args.store), args.report_dir))
     if args.cmd == "train":
         train(args)
     elif args.cmd == "record":
