@@ -60,6 +60,8 @@ def report_dir_for(store: Path, report_dir: Optional[str] = None) -> Path:
     if report_dir is not None:
         return Path(report_dir)
     return REPORT if Path(store).resolve() == STORE.resolve() else Path(store) / "report"
+
+
 PRIOR_STAGES = {"hand": "train_hand_prior", "body": "train_body_prior", "fullbody": "train_fullbody_prior"}
 HOI_STAGES = {"hoi1": ("train_hoi_stage1", 1), "hoi2": ("train_hoi_stage2", 2)}
 # the HOI stages' skill: the tested task (stage-2 env, object free) on the synthetic-goal test split that no
