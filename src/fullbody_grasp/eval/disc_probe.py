@@ -25,6 +25,7 @@ from pathlib import Path
 
 import torch
 
+from ..rl.style import style_reward
 from .priors import rollout_disc_pairs
 
 REFERENCE_STILL_STD = 1e-3   # a reference dimension with a smaller std counts as one the references never move
@@ -84,24 +85,24 @@ def separation(rollout: torch.Tensor, reference: torch.Tensor, names: list[str],
             "dims": len(names)}
 
 
-def _scores(disc, pairs: torch.Tensor) -> dict:
+def _scores(disc, pairs: torch.Tensor, style_eps: float) -> dict:
     """D = sigmoid(logit) averaged, the share of pairs D calls reference (logit > 0), and the style
-    reward -log(max(1 - D, 1e-4)) averaged (ASE's, before its scale)."""
+    reward averaged (``rl.style.style_reward``, before ASE's scale)."""
     logit = disc.net.disc_logits(pairs)
-    d = torch.sigmoid(logit)
-    return {"disc_mean": float(d.mean()), "called_reference": float((logit > 0).double().mean()),
-            "style_reward": float((-torch.log(torch.clamp(1 - d, min=1e-4))).mean())}
+    return {"disc_mean": float(torch.sigmoid(logit).mean()), "called_reference": float((logit > 0).double().mean()),
+            "style_reward": float(style_reward(logit, style_eps).mean())}
 
 
 @torch.no_grad()
-def probe(env, prior, disc, steps: int, seed: int, top: int = 25, action_std: float = 0.0) -> dict:
+def probe(env, prior, disc, steps: int, seed: int, top: int = 25, action_std: float = 0.0,
+          style_eps: float = 1e-4) -> dict:
     """The discriminator's mean output on rollout and reference pairs, and ``separation`` of the two;
     with ``action_std`` > 0 also under ``noisy``: the same prior rolled out again (fresh reference-state
     starts, the same latent draws) with Gaussian action noise of that std, as training rolls out."""
     names = feature_names(env)
     pol = rollout_disc_pairs(env, prior, steps, seed)
     ref = env.sample_demo_pairs(pol.shape[0])
-    s_pol, s_ref = _scores(disc, pol), _scores(disc, ref)
+    s_pol, s_ref = _scores(disc, pol, style_eps), _scores(disc, ref, style_eps)
     out = {"disc_rollout_mean": s_pol["disc_mean"], "disc_reference_mean": s_ref["disc_mean"], "pairs": int(pol.shape[0]),
            "scores": {"reference": s_ref, "rollout_mean_action": s_pol}, "action_std": float(action_std),
            **separation(pol.cpu(), ref.cpu(), names, top)}
@@ -109,7 +110,7 @@ def probe(env, prior, disc, steps: int, seed: int, top: int = 25, action_std: fl
         env.reset_worlds()
         noisy = rollout_disc_pairs(env, prior, steps, seed, action_std=action_std)
         sep = separation(noisy.cpu(), ref.cpu(), names, top)
-        out["scores"]["rollout_with_noise"] = _scores(disc, noisy)
+        out["scores"]["rollout_with_noise"] = _scores(disc, noisy, style_eps)
         out["noisy"] = {"groups": sep["groups"], "top": sep["top"][:10]}
     return out
 
@@ -206,7 +207,8 @@ def main(argv=None) -> None:
            "cumulative_env_steps": (meta.get("cumulative") or {}).get("env_steps"), "results": str(res),
            "split": args.split, "trained_on": meta.get("data_note") or "(the checkpoint names no data)",
            "profile": args.profile, "num_envs": args.num_envs, "steps": args.steps, "seed": args.seed,
-           "device": args.device, **probe(env, prior, disc, args.steps, args.seed, args.top, action_std)}
+           "device": args.device, **probe(env, prior, disc, args.steps, args.seed, args.top, action_std,
+                                             float(section.style_eps))}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rec, indent=1) + "\n")

@@ -138,6 +138,7 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
     reference's own (refined) grasp pose in that order: ``(offsets, poses)``."""
     from ..tasks.envs.hoi_refs import references_from_clips  # lazy: pulls rsl_rl only when called
     from ..tasks.envs.kinematics import ChainFK
+    from ..tasks.envs.motion_lib import hinge_columns
 
     hum = Path(humanoid_dir)
     # the full humanoid's names from its template world (no finalized model, no solver: no warp kernel runs,
@@ -156,7 +157,7 @@ def wrist_object_offsets(cfg, humanoid_dir: Path, object_dir: Path, clips, devic
         if missing:
             raise ValueError(f"hand DoF {missing[:3]} are not DoF of the humanoid in {hum}: rebuild the humanoid "
                              "(snakemake results/<profile>/humanoid)")
-        cols = 7 + np.asarray([mapping.joint_names.index(h) for h in fk.hinge_names(dof_names)], np.int64)
+        cols = hinge_columns(mapping, fk.hinge_names(dof_names))
         hand_cols = [dof_names.index(n) for n in hand_dof_names]
         by_name = {c.name: c for c in clips}
     out, poses = [], []

@@ -450,7 +450,7 @@ def train(args) -> dict:
              row["iterations_call"], f"{row['env_steps_per_s']:.0f}" if row["env_steps_per_s"] else "-",
              cum["iterations"], cum["env_steps"], skill, row["kernels"]["compiled_this_call"], out)
     if args.store_in_place:
-        record_row(out, store, report_dir_for(store, getattr(args, "report_dir", None)),
+        record_row(out, store, Path(args.report_dir),
                    {"device_s": None, "cold_start_s": None, "cold_start_how": "own machine"}, name)
     return row
 
@@ -819,7 +819,7 @@ def main(argv=None) -> None:
     p.add_argument("--store", default=str(STORE))
     p.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
     args = ap.parse_args(argv)
-    if hasattr(args, "report_dir") and args.cmd != "train":
+    if hasattr(args, "report_dir"):
         args.report_dir = str(report_dir_for(Path(args.store), args.report_dir))
     if args.cmd == "train":
         train(args)

@@ -14,7 +14,7 @@ import torch
 from ..rotations import quat_conj, quat_mul, quat_rotate_inverse
 from .kinematics import points_in_frames
 from .motion_lib import MotionLib
-from .motion_lib import sim_segments
+from .motion_lib import hinge_columns, sim_segments
 from ...bodymodel.skeleton import JOINT_NAMES
 from ...data.preprocess_align import R_HAND_JOINTS
 
@@ -101,7 +101,7 @@ def references_from_clips(clips, mapping, fk, dof_names: list, hand_joint_names:
 
     dev = torch.device(device)
     hinges = fk.hinge_names(dof_names)
-    cols = 7 + np.asarray([mapping.joint_names.index(h) for h in hinges], np.int64)
+    cols = hinge_columns(mapping, hinges)
     rows = [fk.body_names.index(n) for n in hand_joint_names]
     smplx_hand = [JOINT_NAMES[j] for j in R_HAND_JOINTS]
     missing = [n for n in hand_joint_names if n not in smplx_hand]

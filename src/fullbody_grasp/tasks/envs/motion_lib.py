@@ -88,14 +88,20 @@ def angular_velocity(quat: torch.Tensor, dt: float) -> torch.Tensor:
     return axis * angle / span
 
 
-def sim_segments(segments: list[dict], mapping, hinge_names: list[str]) -> list["Segment"]:
-    """SMPL-X segments -> simulator coordinates with ``humanoid.mapping.PoseMapping``: root pose
-    (pelvis position, xyzw quaternion) and the hinge angles in ``hinge_names`` order (the scene's)."""
+def hinge_columns(mapping, hinge_names: list[str]) -> np.ndarray:
+    """Columns of ``mapping.smplx_to_qpos``'s output (7 root values, then ``mapping.joint_names``)
+    that hold the hinges ``hinge_names``, in that order."""
     missing = [h for h in hinge_names if h not in mapping.joint_names]
     if missing:
         raise ValueError(f"hinges {missing[:4]} are not in the humanoid summary's joint_names "
                          "(rebuild the humanoid: results/<p>/humanoid/)")
-    cols = 7 + np.asarray([mapping.joint_names.index(h) for h in hinge_names], np.int64)
+    return 7 + np.asarray([mapping.joint_names.index(h) for h in hinge_names], np.int64)
+
+
+def sim_segments(segments: list[dict], mapping, hinge_names: list[str]) -> list["Segment"]:
+    """SMPL-X segments -> simulator coordinates with ``humanoid.mapping.PoseMapping``: root pose
+    (pelvis position, xyzw quaternion) and the hinge angles in ``hinge_names`` order (the scene's)."""
+    cols = hinge_columns(mapping, hinge_names)
     out = []
     for s in segments:
         q = mapping.smplx_to_qpos(s["global_orient"], s["body_pose"], s["right_hand_pose"], s["transl"],
