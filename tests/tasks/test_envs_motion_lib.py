@@ -9,7 +9,7 @@ import torch
 
 from fullbody_grasp.humanoid.mapping import PoseMapping
 from fullbody_grasp.tasks.envs.kinematics import ChainFK
-from fullbody_grasp.tasks.envs.motion_lib import (MotionLib, Segment, angular_velocity, finite_difference,
+from fullbody_grasp.tasks.envs.motion_lib import (MotionLib, Segment, angular_velocity, finite_difference, hinge_rates,
                                                   segments_from_clips, sim_segments)
 from fullbody_grasp.tasks.envs.testing import sine_segments, stick_humanoid_mjcf
 
@@ -44,6 +44,19 @@ def test_finite_difference_central_inside_one_sided_at_ends():
     v = finite_difference(x, 0.5)
     # (1-0)/.5, (4-0)/1, (9-1)/1, (9-4)/.5
     assert torch.allclose(v, torch.tensor([2.0, 4.0, 8.0, 10.0]))
+
+
+def test_hinge_rates_take_the_short_way_round_pi():
+    dt, w = 1 / 30, 0.4
+    # a hinge turning at w through +pi, stored wrapped into [-pi, pi) as the pose mapping returns it
+    raw = torch.pi - 0.02 + w * dt * torch.arange(5)
+    wrapped = torch.remainder(raw + torch.pi, 2 * torch.pi) - torch.pi
+    assert (wrapped[1:] - wrapped[:-1]).abs().max() > 6.0        # the stored angles jump by 2 pi
+    v = hinge_rates(wrapped[:, None], dt)[:, 0]
+    assert torch.allclose(v, torch.full((5,), w), atol=1e-4)
+    # away from +-pi the same stencil as finite_difference
+    x = torch.tensor([[0.0], [1.0], [2.5], [2.0]])
+    assert torch.allclose(hinge_rates(x, 0.5), finite_difference(x, 0.5))
 
 
 def test_angular_velocity_of_constant_yaw_rate():

@@ -7,8 +7,8 @@ simulator coordinates (root pose + hinge angles, ``humanoid.mapping``), and stac
 ``MotionLib`` on the training device.
 
 ``MotionLib`` keeps, per policy-rate frame: root pose, hinge angles, their finite-difference
-velocities (central differences inside a segment, one-sided at its ends: the velocity the
-simulator is reset with), and the world pose of every body from the MJCF's forward kinematics
+velocities (central differences inside a segment, one-sided at its ends, hinge differences the
+short way round: the velocity the simulator is reset with), and the world pose of every body from the MJCF's forward kinematics
 (``kinematics.ChainFK``, the same body frames the simulator reports). Frames are sampled only
 where a previous and a next frame exist in the same segment, so every sample has a feature with
 its velocity (needs f-1) and a successor (f+1) for the discriminator's transition pair.
@@ -67,6 +67,23 @@ def finite_difference(x: torch.Tensor, dt: float) -> torch.Tensor:
     v[1:-1] = (x[2:] - x[:-2]) / (2 * dt)
     v[0] = (x[1] - x[0]) / dt
     v[-1] = (x[-1] - x[-2]) / dt
+    return v
+
+
+def hinge_rates(angles: torch.Tensor, dt: float) -> torch.Tensor:
+    """Rates of a (T, A) hinge-angle sequence by ``finite_difference``'s stencil, each difference taken
+    the short way round (wrapped into [-pi, pi)): an angle that crosses +-pi between two frames
+    (3.135 -> -3.141 rad on the references' first wrist hinge) turns 0.007 rad, not 6.28, so the
+    simulator is not reset with a spurious ~94 rad/s at such a frame."""
+    if angles.shape[0] < 2:
+        return torch.zeros_like(angles)
+
+    def wrap(d):
+        return torch.remainder(d + torch.pi, 2 * torch.pi) - torch.pi
+    v = torch.empty_like(angles)
+    v[1:-1] = wrap(angles[2:] - angles[:-2]) / (2 * dt)
+    v[0] = wrap(angles[1] - angles[0]) / dt
+    v[-1] = wrap(angles[-1] - angles[-2]) / dt
     return v
 
 
@@ -142,7 +159,7 @@ class MotionLib:
             q = q / q.norm(dim=-1, keepdim=True)
             j = torch.as_tensor(s.joint_q, **f)
             rp.append(p), rq.append(q), jq.append(j)
-            rv.append(finite_difference(p, dt)), rw.append(angular_velocity(q, dt)), jqd.append(finite_difference(j, dt))
+            rv.append(finite_difference(p, dt)), rw.append(angular_velocity(q, dt)), jqd.append(hinge_rates(j, dt))
         self.root_pos, self.root_quat, self.joint_q = torch.cat(rp), torch.cat(rq), torch.cat(jq)
         self.root_vel = torch.cat([torch.cat(rv), torch.cat(rw)], -1)       # (N, 6) linear, angular
         self.joint_qd = torch.cat(jqd)
