@@ -54,9 +54,9 @@ def test_hinge_rates_take_the_short_way_round_pi():
     assert (wrapped[1:] - wrapped[:-1]).abs().max() > 6.0        # the stored angles jump by 2 pi
     v = hinge_rates(wrapped[:, None], dt)[:, 0]
     assert torch.allclose(v, torch.full((5,), w), atol=1e-4)
-    # away from +-pi the same stencil as finite_difference
+    # steps shorter than pi: exactly finite_difference (the wrap is applied only to the longer ones)
     x = torch.tensor([[0.0], [1.0], [2.5], [2.0]])
-    assert torch.allclose(hinge_rates(x, 0.5), finite_difference(x, 0.5))
+    assert torch.equal(hinge_rates(x, 0.5), finite_difference(x, 0.5))   # bit-identical off the wrap
 
 
 def test_angular_velocity_of_constant_yaw_rate():

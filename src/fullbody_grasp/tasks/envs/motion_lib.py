@@ -78,8 +78,8 @@ def hinge_rates(angles: torch.Tensor, dt: float) -> torch.Tensor:
     if angles.shape[0] < 2:
         return torch.zeros_like(angles)
 
-    def wrap(d):
-        return torch.remainder(d + torch.pi, 2 * torch.pi) - torch.pi
+    def wrap(d):   # only where a step is longer than pi: every other difference stays bit-identical
+        return torch.where(d.abs() > torch.pi, torch.remainder(d + torch.pi, 2 * torch.pi) - torch.pi, d)
     v = torch.empty_like(angles)
     v[1:-1] = wrap(angles[2:] - angles[:-2]) / (2 * dt)
     v[0] = wrap(angles[1] - angles[0]) / dt
