@@ -51,6 +51,7 @@ from .data_pack import check as check_pack
 
 STORE = REPO_ROOT / "models" / "gpu"
 REPORT = REPO_ROOT / "reports" / "gpu" / "campaign"   # reports/gpu/report.md is make_report's
+REPORT_DIR_HELP = "where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)"
 
 
 def report_dir_for(store: Path, report_dir: Optional[str] = None) -> Path:
@@ -425,7 +426,8 @@ def train(args) -> dict:
            "stage_setup_s": prog["setup_s"], "first_iteration_s": prog["first_iteration_s"], "eval_s": None,
            "stopped_by_budget": prog["stopped_by_budget"], "finished": finished, "budget_s": args.budget_s,
            "resumed_from_store_iteration": imported, "warm_restart_optimizer": imported is not None,
-           "config_changes": changed, **({"init_from": init} if init is not None else {}), "skill": {}, "skill_status": "skipped (--no-eval)" if args.no_eval else "pending",
+           "config_changes": changed, **({"init_from": init} if init is not None else {}), "skill": {},
+           "skill_status": "skipped (--no-eval)" if args.no_eval else "pending",
            "first": {k: first.get(k) for k in CURVE_KEYS}, "last": {k: last.get(k) for k in CURVE_KEYS},
            "curve_keys": ["it", *CURVE_KEYS], "curve": _curve(it_rows),
            "kernels": _kernel_counts(cache, before),
@@ -785,14 +787,14 @@ def main(argv=None) -> None:
     t.add_argument("--store-in-place", action="store_true",
                    help="also write the checkpoint and ledger row into --store (a user's own GPU)")
     t.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    t.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
+    t.add_argument("--report-dir", default=None, help=REPORT_DIR_HELP)
     t.add_argument("--new-run", action="store_true",
                    help="the data differs from the store checkpoint's: train the stage from scratch as its next run")
     r = sub.add_parser("record", help="store a GPU call's checkpoint and ledger row (at home)")
     r.add_argument("--from", dest="src", required=True, help="the call's returned folder (ckpt/, row_<stage>.json)")
     r.add_argument("--name", default=None, help="which stage's row (store name, e.g. hand), if it holds several")
     r.add_argument("--store", default=str(STORE))
-    r.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
+    r.add_argument("--report-dir", default=None, help=REPORT_DIR_HELP)
     r.add_argument("--device-s", type=float, default=None, help="device seconds of the call (the lease's)")
     r.add_argument("--cold-start-s", type=float, default=None)
     r.add_argument("--cold-start-how", default=None, help="how the cold start was measured")
@@ -802,7 +804,7 @@ def main(argv=None) -> None:
     a.add_argument("--what", required=True, help="what happened, e.g. 'no machine could be started'")
     a.add_argument("--device-s", type=float, default=None, help="device seconds it cost (the lease's)")
     a.add_argument("--store", default=str(STORE))
-    a.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
+    a.add_argument("--report-dir", default=None, help=REPORT_DIR_HELP)
     f = sub.add_parser("freeze", help="keep only actor + discriminator of a finished prior in the store")
     f.add_argument("--name", required=True, help="store name, e.g. hand")
     f.add_argument("--store", default=str(STORE))
@@ -817,7 +819,7 @@ def main(argv=None) -> None:
                    help="the data the next call carries (a stage trained on other data starts its next run)")
     p = sub.add_parser("report", help="render reports/gpu/campaign/report.md from the ledger")
     p.add_argument("--store", default=str(STORE))
-    p.add_argument("--report-dir", default=None, help="where the ledger is rendered (default: reports/gpu/campaign for models/gpu, else <store>/report)")
+    p.add_argument("--report-dir", default=None, help=REPORT_DIR_HELP)
     args = ap.parse_args(argv)
     if hasattr(args, "report_dir"):
         args.report_dir = str(report_dir_for(Path(args.store), args.report_dir))

@@ -8,8 +8,9 @@ simulator coordinates (root pose + hinge angles, ``humanoid.mapping``), and stac
 
 ``MotionLib`` keeps, per policy-rate frame: root pose, hinge angles, their finite-difference
 velocities (central differences inside a segment, one-sided at its ends, hinge differences the
-short way round: the velocity the simulator is reset with), and the world pose of every body from the MJCF's forward kinematics
-(``kinematics.ChainFK``, the same body frames the simulator reports). Frames are sampled only
+short way round: the velocity the simulator is reset with), and the world pose of every body
+from the MJCF's forward kinematics (``kinematics.ChainFK``, the same body frames the simulator
+reports). Frames are sampled only
 where a previous and a next frame exist in the same segment, so every sample has a feature with
 its velocity (needs f-1) and a successor (f+1) for the discriminator's transition pair.
 Everything is batched torch on one device; sampling uses a seeded ``torch.Generator``.
@@ -59,32 +60,31 @@ def segments_from_clips(clips, step: int, keys=SEGMENT_KEYS, min_frames: int = 3
     return out
 
 
-def finite_difference(x: torch.Tensor, dt: float) -> torch.Tensor:
-    """Velocity of a (T, ...) sequence: central differences inside, one-sided at both ends."""
+def finite_difference(x: torch.Tensor, dt: float, step=None) -> torch.Tensor:
+    """Velocity of a (T, ...) sequence: central differences inside, one-sided at both ends; ``step``
+    maps each raw difference (later - earlier) before the division (default: as it is)."""
     if x.shape[0] < 2:
         return torch.zeros_like(x)
+    step = step or (lambda d: d)
     v = torch.empty_like(x)
-    v[1:-1] = (x[2:] - x[:-2]) / (2 * dt)
-    v[0] = (x[1] - x[0]) / dt
-    v[-1] = (x[-1] - x[-2]) / dt
+    v[1:-1] = step(x[2:] - x[:-2]) / (2 * dt)
+    v[0] = step(x[1] - x[0]) / dt
+    v[-1] = step(x[-1] - x[-2]) / dt
     return v
+
+
+def _short_way(d: torch.Tensor) -> torch.Tensor:
+    """An angle difference wrapped into [-pi, pi), only where it is longer than pi (every other
+    difference stays bit-identical)."""
+    return torch.where(d.abs() > torch.pi, torch.remainder(d + torch.pi, 2 * torch.pi) - torch.pi, d)
 
 
 def hinge_rates(angles: torch.Tensor, dt: float) -> torch.Tensor:
-    """Rates of a (T, A) hinge-angle sequence by ``finite_difference``'s stencil, each difference taken
-    the short way round (wrapped into [-pi, pi)): an angle that crosses +-pi between two frames
-    (3.135 -> -3.141 rad on the references' first wrist hinge) turns 0.007 rad, not 6.28, so the
-    simulator is not reset with a spurious ~94 rad/s at such a frame."""
-    if angles.shape[0] < 2:
-        return torch.zeros_like(angles)
-
-    def wrap(d):   # only where a step is longer than pi: every other difference stays bit-identical
-        return torch.where(d.abs() > torch.pi, torch.remainder(d + torch.pi, 2 * torch.pi) - torch.pi, d)
-    v = torch.empty_like(angles)
-    v[1:-1] = wrap(angles[2:] - angles[:-2]) / (2 * dt)
-    v[0] = wrap(angles[1] - angles[0]) / dt
-    v[-1] = wrap(angles[-1] - angles[-2]) / dt
-    return v
+    """Rates of a (T, A) hinge-angle sequence: ``finite_difference`` with each difference taken the
+    short way round. An angle that crosses +-pi between two frames (3.135 -> -3.141 rad on the
+    references' first wrist hinge) turns 0.007 rad, not 6.28, so the simulator is not reset with a
+    spurious ~94 rad/s at such a frame."""
+    return finite_difference(angles, dt, _short_way)
 
 
 def angular_velocity(quat: torch.Tensor, dt: float) -> torch.Tensor:
